@@ -1,0 +1,65 @@
+//! `tutor`: a robot yoga tutor on local models. A thin binary over the engine.
+
+mod bench;
+mod home;
+mod models_cmd;
+mod session_cmd;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(
+    name = "tutor",
+    version,
+    about = "A robot yoga tutor that runs entirely on local models",
+    long_about = "A robot yoga tutor (after the iCub yoga trainer) that runs entirely on local models.\n\
+Start with `tutor models fetch`, then `tutor session --script data/scripts/new_user.jsonl`."
+)]
+struct Cli {
+    /// Data directory for models and memories [env: TUTOR_HOME; default: $XDG_DATA_HOME/tutor]
+    #[arg(long, global = true)]
+    home: Option<PathBuf>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Fetch, verify and list local models
+    Models {
+        #[command(subcommand)]
+        command: models_cmd::ModelsCommand,
+    },
+    /// Run a whole tutoring session headless from a script, printing JSON lines
+    Session(session_cmd::SessionArgs),
+    /// Benchmarks that print figures
+    Bench {
+        #[command(subcommand)]
+        command: bench::BenchCommand,
+    },
+}
+
+fn main() -> std::process::ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_env("TUTOR_LOG")
+                .unwrap_or_else(|_| "warn".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let home = home::resolve(cli.home);
+    let result = match cli.command {
+        Command::Models { command } => models_cmd::run(&home, command),
+        Command::Session(args) => session_cmd::run(&home, args),
+        Command::Bench { command } => bench::run(&home, command),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

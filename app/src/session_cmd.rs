@@ -1,0 +1,196 @@
+//! `tutor session --script FILE`: a whole session headless, as JSON lines.
+
+use crate::home::Home;
+use anyhow::{anyhow, Context, Result};
+use clap::Args;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use tutor_engine::fake_llm::ScriptedLlm;
+use tutor_engine::lang::Lang;
+use tutor_engine::llm::LanguageModel;
+use tutor_engine::manager::{Manager, ManagerConfig};
+use tutor_engine::prompts::Prompts;
+use tutor_engine::recall::SummaryRecall;
+use tutor_engine::script::Script;
+use tutor_engine::session::{seed_memories, Runner, SessionConfig, SessionReport};
+use tutor_engine::trainer::{PoseLibrary, TrainerConfig};
+use tutor_models::llama::{LlamaConfig, LlamaLm};
+use tutor_models::manifest::Manifest;
+
+#[derive(Args, Clone)]
+pub struct EngineArgs {
+    /// A GGUF chat model [default: the manifest's default LLM in $TUTOR_HOME/models]
+    #[arg(long, env = "TUTOR_MODEL")]
+    pub model: Option<PathBuf>,
+    /// A model id from the manifest instead of a path (e.g. smollm2-135m-instruct)
+    #[arg(long, conflicts_with = "model")]
+    pub model_id: Option<String>,
+    /// CPU threads for the LLM
+    #[arg(long, default_value_t = 2)]
+    pub threads: u32,
+    /// Context size in tokens
+    #[arg(long, default_value_t = 4096)]
+    pub ctx: u32,
+    /// Messages of history in the prompt
+    #[arg(long, default_value_t = 10)]
+    pub history: usize,
+    /// Session language (en, it); detected from the first words when absent
+    #[arg(long)]
+    pub lang: Option<Lang>,
+    /// Sampling temperature for utterances (0 = greedy)
+    #[arg(long, default_value_t = 0.3)]
+    pub temperature: f32,
+    /// Use the scripted FAKE model: a JSON-lines file of replies. For tests only.
+    #[arg(long, value_name = "REPLIES")]
+    pub fake_llm: Option<PathBuf>,
+    /// Prompt templates directory (en/ and it/) instead of the built-in ones
+    #[arg(long)]
+    pub prompts: Option<PathBuf>,
+    /// Pose files directory instead of the built-in poses
+    #[arg(long)]
+    pub poses: Option<PathBuf>,
+    /// Joint tolerance in degrees
+    #[arg(long, default_value_t = 30.0)]
+    pub tolerance: f64,
+    /// Seconds a pose must be held
+    #[arg(long, default_value_t = 10.0)]
+    pub hold: f64,
+    /// Seconds before a pose counts as failed
+    #[arg(long, default_value_t = 60.0)]
+    pub time_limit: f64,
+}
+
+#[derive(Args)]
+pub struct SessionArgs {
+    /// The script to run (JSON lines; see data/scripts/)
+    #[arg(long)]
+    pub script: PathBuf,
+    /// Print only the final report line
+    #[arg(long)]
+    pub quiet: bool,
+    #[command(flatten)]
+    pub engine: EngineArgs,
+}
+
+pub fn model_path(home: &Home, args: &EngineArgs) -> Result<PathBuf> {
+    if let Some(p) = &args.model {
+        return Ok(p.clone());
+    }
+    let m = Manifest::load(None)?;
+    let entry = match &args.model_id {
+        Some(id) => m
+            .get(id)
+            .ok_or_else(|| anyhow!("no model {id:?} in the manifest; see `tutor models list`"))?,
+        None => m
+            .default_llm()
+            .ok_or_else(|| anyhow!("the manifest has no default LLM"))?,
+    };
+    let path = home.models().join(&entry.file);
+    if !path.exists() {
+        return Err(anyhow!(
+            "model {} is not at {}; run `tutor models fetch`{}",
+            entry.id,
+            path.display(),
+            if entry.sets.iter().any(|s| s == "default") {
+                String::new()
+            } else {
+                format!(" --with {}", entry.sets[0])
+            }
+        ));
+    }
+    Ok(path)
+}
+
+pub fn load_llm(home: &Home, args: &EngineArgs) -> Result<Box<dyn LanguageModel>> {
+    if let Some(f) = &args.fake_llm {
+        let text = std::fs::read_to_string(f)
+            .with_context(|| format!("reading fake replies {}", f.display()))?;
+        let replies = text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty())
+            .map(|(i, l)| {
+                serde_json::from_str(l)
+                    .with_context(|| format!("{}:{}: not JSON", f.display(), i + 1))
+            })
+            .collect::<Result<Vec<serde_json::Value>>>()?;
+        eprintln!("note: using the scripted FAKE model from {}", f.display());
+        return Ok(Box::new(ScriptedLlm::new(replies)));
+    }
+    let path = model_path(home, args)?;
+    let cfg = LlamaConfig {
+        threads: args.threads,
+        context: args.ctx,
+        ..Default::default()
+    };
+    Ok(Box::new(LlamaLm::load(&path, cfg)?))
+}
+
+pub fn run_script(
+    home: &Home,
+    args: &EngineArgs,
+    script_path: &Path,
+    llm: Box<dyn LanguageModel>,
+    emit: &mut dyn FnMut(&serde_json::Value),
+) -> Result<SessionReport> {
+    let script = Script::load(script_path)?;
+    let prompts = match &args.prompts {
+        Some(d) => Prompts::load(d)?,
+        None => Prompts::embedded(),
+    };
+    let poses = match &args.poses {
+        Some(d) => PoseLibrary::load(d)?,
+        None => PoseLibrary::embedded(),
+    };
+    let memories = home.memories();
+    std::fs::create_dir_all(&memories)
+        .with_context(|| format!("creating {}", memories.display()))?;
+    if let Some(seed) = &script.meta.memories {
+        for user in seed_memories(seed, &memories)? {
+            eprintln!(
+                "note: seeded earlier sessions of {user} from {}",
+                seed.display()
+            );
+        }
+    }
+    let cfg = ManagerConfig {
+        history: args.history,
+        temperature: args.temperature,
+        lang: args.lang.or(script.meta.lang),
+        ..Default::default()
+    };
+    let recall = Box::new(SummaryRecall::new(&memories));
+    let manager = Manager::new(llm, prompts, poses, recall, cfg);
+    let trainer = TrainerConfig {
+        tolerance_deg: args.tolerance,
+        hold_s: args.hold,
+        time_limit_s: args.time_limit,
+        ..Default::default()
+    };
+    let runner = Runner::new(
+        manager,
+        SessionConfig {
+            memories,
+            trainer,
+            summary_attempts: 3,
+        },
+        emit,
+    )?;
+    Ok(runner.run(&script)?)
+}
+
+pub fn run(home: &Home, args: SessionArgs) -> Result<()> {
+    let llm = load_llm(home, &args.engine)?;
+    let stdout = std::io::stdout();
+    let quiet = args.quiet;
+    let mut emit = |v: &serde_json::Value| {
+        if !quiet {
+            let mut out = stdout.lock();
+            let _ = writeln!(out, "{v}");
+            let _ = out.flush();
+        }
+    };
+    let report = run_script(home, &args.engine, &args.script, llm, &mut emit)?;
+    println!("{}", serde_json::to_string(&report)?);
+    Ok(())
+}

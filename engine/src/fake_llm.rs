@@ -1,0 +1,140 @@
+//! `ScriptedLlm`: a deterministic fake language model for unit tests and for
+//! `--fake-llm` runs. It is never used in place of a real model silently.
+
+use crate::llm::{Grammar, LanguageModel, LlmError, Message, ModelInfo, PromptStats, SampleOpts};
+use serde_json::Value;
+use std::collections::VecDeque;
+
+/// Answers each reply from a queue of scripted JSON objects. A sampled span is
+/// the scripted object's value for the key the engine just forced
+/// (`..."name":"` → `reply["name"]`).
+#[derive(Debug, Default)]
+pub struct ScriptedLlm {
+    replies: VecDeque<Value>,
+    current: Option<Value>,
+    forced: String,
+    calls: usize,
+    /// Every prompt the fake was given, for assertions on prompt layout.
+    pub prompts: Vec<Vec<Message>>,
+    last_prompt_len: usize,
+}
+
+impl ScriptedLlm {
+    pub fn new(replies: impl IntoIterator<Item = Value>) -> Self {
+        Self {
+            replies: replies.into_iter().collect(),
+            ..Default::default()
+        }
+    }
+
+    pub fn remaining(&self) -> usize {
+        self.replies.len()
+    }
+
+    fn current_key(&self) -> Option<String> {
+        // The engine forces `"key":"` or `"key":` right before each sampled span.
+        let s = self.forced.trim_end_matches('"').trim_end_matches(':');
+        let s = s.strip_suffix('"')?;
+        let start = s.rfind('"')?;
+        Some(s[start + 1..].to_string())
+    }
+}
+
+impl LanguageModel for ScriptedLlm {
+    fn info(&self) -> ModelInfo {
+        ModelInfo {
+            name: "scripted-fake".into(),
+            threads: 0,
+            context: 0,
+        }
+    }
+
+    fn start(&mut self, messages: &[Message]) -> Result<PromptStats, LlmError> {
+        self.calls += 1;
+        self.current = Some(
+            self.replies
+                .pop_front()
+                .ok_or(LlmError::ScriptExhausted(self.calls))?,
+        );
+        self.forced.clear();
+        self.prompts.push(messages.to_vec());
+        let total: usize = messages.iter().map(|m| m.content.len() / 4 + 4).sum();
+        let evaluated = total.saturating_sub(self.last_prompt_len.min(total));
+        self.last_prompt_len = total;
+        Ok(PromptStats { total, evaluated })
+    }
+
+    fn push(&mut self, text: &str) -> Result<(), LlmError> {
+        self.forced.push_str(text);
+        Ok(())
+    }
+
+    fn sample(
+        &mut self,
+        grammar: &Grammar,
+        _opts: &SampleOpts,
+        sink: &mut dyn FnMut(&str),
+    ) -> Result<String, LlmError> {
+        let reply = self
+            .current
+            .as_ref()
+            .ok_or(LlmError::ScriptExhausted(self.calls))?;
+        let key = self.current_key().ok_or_else(|| {
+            LlmError::Backend(format!(
+                "scripted fake cannot tell which field follows {:?}",
+                self.forced
+            ))
+        })?;
+        let value = match reply.get(&key) {
+            Some(Value::String(s)) => s.clone(),
+            Some(Value::Null) | None => {
+                return Err(LlmError::Backend(format!(
+                    "scripted reply {} has no field {key:?}",
+                    self.calls
+                )))
+            }
+            Some(other) => other.to_string(),
+        };
+        let out = format!("{value}{}", grammar.end);
+        sink(&value);
+        self.forced.push_str(&out);
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    #[test]
+    fn answers_the_field_that_was_forced() {
+        let mut llm = ScriptedLlm::new([json!({"tool": "chat", "say": "Hello there."})]);
+        llm.start(&[Message::new(crate::llm::Role::User, "hi")])
+            .unwrap();
+        llm.push("{\"tool\":\"").unwrap();
+        let t = llm
+            .sample(
+                &Grammar::one_of(&["chat"], "\""),
+                &SampleOpts::greedy(8),
+                &mut |_| {},
+            )
+            .unwrap();
+        assert_eq!(t, "chat\"");
+        llm.push(",\"say\":\"").unwrap();
+        let s = llm
+            .sample(
+                &Grammar::text(100, "\""),
+                &SampleOpts::greedy(8),
+                &mut |_| {},
+            )
+            .unwrap();
+        assert_eq!(s, "Hello there.\"");
+    }
+
+    #[test]
+    fn running_out_of_replies_is_an_error() {
+        let mut llm = ScriptedLlm::new([]);
+        assert!(matches!(llm.start(&[]), Err(LlmError::ScriptExhausted(1))));
+    }
+}

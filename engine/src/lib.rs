@@ -1,0 +1,18 @@
+//! The tutor's engine: the interaction manager, trainer, scripts, sessions and
+//! the memory dataset. No UI crate and no native model crate: models come in
+//! through the traits in [`llm`] and [`recall`].
+
+pub mod dataset;
+pub mod fake_llm;
+pub mod lang;
+pub mod llm;
+pub mod manager;
+pub mod prompts;
+pub mod recall;
+pub mod script;
+pub mod session;
+pub mod stage;
+pub mod summary;
+pub mod tools;
+pub mod trainer;
+pub mod working_memory;

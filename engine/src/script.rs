@@ -1,0 +1,300 @@
+//! Session scripts: JSON lines, one event per line, for headless runs, tests
+//! and demonstrations. Blank lines and lines starting with `#` are skipped.
+//!
+//! ```text
+//! {"meta": {"title": "new user", "lang": "en", "memories": "../fixtures/memories"}}
+//! {"face": "Marco"}                      // a known face; null for an unknown one
+//! {"say": "Hi, I'm Marco", "expect": "identify"}
+//! {"frames": {"synth": {"seconds": 14, "errors": {"left_knee": 50}, "fix_after_s": 4}}}
+//! {"frames": {"file": "frames.jsonl"}}   // one Frame object per line
+//! {"wait": 5}
+//! ```
+
+use crate::lang::Lang;
+use crate::tools::Tool;
+use crate::trainer::synth::SynthSpec;
+use crate::trainer::Frame;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Clone, Default)]
+pub struct ScriptMeta {
+    pub title: Option<String>,
+    pub lang: Option<Lang>,
+    /// A folder of earlier memory datasets (`<user>/<session>/`) copied into the
+    /// home before the run when the home lacks them: a returning user's past.
+    pub memories: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone)]
+pub enum FrameSource {
+    Inline(Vec<Frame>),
+    File(PathBuf),
+    Synth(SynthSpec),
+}
+
+#[derive(Debug, Clone)]
+pub enum Event {
+    Say { text: String, expect: Option<Tool> },
+    Face { name: Option<String> },
+    Frames(FrameSource),
+    Wait { seconds: f64 },
+}
+
+#[derive(Debug, Clone)]
+pub struct ScriptLine {
+    pub line: usize,
+    pub event: Event,
+}
+
+#[derive(Debug, Clone)]
+pub struct Script {
+    pub path: PathBuf,
+    pub meta: ScriptMeta,
+    pub events: Vec<ScriptLine>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ScriptError {
+    #[error("cannot read script {path}: {source}")]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}:{line}: {field}: {message}")]
+    Invalid {
+        path: PathBuf,
+        line: usize,
+        field: String,
+        message: String,
+    },
+}
+
+impl Script {
+    pub fn load(path: &Path) -> Result<Self, ScriptError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ScriptError::Read {
+            path: path.into(),
+            source,
+        })?;
+        Self::parse(path, &text)
+    }
+
+    pub fn parse(path: &Path, text: &str) -> Result<Self, ScriptError> {
+        let base = path.parent().unwrap_or(Path::new("."));
+        let mut meta = ScriptMeta::default();
+        let mut events = Vec::new();
+        for (i, raw) in text.lines().enumerate() {
+            let line = i + 1;
+            let s = raw.trim();
+            if s.is_empty() || s.starts_with('#') {
+                continue;
+            }
+            let err = |field: &str, message: String| ScriptError::Invalid {
+                path: path.into(),
+                line,
+                field: field.into(),
+                message,
+            };
+            let v: Value =
+                serde_json::from_str(s).map_err(|e| err("line", format!("not JSON: {e}")))?;
+            let obj = v
+                .as_object()
+                .ok_or_else(|| err("line", "expected a JSON object".into()))?;
+            let kind = ["meta", "say", "face", "frames", "wait"]
+                .into_iter()
+                .find(|k| obj.contains_key(*k))
+                .ok_or_else(|| {
+                    err(
+                        "line",
+                        "expected one of meta, say, face, frames, wait".into(),
+                    )
+                })?;
+            let allowed: &[&str] = match kind {
+                "say" => &["say", "expect"],
+                _ => &[kind],
+            };
+            if let Some(extra) = obj.keys().find(|k| !allowed.contains(&k.as_str())) {
+                return Err(err(extra, format!("unexpected field beside {kind:?}")));
+            }
+            let val = &obj[kind];
+            let event = match kind {
+                "meta" => {
+                    let m = val
+                        .as_object()
+                        .ok_or_else(|| err("meta", "expected an object".into()))?;
+                    for (k, v) in m {
+                        match k.as_str() {
+                            "title" => meta.title = v.as_str().map(String::from),
+                            "lang" => {
+                                let l = v
+                                    .as_str()
+                                    .ok_or_else(|| err("meta.lang", "expected a string".into()))?;
+                                meta.lang = Some(l.parse().map_err(|e| err("meta.lang", e))?);
+                            }
+                            "memories" => {
+                                let p = v.as_str().ok_or_else(|| {
+                                    err("meta.memories", "expected a path".into())
+                                })?;
+                                meta.memories = Some(base.join(p));
+                            }
+                            other => {
+                                return Err(err(&format!("meta.{other}"), "unknown field".into()))
+                            }
+                        }
+                    }
+                    continue;
+                }
+                "say" => {
+                    let text = val
+                        .as_str()
+                        .ok_or_else(|| err("say", "expected a string".into()))?;
+                    if text.trim().is_empty() {
+                        return Err(err("say", "empty utterance".into()));
+                    }
+                    let expect = match obj.get("expect") {
+                        None | Some(Value::Null) => None,
+                        Some(Value::String(s)) => Some(Tool::from_name(s).ok_or_else(|| {
+                            err(
+                                "expect",
+                                format!("unknown stage {s:?}; stages: {}", stage_list()),
+                            )
+                        })?),
+                        Some(_) => return Err(err("expect", "expected a stage name".into())),
+                    };
+                    Event::Say {
+                        text: text.to_string(),
+                        expect,
+                    }
+                }
+                "face" => match val {
+                    Value::Null => Event::Face { name: None },
+                    Value::String(s) => Event::Face {
+                        name: Some(s.clone()),
+                    },
+                    _ => return Err(err("face", "expected a name or null".into())),
+                },
+                "wait" => {
+                    let s = val.as_f64().filter(|s| *s >= 0.0);
+                    Event::Wait {
+                        seconds: s.ok_or_else(|| err("wait", "expected seconds >= 0".into()))?,
+                    }
+                }
+                _ => Event::Frames(parse_frames(val, base).map_err(|(f, m)| err(&f, m))?),
+            };
+            events.push(ScriptLine { line, event });
+        }
+        Ok(Script {
+            path: path.into(),
+            meta,
+            events,
+        })
+    }
+
+    /// Annotated user turns.
+    pub fn annotated(&self) -> usize {
+        self.events
+            .iter()
+            .filter(|l| {
+                matches!(
+                    l.event,
+                    Event::Say {
+                        expect: Some(_),
+                        ..
+                    }
+                )
+            })
+            .count()
+    }
+}
+
+fn parse_frames(val: &Value, base: &Path) -> Result<FrameSource, (String, String)> {
+    let o = val
+        .as_object()
+        .ok_or(("frames".to_string(), "expected an object".to_string()))?;
+    if let Some(v) = o.get("synth") {
+        let spec: SynthSpec = serde_json::from_value(v.clone())
+            .map_err(|e| ("frames.synth".to_string(), e.to_string()))?;
+        return Ok(FrameSource::Synth(spec));
+    }
+    if let Some(v) = o.get("file") {
+        let p = v
+            .as_str()
+            .ok_or(("frames.file".to_string(), "expected a path".to_string()))?;
+        return Ok(FrameSource::File(base.join(p)));
+    }
+    if let Some(v) = o.get("inline") {
+        let frames: Vec<Frame> = serde_json::from_value(v.clone())
+            .map_err(|e| ("frames.inline".to_string(), e.to_string()))?;
+        return Ok(FrameSource::Inline(frames));
+    }
+    Err(("frames".into(), "expected synth, file or inline".into()))
+}
+
+/// Frames from a JSON-lines file of `Frame` objects, with line-numbered errors.
+pub fn load_frames_file(path: &Path) -> Result<Vec<Frame>, ScriptError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ScriptError::Read {
+        path: path.into(),
+        source,
+    })?;
+    let mut out = Vec::new();
+    for (i, l) in text.lines().enumerate() {
+        if l.trim().is_empty() {
+            continue;
+        }
+        let f: Frame = serde_json::from_str(l).map_err(|e| ScriptError::Invalid {
+            path: path.into(),
+            line: i + 1,
+            field: "frame".into(),
+            message: e.to_string(),
+        })?;
+        out.push(f);
+    }
+    Ok(out)
+}
+
+fn stage_list() -> String {
+    Tool::ALL
+        .iter()
+        .map(|t| t.name())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(s: &str) -> Result<Script, ScriptError> {
+        Script::parse(Path::new("s.jsonl"), s)
+    }
+
+    #[test]
+    fn parses_every_event_kind() {
+        let s = parse(
+            "# comment\n{\"meta\":{\"lang\":\"it\"}}\n{\"face\":null}\n{\"say\":\"ciao\",\"expect\":\"identify\"}\n{\"wait\":2}\n{\"frames\":{\"synth\":{\"seconds\":3}}}\n",
+        )
+        .unwrap();
+        assert_eq!(s.meta.lang, Some(Lang::It));
+        assert_eq!(s.events.len(), 4);
+        assert_eq!(s.annotated(), 1);
+        assert_eq!(s.events[1].line, 4);
+    }
+
+    #[test]
+    fn errors_name_line_and_field() {
+        let e = parse("{\"say\":\"hi\"}\n{\"say\":\"x\",\"expect\":\"shwo_pose\"}").unwrap_err();
+        let m = e.to_string();
+        assert!(
+            m.starts_with("s.jsonl:2: expect: unknown stage \"shwo_pose\""),
+            "{m}"
+        );
+        let e = parse("{\"wait\":-1}").unwrap_err().to_string();
+        assert!(e.contains(":1: wait:"), "{e}");
+        let e = parse("{\"frames\":{\"synth\":{\"secs\":3}}}")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("frames.synth") && e.contains("secs"), "{e}");
+        let e = parse("not json").unwrap_err().to_string();
+        assert!(e.contains(":1: line: not JSON"), "{e}");
+    }
+}

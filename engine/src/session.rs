@@ -1,0 +1,465 @@
+//! Headless sessions: a script drives the manager and the trainer, every event
+//! goes out as one JSON line, and the memory dataset is written as it happens.
+
+use crate::dataset::{Dataset, DatasetError};
+use crate::manager::{Effect, Manager, ManagerError};
+use crate::script::{load_frames_file, Event, FrameSource, Script, ScriptError};
+use crate::summary;
+use crate::tools::Tool;
+use crate::trainer::{synth, Coach, CoachEvent, Frame, PoseSpec, TrainerConfig};
+use crate::working_memory::Status;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::time::{SystemTime, UNIX_EPOCH};
+
+#[derive(Debug, thiserror::Error)]
+pub enum SessionError {
+    #[error(transparent)]
+    Script(#[from] ScriptError),
+    #[error(transparent)]
+    Manager(#[from] ManagerError),
+    #[error(transparent)]
+    Dataset(#[from] DatasetError),
+    #[error("{path}:{line}: {message}")]
+    Event {
+        path: PathBuf,
+        line: usize,
+        message: String,
+    },
+    #[error("cannot copy seed memories from {from}: {source}")]
+    Seed {
+        from: PathBuf,
+        source: std::io::Error,
+    },
+}
+
+#[derive(Debug, Clone)]
+pub struct SessionConfig {
+    pub memories: PathBuf,
+    pub trainer: TrainerConfig,
+    pub summary_attempts: u32,
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Percentiles {
+    pub median: f64,
+    pub p95: f64,
+}
+
+impl Percentiles {
+    pub fn of(values: &[f64]) -> Self {
+        if values.is_empty() {
+            return Self {
+                median: 0.0,
+                p95: 0.0,
+            };
+        }
+        let mut v = values.to_vec();
+        v.sort_by(f64::total_cmp);
+        let at = |q: f64| {
+            let pos = q * (v.len() - 1) as f64;
+            let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
+            v[lo] + (v[hi] - v[lo]) * (pos - lo as f64)
+        };
+        Self {
+            median: at(0.5),
+            p95: at(0.95),
+        }
+    }
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct SessionReport {
+    pub script: String,
+    pub model: String,
+    pub turns: usize,
+    pub annotated: usize,
+    pub matched: usize,
+    pub interaction_success: f64,
+    pub latency_ms: Percentiles,
+    pub first_sentence_ms: Percentiles,
+    pub prompt_tokens_evaluated: f64,
+    pub prompt_tokens_total: f64,
+    pub refusals: usize,
+    pub poses: Vec<Value>,
+    pub summary_written: bool,
+    pub summary_error: Option<String>,
+    pub session_dir: String,
+}
+
+/// A session id that sorts by start time.
+pub fn new_session_id() -> String {
+    let now = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .unwrap_or_default();
+    let secs = now.as_secs() as i64;
+    let (y, mo, d) = civil_from_days(secs.div_euclid(86_400));
+    let s = secs.rem_euclid(86_400);
+    format!(
+        "{y:04}{mo:02}{d:02}-{:02}{:02}{:02}-{:03}{:04}",
+        s / 3600,
+        (s / 60) % 60,
+        s % 60,
+        now.subsec_millis(),
+        std::process::id() % 10_000
+    )
+}
+
+/// Days since 1970-01-01 to a civil date (Howard Hinnant's algorithm).
+fn civil_from_days(z: i64) -> (i64, u32, u32) {
+    let z = z + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
+    (yoe + era * 400 + i64::from(m <= 2), m, d)
+}
+
+fn copy_dir(from: &Path, to: &Path) -> std::io::Result<()> {
+    std::fs::create_dir_all(to)?;
+    for e in std::fs::read_dir(from)? {
+        let e = e?;
+        let dest = to.join(e.file_name());
+        if e.file_type()?.is_dir() {
+            copy_dir(&e.path(), &dest)?;
+        } else {
+            std::fs::copy(e.path(), dest)?;
+        }
+    }
+    Ok(())
+}
+
+/// Copy a script's seed memories (users the home does not know yet).
+pub fn seed_memories(from: &Path, memories: &Path) -> Result<Vec<String>, SessionError> {
+    let err = |source| SessionError::Seed {
+        from: from.into(),
+        source,
+    };
+    let mut seeded = Vec::new();
+    for e in std::fs::read_dir(from).map_err(err)? {
+        let e = e.map_err(err)?;
+        let dest = memories.join(e.file_name());
+        if e.file_type().map_err(err)?.is_dir() && !dest.exists() {
+            copy_dir(&e.path(), &dest).map_err(err)?;
+            seeded.push(e.file_name().to_string_lossy().into_owned());
+        }
+    }
+    Ok(seeded)
+}
+
+struct ActivePose {
+    coach: Coach,
+    spec: PoseSpec,
+}
+
+pub struct Runner<'a> {
+    manager: Manager,
+    cfg: SessionConfig,
+    emit: &'a mut dyn FnMut(&Value),
+    dataset: Dataset,
+    session_id: String,
+    clock: f64,
+    pose: Option<ActivePose>,
+    poses: Vec<Value>,
+}
+
+impl<'a> Runner<'a> {
+    pub fn new(
+        manager: Manager,
+        cfg: SessionConfig,
+        emit: &'a mut dyn FnMut(&Value),
+    ) -> Result<Self, SessionError> {
+        let session_id = new_session_id();
+        let dataset = Dataset::create(&cfg.memories, &session_id)?;
+        Ok(Self {
+            manager,
+            cfg,
+            emit,
+            dataset,
+            session_id,
+            clock: 0.0,
+            pose: None,
+            poses: Vec::new(),
+        })
+    }
+
+    pub fn manager(&mut self) -> &mut Manager {
+        &mut self.manager
+    }
+
+    fn out(&mut self, v: Value) -> Result<(), SessionError> {
+        (self.emit)(&v);
+        self.dataset.log(&v)?;
+        Ok(())
+    }
+
+    pub fn run(mut self, script: &Script) -> Result<SessionReport, SessionError> {
+        let info = self.manager.llm().info();
+        let lang = self.manager.wm.language;
+        self.out(json!({"event": "session_start", "session_id": self.session_id, "script": script.path.display().to_string(),
+            "title": script.meta.title, "model": info.name, "threads": info.threads, "lang": lang}))?;
+        let warm = std::time::Instant::now();
+        let stats = self.manager.warm()?;
+        self.out(json!({"event": "warm", "prompt_tokens": stats.total, "ms": warm.elapsed().as_secs_f64() * 1000.0}))?;
+
+        let (mut turns, mut annotated, mut matched, mut refusals) =
+            (0usize, 0usize, 0usize, 0usize);
+        let (mut lat, mut first, mut evald, mut total) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for sl in &script.events {
+            if self.manager.wm.status == Status::Closed {
+                self.out(
+                    json!({"event": "ignored", "line": sl.line, "reason": "the session is closed"}),
+                )?;
+                continue;
+            }
+            match &sl.event {
+                Event::Face { name } => {
+                    let known = match name {
+                        Some(n) => self.manager.face_seen(n)?,
+                        None => false,
+                    };
+                    if let Some(n) = name {
+                        self.dataset.assign_user(n)?;
+                    }
+                    let recalled = self.manager.recollection().map(|r| r.facts.clone());
+                    self.out(json!({"event": "face", "line": sl.line, "name": name, "known": known, "recalled": recalled}))?;
+                }
+                Event::Wait { seconds } => {
+                    self.clock += seconds;
+                }
+                Event::Frames(src) => self.frames(src, sl.line, &script.path)?,
+                Event::Say { text, expect } => {
+                    self.dataset.chat(self.clock, "user", text)?;
+                    self.out(json!({"event": "thinking", "line": sl.line}))?;
+                    let r = self.manager.user_turn(text, &mut |_| {})?;
+                    turns += 1;
+                    self.clock += r.latency_ms / 1000.0;
+                    let stage = r.reply.call.tool();
+                    let hit = expect.map(|e| e == stage);
+                    if let Some(h) = hit {
+                        annotated += 1;
+                        matched += h as usize;
+                    }
+                    refusals += r.refusals.len();
+                    lat.push(r.latency_ms);
+                    first.push(r.first_sentence_ms.unwrap_or(r.latency_ms));
+                    evald.push(r.prompt.evaluated as f64);
+                    total.push(r.prompt.total as f64);
+                    self.dataset.chat(self.clock, "tutor", &r.reply.say)?;
+                    let wm = serde_json::to_value(&self.manager.wm).expect("serialises");
+                    self.out(json!({"event": "turn", "turn": turns, "line": sl.line, "user": text,
+                        "stage": stage, "tool": r.reply.call, "expected": expect, "match": hit,
+                        "utterance": r.reply.say, "refusals": r.refusals, "latency_ms": r.latency_ms,
+                        "first_sentence_ms": r.first_sentence_ms, "prompt_tokens": r.prompt.total,
+                        "prompt_tokens_evaluated": r.prompt.evaluated, "working_memory": wm}))?;
+                    match r.effect {
+                        Effect::Identified(name) => self.dataset.assign_user(&name)?,
+                        Effect::StartPose(spec) => self.start_pose(*spec)?,
+                        Effect::Closed | Effect::None => {}
+                    }
+                }
+            }
+        }
+        if let Some(active) = self.pose.take() {
+            self.end_pose(active, false, None)?;
+        }
+        self.dataset.finish_anonymous()?;
+        let (summary_written, summary_error) = self.summarise()?;
+        let mean = |v: &[f64]| {
+            if v.is_empty() {
+                0.0
+            } else {
+                v.iter().sum::<f64>() / v.len() as f64
+            }
+        };
+        Ok(SessionReport {
+            script: script.path.display().to_string(),
+            model: info.name,
+            turns,
+            annotated,
+            matched,
+            interaction_success: if annotated == 0 {
+                0.0
+            } else {
+                matched as f64 / annotated as f64
+            },
+            latency_ms: Percentiles::of(&lat),
+            first_sentence_ms: Percentiles::of(&first),
+            prompt_tokens_evaluated: mean(&evald),
+            prompt_tokens_total: mean(&total),
+            refusals,
+            poses: std::mem::take(&mut self.poses),
+            summary_written,
+            summary_error,
+            session_dir: self.dataset.dir().display().to_string(),
+        })
+    }
+
+    fn start_pose(&mut self, spec: PoseSpec) -> Result<(), SessionError> {
+        let lang = self.manager.wm.language;
+        let instruction = spec.instruction.get(lang).to_string();
+        self.dataset.chat(self.clock, "tutor", &instruction)?;
+        self.out(json!({"event": "pose_start", "pose": spec.name, "level": spec.level, "utterance": instruction}))?;
+        let coach = Coach::new(spec.clone(), self.cfg.trainer.clone(), lang);
+        self.pose = Some(ActivePose { coach, spec });
+        Ok(())
+    }
+
+    fn frames(&mut self, src: &FrameSource, line: usize, path: &Path) -> Result<(), SessionError> {
+        let Some(active) = self.pose.as_ref() else {
+            return self.out(json!({"event": "ignored", "line": line, "reason": "frames arrived with no pose in progress"}));
+        };
+        let event_err = |message: String| SessionError::Event {
+            path: path.into(),
+            line,
+            message,
+        };
+        let mut frames: Vec<Frame> = match src {
+            FrameSource::Inline(f) => f.clone(),
+            FrameSource::File(p) => load_frames_file(p)?,
+            FrameSource::Synth(spec) => {
+                let pose = match &spec.pose {
+                    Some(n) => self
+                        .manager
+                        .poses()
+                        .get(n)
+                        .map_err(|e| event_err(e.to_string()))?
+                        .clone(),
+                    None => active.spec.clone(),
+                };
+                synth::frames(&pose, spec, 0.0).map_err(event_err)?
+            }
+        };
+        // Frames keep their spacing but start now on the session clock.
+        let base = frames.first().map(|f| f.t).unwrap_or(0.0);
+        for f in &mut frames {
+            f.t = self.clock + (f.t - base);
+        }
+        for f in frames {
+            self.clock = f.t;
+            let Some(active) = self.pose.as_mut() else {
+                break;
+            };
+            let score = active.coach.observe(&f);
+            let name = active.spec.name.clone();
+            self.dataset.frame(&name, &score)?;
+            let errors: serde_json::Map<String, Value> = crate::trainer::Joint::ALL
+                .iter()
+                .zip(score.errors)
+                .map(|(j, e)| {
+                    (
+                        j.name().to_string(),
+                        e.map(|v| json!((v * 10.0).round() / 10.0))
+                            .unwrap_or(Value::Null),
+                    )
+                })
+                .collect();
+            self.out(json!({"event": "frame", "t": (f.t * 100.0).round() / 100.0, "pose": name, "errors": errors,
+                "worst_joint": score.worst, "within": score.within}))?;
+            for ev in score.events {
+                match ev {
+                    CoachEvent::Correction {
+                        joint,
+                        error_deg,
+                        text,
+                    } => {
+                        self.dataset.chat(self.clock, "tutor", &text)?;
+                        self.out(json!({"event": "correction", "pose": name, "joint": joint, "error_deg": (error_deg * 10.0).round() / 10.0, "utterance": text}))?;
+                    }
+                    CoachEvent::CantSee { text } => {
+                        self.dataset.chat(self.clock, "tutor", &text)?;
+                        self.out(json!({"event": "cant_see", "pose": name, "utterance": text}))?;
+                    }
+                    CoachEvent::Done {
+                        time_to_success_s, ..
+                    } => {
+                        let active = self.pose.take().expect("active");
+                        self.end_pose(active, true, Some(time_to_success_s))?;
+                    }
+                    CoachEvent::Failed { .. } => {
+                        let active = self.pose.take().expect("active");
+                        self.end_pose(active, false, None)?;
+                    }
+                }
+            }
+        }
+        self.dataset.flush_frames()?;
+        Ok(())
+    }
+
+    fn end_pose(
+        &mut self,
+        active: ActivePose,
+        success: bool,
+        tts: Option<f64>,
+    ) -> Result<(), SessionError> {
+        let outcome = active.coach.outcome(success, tts);
+        let p = &self
+            .manager
+            .prompts()
+            .lang(self.manager.wm.language)
+            .phrases;
+        let display = active
+            .spec
+            .display
+            .get(self.manager.wm.language)
+            .to_string();
+        let template = if success {
+            &p.pose_done
+        } else {
+            &p.pose_failed
+        };
+        let text = crate::prompts::fill(template, &[("pose", &display)]);
+        self.dataset.chat(self.clock, "tutor", &text)?;
+        let v = json!({"event": "pose_end", "pose": outcome.pose, "success": success,
+            "time_to_success_s": outcome.time_to_success_s, "held_s": outcome.held_s, "utterance": text});
+        self.poses.push(json!({"pose": outcome.pose, "success": success, "time_to_success_s": outcome.time_to_success_s}));
+        self.manager.pose_finished(&outcome);
+        self.dataset.pose_outcome(outcome)?;
+        self.out(v)
+    }
+
+    /// Write `Summary.txt`, retrying; a failure never touches the raw files.
+    fn summarise(&mut self) -> Result<(bool, Option<String>), SessionError> {
+        let transcript = self.manager.transcript().to_string();
+        if transcript.is_empty() {
+            return Ok((false, Some("no conversation to summarise".into())));
+        }
+        let lang = self.manager.wm.language;
+        let mut last_err = None;
+        for attempt in 1..=self.cfg.summary_attempts.max(1) {
+            let prompts = self.manager.prompts().clone();
+            match summary::write_fields(self.manager.llm(), &prompts, lang, &transcript) {
+                Ok(fields) => {
+                    let text = summary::render(&self.manager.wm, &self.session_id, &fields);
+                    self.dataset.write_summary(&text)?;
+                    self.out(json!({"event": "summary", "attempt": attempt, "path": self.dataset.dir().join("Summary.txt").display().to_string()}))?;
+                    return Ok((true, None));
+                }
+                Err(e) => {
+                    self.out(json!({"event": "summary_error", "attempt": attempt, "error": e.to_string()}))?;
+                    last_err = Some(e.to_string());
+                }
+            }
+        }
+        Ok((false, last_err))
+    }
+}
+
+/// Tools annotated in a script, for reports.
+pub fn expected_stages(script: &Script) -> Vec<Tool> {
+    script
+        .events
+        .iter()
+        .filter_map(|l| match &l.event {
+            Event::Say {
+                expect: Some(t), ..
+            } => Some(*t),
+            _ => None,
+        })
+        .collect()
+}

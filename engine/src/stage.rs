@@ -1,0 +1,188 @@
+//! The stage state machine: which tools are legal now, and whether a call may
+//! run. The paper kept these rules in tool docstrings; here they are code, and
+//! the grammar offers the model only what this module allows.
+
+use crate::tools::{Tool, ToolCall};
+use crate::working_memory::{Status, WorkingMemory};
+
+/// Profiling questions asked before the goal becomes planning.
+pub const PROFILE_QUESTIONS: u32 = 2;
+
+/// Tools the model may call now, in a stable order (the goal's tool first).
+pub fn legal_tools(wm: &WorkingMemory) -> Vec<Tool> {
+    let mut tools = match wm.status {
+        Status::Closed => return Vec::new(),
+        _ if wm.user_name.is_none() => vec![Tool::Identify, Tool::Chat],
+        Status::NotStarted => {
+            let mut t = Vec::new();
+            if wm.known_user || wm.profile_questions >= 1 {
+                t.push(Tool::Plan);
+            }
+            t.push(Tool::Profile);
+            t.push(Tool::Chat);
+            t
+        }
+        Status::TrainingStarted | Status::PoseInProgress => {
+            let mut t = Vec::new();
+            if wm.status == Status::TrainingStarted && !wm.poses_remaining.is_empty() {
+                t.push(Tool::ShowPose);
+            }
+            t.push(Tool::Chat);
+            t.push(Tool::Feedback);
+            t
+        }
+        Status::TrainingFinished => vec![Tool::Feedback, Tool::Chat],
+        Status::FeedbackAsked => vec![Tool::Goodbye, Tool::Chat],
+    };
+    let goal = goal_tool(wm);
+    if let Some(pos) = tools.iter().position(|t| Some(*t) == goal) {
+        let g = tools.remove(pos);
+        tools.insert(0, g);
+    }
+    tools
+}
+
+/// The tool that advances the session from here, if any.
+pub fn goal_tool(wm: &WorkingMemory) -> Option<Tool> {
+    match wm.status {
+        Status::Closed => None,
+        _ if wm.user_name.is_none() => Some(Tool::Identify),
+        Status::NotStarted if wm.known_user || wm.profile_questions >= PROFILE_QUESTIONS => {
+            Some(Tool::Plan)
+        }
+        Status::NotStarted => Some(Tool::Profile),
+        Status::TrainingStarted if wm.wants_to_stop => Some(Tool::Feedback),
+        Status::TrainingStarted if !wm.poses_remaining.is_empty() => Some(Tool::ShowPose),
+        Status::TrainingStarted | Status::TrainingFinished => Some(Tool::Feedback),
+        Status::PoseInProgress => None,
+        Status::FeedbackAsked => Some(Tool::Goodbye),
+    }
+}
+
+/// Why a call is refused, in words the model reads on its next attempt.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum Refusal {
+    #[error("{tool} is not allowed now; allowed: {allowed}")]
+    NotLegal { tool: Tool, allowed: String },
+    #[error("the name {name:?} is not in what the user said")]
+    NameNotSaid { name: String },
+    #[error("level {0} does not exist; levels are 1, 2, 3")]
+    BadLevel(u8),
+    #[error("pose {pose:?} is not one of the poses left: {left}")]
+    UnknownPose { pose: String, left: String },
+}
+
+/// Check a call against the state and what the user just said.
+pub fn check(wm: &WorkingMemory, call: &ToolCall, user_text: &str) -> Result<(), Refusal> {
+    let legal = legal_tools(wm);
+    if !legal.contains(&call.tool()) {
+        return Err(Refusal::NotLegal {
+            tool: call.tool(),
+            allowed: legal
+                .iter()
+                .map(|t| t.name())
+                .collect::<Vec<_>>()
+                .join(", "),
+        });
+    }
+    match call {
+        ToolCall::Identify { name } => {
+            let said = user_text.to_lowercase();
+            let ok = !name.trim().is_empty()
+                && name
+                    .split_whitespace()
+                    .all(|part| said.contains(&part.to_lowercase()));
+            if !ok && wm.user_name.is_none() {
+                return Err(Refusal::NameNotSaid { name: name.clone() });
+            }
+        }
+        ToolCall::Plan { level } if !(1..=3).contains(level) => {
+            return Err(Refusal::BadLevel(*level))
+        }
+        ToolCall::ShowPose { pose } if !wm.poses_remaining.iter().any(|p| p == pose) => {
+            return Err(Refusal::UnknownPose {
+                pose: pose.clone(),
+                left: wm.poses_remaining.join(", "),
+            })
+        }
+        _ => {}
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lang::Lang;
+
+    fn wm() -> WorkingMemory {
+        WorkingMemory::new(Lang::En)
+    }
+
+    #[test]
+    fn before_the_name_only_identify_and_chat() {
+        assert_eq!(legal_tools(&wm()), vec![Tool::Identify, Tool::Chat]);
+    }
+
+    #[test]
+    fn planning_needs_a_profile_answer_unless_known() {
+        let mut m = wm();
+        m.user_name = Some("Ada".into());
+        assert!(!legal_tools(&m).contains(&Tool::Plan));
+        m.profile_questions = 1;
+        assert!(legal_tools(&m).contains(&Tool::Plan));
+        assert_eq!(goal_tool(&m), Some(Tool::Profile));
+        m.profile_questions = PROFILE_QUESTIONS;
+        assert_eq!(legal_tools(&m)[0], Tool::Plan);
+        let mut k = wm();
+        k.user_name = Some("Ada".into());
+        k.known_user = true;
+        assert_eq!(legal_tools(&k)[0], Tool::Plan);
+    }
+
+    #[test]
+    fn refusals_say_why() {
+        let m = wm();
+        let e = check(&m, &ToolCall::Goodbye, "bye").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "goodbye is not allowed now; allowed: identify, chat"
+        );
+        let e = check(
+            &m,
+            &ToolCall::Identify { name: "Bob".into() },
+            "hello there",
+        )
+        .unwrap_err();
+        assert!(matches!(e, Refusal::NameNotSaid { .. }));
+        assert!(check(&m, &ToolCall::Identify { name: "Bob".into() }, "I'm bob").is_ok());
+    }
+
+    #[test]
+    fn poses_must_be_left() {
+        let mut m = wm();
+        m.user_name = Some("Ada".into());
+        m.status = Status::TrainingStarted;
+        m.training_level = Some(1);
+        m.poses_remaining = vec!["tree".into()];
+        assert_eq!(
+            legal_tools(&m),
+            vec![Tool::ShowPose, Tool::Chat, Tool::Feedback]
+        );
+        let e = check(
+            &m,
+            &ToolCall::ShowPose {
+                pose: "crow".into(),
+            },
+            "",
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "pose \"crow\" is not one of the poses left: tree"
+        );
+        m.poses_remaining.clear();
+        m.status = Status::TrainingFinished;
+        assert_eq!(goal_tool(&m), Some(Tool::Feedback));
+    }
+}

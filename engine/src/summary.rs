@@ -1,0 +1,105 @@
+//! `Summary.txt`: the structured summary of the architecture note. The general
+//! section comes from the working memory (facts the code knows); the model
+//! fills the interests and training sections field by field from the chat.
+
+use crate::lang::Lang;
+use crate::llm::{Grammar, LanguageModel, LlmError, Message, Role, SampleOpts};
+use crate::prompts::Prompts;
+use crate::working_memory::WorkingMemory;
+
+/// Fields the model writes, in order, with their headings.
+pub const FIELDS: [(&str, &str); 7] = [
+    ("hobbies", "Hobbies"),
+    ("current_sports", "Current sports"),
+    ("past_sports", "Past sports"),
+    ("yoga_experience", "Yoga experience"),
+    ("difficulties", "Difficulties"),
+    ("feedback", "Feedback"),
+    ("other", "Other"),
+];
+
+/// Ask the model for the summary fields. The chat is the whole transcript.
+pub fn write_fields(
+    llm: &mut dyn LanguageModel,
+    prompts: &Prompts,
+    lang: Lang,
+    transcript: &str,
+) -> Result<Vec<(String, String)>, LlmError> {
+    let p = prompts.lang(lang);
+    let messages = [
+        Message::new(Role::System, p.summary.clone()),
+        Message::new(Role::User, transcript.to_string()),
+    ];
+    llm.start(&messages)?;
+    let mut out = Vec::new();
+    for (i, (key, _)) in FIELDS.iter().enumerate() {
+        let lead = if i == 0 { "{" } else { "," };
+        llm.push(&format!("{lead}\"{key}\":\""))?;
+        let raw = llm.sample(
+            &Grammar::text(160, "\""),
+            &SampleOpts::greedy(60),
+            &mut |_| {},
+        )?;
+        out.push((
+            key.to_string(),
+            raw.trim_end_matches('"').trim().to_string(),
+        ));
+    }
+    llm.push("}")?;
+    Ok(out)
+}
+
+/// The whole summary text.
+pub fn render(wm: &WorkingMemory, session_id: &str, fields: &[(String, String)]) -> String {
+    let none = "none";
+    let list = |v: &Vec<String>| {
+        if v.is_empty() {
+            none.to_string()
+        } else {
+            v.join(", ")
+        }
+    };
+    let mut s = String::new();
+    s.push_str("# General information\n");
+    s.push_str(&format!(
+        "Name: {}\n",
+        wm.user_name.as_deref().unwrap_or("unknown")
+    ));
+    s.push_str(&format!("Session: {session_id}\n"));
+    s.push_str(&format!("Language: {}\n", wm.language));
+    s.push_str(&format!(
+        "Training level: {}\n",
+        wm.training_level
+            .map(|l| l.to_string())
+            .unwrap_or_else(|| "not chosen".into())
+    ));
+    let done: Vec<String> = wm
+        .poses_shown
+        .iter()
+        .filter(|p| !wm.poses_failed.contains(p))
+        .cloned()
+        .collect();
+    s.push_str(&format!("Poses done: {}\n", list(&done)));
+    s.push_str(&format!("Poses failed: {}\n", list(&wm.poses_failed)));
+    s.push_str(&format!(
+        "Poses not reached: {}\n",
+        list(&wm.poses_remaining)
+    ));
+    let field = |k: &str| {
+        fields
+            .iter()
+            .find(|(f, _)| f == k)
+            .map(|(_, v)| v.as_str())
+            .filter(|v| !v.is_empty())
+            .unwrap_or(none)
+    };
+    s.push_str("\n# Interests and activities\n");
+    for (k, h) in &FIELDS[..4] {
+        s.push_str(&format!("{h}: {}\n", field(k)));
+    }
+    s.push_str("\n# Training\n");
+    for (k, h) in &FIELDS[4..] {
+        s.push_str(&format!("{h}: {}\n", field(k)));
+    }
+    s
+}

@@ -1,0 +1,124 @@
+//! The working memory block: what the manager knows about this session, shown
+//! to the model in every prompt and emitted with every turn event.
+
+use crate::lang::Lang;
+use serde::Serialize;
+
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    NotStarted,
+    TrainingStarted,
+    PoseInProgress,
+    TrainingFinished,
+    FeedbackAsked,
+    Closed,
+}
+
+impl Status {
+    pub fn describe(&self, lang: Lang) -> &'static str {
+        match (self, lang) {
+            (Status::NotStarted, Lang::En) => "training not started",
+            (Status::NotStarted, Lang::It) => "allenamento non iniziato",
+            (Status::TrainingStarted, Lang::En) => "training started",
+            (Status::TrainingStarted, Lang::It) => "allenamento iniziato",
+            (Status::PoseInProgress, Lang::En) => "pose in progress",
+            (Status::PoseInProgress, Lang::It) => "posizione in corso",
+            (Status::TrainingFinished, Lang::En) => "all poses done",
+            (Status::TrainingFinished, Lang::It) => "posizioni finite",
+            (Status::FeedbackAsked, Lang::En) => "feedback asked",
+            (Status::FeedbackAsked, Lang::It) => "feedback chiesto",
+            (Status::Closed, Lang::En) => "session closed",
+            (Status::Closed, Lang::It) => "sessione chiusa",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct WorkingMemory {
+    pub user_name: Option<String>,
+    pub language: Lang,
+    pub training_level: Option<u8>,
+    pub poses_shown: Vec<String>,
+    pub poses_failed: Vec<String>,
+    pub poses_remaining: Vec<String>,
+    pub current_pose: Option<String>,
+    pub current_goal: String,
+    pub status: Status,
+    /// Known from an earlier session (recall found them).
+    pub known_user: bool,
+    /// Profiling questions the tutor has asked so far.
+    pub profile_questions: u32,
+    pub wants_to_stop: bool,
+}
+
+impl WorkingMemory {
+    pub fn new(language: Lang) -> Self {
+        Self {
+            user_name: None,
+            language,
+            training_level: None,
+            poses_shown: Vec::new(),
+            poses_failed: Vec::new(),
+            poses_remaining: Vec::new(),
+            current_pose: None,
+            current_goal: String::new(),
+            status: Status::NotStarted,
+            known_user: false,
+            profile_questions: 0,
+            wants_to_stop: false,
+        }
+    }
+
+    /// The compact block for the prompt; short because it is evaluated every turn.
+    pub fn render(&self) -> String {
+        let l = self.language;
+        let none = if l == Lang::It { "nessuna" } else { "none" };
+        let list = |v: &Vec<String>| {
+            if v.is_empty() {
+                none.to_string()
+            } else {
+                v.join(", ")
+            }
+        };
+        let unknown = if l == Lang::It {
+            "sconosciuto"
+        } else {
+            "unknown"
+        };
+        let level = self
+            .training_level
+            .map(|x| x.to_string())
+            .unwrap_or_else(|| unknown.into());
+        let (k_name, k_lvl, k_shown, k_rem, k_status, k_goal) = if l == Lang::It {
+            (
+                "utente",
+                "livello",
+                "posizioni fatte",
+                "posizioni rimaste",
+                "stato",
+                "obiettivo",
+            )
+        } else {
+            (
+                "user",
+                "level",
+                "poses done",
+                "poses left",
+                "status",
+                "goal",
+            )
+        };
+        let goal_tool = crate::stage::goal_tool(self)
+            .map(|t| format!(" (tool: {t})"))
+            .unwrap_or_default();
+        format!(
+            "{k_name}: {} | {k_lvl}: {level} | {k_shown}: {} | {k_rem}: {} | {k_status}: {}\n{k_goal}: {}{goal_tool}",
+            self.user_name.as_deref().unwrap_or(unknown),
+            list(&self.poses_shown),
+            list(&self.poses_remaining),
+            self.status.describe(l),
+            self.current_goal
+        )
+    }
+}

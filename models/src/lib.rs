@@ -1,0 +1,5 @@
+//! Adapters for local models behind the engine's traits, and the model fetcher.
+
+pub mod fetch;
+pub mod llama;
+pub mod manifest;
