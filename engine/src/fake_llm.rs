@@ -50,12 +50,9 @@ impl LanguageModel for ScriptedLlm {
     }
 
     fn start(&mut self, messages: &[Message]) -> Result<PromptStats, LlmError> {
-        self.calls += 1;
-        self.current = Some(
-            self.replies
-                .pop_front()
-                .ok_or(LlmError::ScriptExhausted(self.calls))?,
-        );
+        // A reply is taken at its first sampled span, so a start with no
+        // sampling (warming the cache) consumes nothing.
+        self.current = None;
         self.forced.clear();
         self.prompts.push(messages.to_vec());
         let total: usize = messages.iter().map(|m| m.content.len() / 4 + 4).sum();
@@ -75,10 +72,15 @@ impl LanguageModel for ScriptedLlm {
         _opts: &SampleOpts,
         sink: &mut dyn FnMut(&str),
     ) -> Result<String, LlmError> {
-        let reply = self
-            .current
-            .as_ref()
-            .ok_or(LlmError::ScriptExhausted(self.calls))?;
+        if self.current.is_none() {
+            self.calls += 1;
+            let next = self
+                .replies
+                .pop_front()
+                .ok_or(LlmError::ScriptExhausted(self.calls))?;
+            self.current = Some(next);
+        }
+        let reply = self.current.as_ref().expect("just set");
         let key = self.current_key().ok_or_else(|| {
             LlmError::Backend(format!(
                 "scripted fake cannot tell which field follows {:?}",
@@ -135,6 +137,13 @@ mod tests {
     #[test]
     fn running_out_of_replies_is_an_error() {
         let mut llm = ScriptedLlm::new([]);
-        assert!(matches!(llm.start(&[]), Err(LlmError::ScriptExhausted(1))));
+        llm.start(&[]).unwrap();
+        llm.push("{\"tool\":\"").unwrap();
+        let e = llm.sample(
+            &Grammar::one_of(&["chat"], "\""),
+            &SampleOpts::greedy(8),
+            &mut |_| {},
+        );
+        assert!(matches!(e, Err(LlmError::ScriptExhausted(1))));
     }
 }

@@ -60,12 +60,13 @@ impl Grammar {
         }
     }
 
-    /// Free text on one line without double quotes or backslashes, 1..=max_chars,
-    /// closed by `end`: a JSON string body that needs no escaping.
+    /// Free text on one line in Latin script, without double quotes or
+    /// backslashes, 1..=max_chars, closed by `end`: a JSON string body that
+    /// needs no escaping (small models otherwise drift into other scripts).
     pub fn text(max_chars: usize, end: &str) -> Self {
         Grammar {
             gbnf: format!(
-                "root ::= ch ch{{0,{}}} {}\nch ::= [^\"\\\\\\x00-\\x1f]\n",
+                "root ::= ch ch{{0,{}}} {}\nch ::= [ !#-\\[\\]-~¡-žʼ‘’“”–—…€]\n",
                 max_chars.saturating_sub(1),
                 gbnf_literal(end)
             ),
@@ -112,14 +113,16 @@ pub struct SampleOpts {
     /// Text whose tokens are penalised: small models like to echo the user's
     /// words back as their own reply.
     pub avoid: Option<String>,
+    /// Logit bias for the first token of each text: the state machine's prior
+    /// for the tool that advances the session.
+    pub prefer: Vec<(String, f32)>,
 }
 
 impl SampleOpts {
     pub fn greedy(max_tokens: u32) -> Self {
         Self {
             max_tokens,
-            temperature: 0.0,
-            avoid: None,
+            ..Default::default()
         }
     }
 }

@@ -25,16 +25,19 @@ pub struct ManagerConfig {
     pub temperature: f32,
     /// A fixed session language; detected from the first words when `None`.
     pub lang: Option<Lang>,
+    /// Logit bias towards the goal's tool when the model picks a tool.
+    pub goal_bias: f32,
 }
 
 impl Default for ManagerConfig {
     fn default() -> Self {
         Self {
             history: 10,
-            max_say_chars: 160,
-            say_tokens: 48,
+            max_say_chars: 120,
+            say_tokens: 36,
             temperature: 0.3,
             lang: None,
+            goal_bias: 1.0,
         }
     }
 }
@@ -222,15 +225,11 @@ impl Manager {
             s.push_str(&fill(&p.refused, &[("reason", r)]));
             s.push('\n');
         }
-        s.push_str(&format!(
-            "{}: {}\n",
-            p.allowed,
-            legal
-                .iter()
-                .map(|t| t.name())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ));
+        s.push_str(&p.allowed);
+        s.push_str(":\n");
+        for t in legal {
+            s.push_str(&format!("- {}: {}\n", t.name(), p.when[t.name()]));
+        }
         s.push_str(&format!(
             "{}: \"{}\"",
             p.user_says,
@@ -301,6 +300,7 @@ impl Manager {
                         max_tokens: self.cfg.say_tokens,
                         temperature: self.cfg.temperature,
                         avoid: Some(user_text.to_string()),
+                        prefer: Vec::new(),
                     };
                     self.llm.sample(
                         &Grammar::text(self.cfg.max_say_chars, "\""),
@@ -335,6 +335,8 @@ impl Manager {
         // The turn message goes into the history exactly as it was sent, so the
         // next prompt shares the cached prefix up to this reply.
         self.history.push(sent);
+        // The reply goes in as JSON, tool first: the model follows the sequence of
+        // stages better than from the words alone (measured on the shipped scripts).
         self.history
             .push(Message::new(Role::Assistant, reply.to_json()));
         self.trim_history();
@@ -361,11 +363,12 @@ impl Manager {
         let llm = self.llm.as_mut();
         llm.push("{\"tool\":\"")?;
         let names: Vec<&str> = legal.iter().map(|t| t.name()).collect();
-        let picked = llm.sample(
-            &Grammar::one_of(&names, "\""),
-            &SampleOpts::greedy(8),
-            &mut |_| {},
-        )?;
+        let mut opts = SampleOpts::greedy(8);
+        if let Some(goal) = stage::goal_tool(&self.wm).filter(|g| legal.contains(g)) {
+            opts.prefer
+                .push((goal.name().to_string(), self.cfg.goal_bias));
+        }
+        let picked = llm.sample(&Grammar::one_of(&names, "\""), &opts, &mut |_| {})?;
         let tool = Tool::from_name(picked.trim_end_matches('"'))
             .ok_or_else(|| LlmError::Backend(format!("model chose {picked:?}, not a tool")))?;
         let call = match tool {
@@ -429,6 +432,7 @@ impl Manager {
     fn apply(&mut self, call: &ToolCall) -> Result<Effect, ManagerError> {
         Ok(match call {
             ToolCall::Identify { name } => {
+                self.wm.greeted = true;
                 if self.wm.user_name.is_none() {
                     self.recollection = self.recall.recall(name)?;
                     self.wm.known_user = self.recollection.is_some();

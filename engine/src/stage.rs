@@ -12,7 +12,7 @@ pub const PROFILE_QUESTIONS: u32 = 2;
 pub fn legal_tools(wm: &WorkingMemory) -> Vec<Tool> {
     let mut tools = match wm.status {
         Status::Closed => return Vec::new(),
-        _ if wm.user_name.is_none() => vec![Tool::Identify, Tool::Chat],
+        _ if !wm.greeted => vec![Tool::Identify, Tool::Chat],
         Status::NotStarted => {
             let mut t = Vec::new();
             if wm.known_user || wm.profile_questions >= 1 {
@@ -46,12 +46,11 @@ pub fn legal_tools(wm: &WorkingMemory) -> Vec<Tool> {
 pub fn goal_tool(wm: &WorkingMemory) -> Option<Tool> {
     match wm.status {
         Status::Closed => None,
-        _ if wm.user_name.is_none() => Some(Tool::Identify),
+        _ if !wm.greeted => Some(Tool::Identify),
         Status::NotStarted if wm.known_user || wm.profile_questions >= PROFILE_QUESTIONS => {
             Some(Tool::Plan)
         }
         Status::NotStarted => Some(Tool::Profile),
-        Status::TrainingStarted if wm.wants_to_stop => Some(Tool::Feedback),
         Status::TrainingStarted if !wm.poses_remaining.is_empty() => Some(Tool::ShowPose),
         Status::TrainingStarted | Status::TrainingFinished => Some(Tool::Feedback),
         Status::PoseInProgress => None,
@@ -128,6 +127,7 @@ mod tests {
     fn planning_needs_a_profile_answer_unless_known() {
         let mut m = wm();
         m.user_name = Some("Ada".into());
+        m.greeted = true;
         assert!(!legal_tools(&m).contains(&Tool::Plan));
         m.profile_questions = 1;
         assert!(legal_tools(&m).contains(&Tool::Plan));
@@ -137,6 +137,12 @@ mod tests {
         let mut k = wm();
         k.user_name = Some("Ada".into());
         k.known_user = true;
+        assert_eq!(
+            legal_tools(&k),
+            vec![Tool::Identify, Tool::Chat],
+            "a known face is still greeted"
+        );
+        k.greeted = true;
         assert_eq!(legal_tools(&k)[0], Tool::Plan);
     }
 
@@ -162,6 +168,7 @@ mod tests {
     fn poses_must_be_left() {
         let mut m = wm();
         m.user_name = Some("Ada".into());
+        m.greeted = true;
         m.status = Status::TrainingStarted;
         m.training_level = Some(1);
         m.poses_remaining = vec!["tree".into()];

@@ -49,7 +49,8 @@ pub struct WorkingMemory {
     pub known_user: bool,
     /// Profiling questions the tutor has asked so far.
     pub profile_questions: u32,
-    pub wants_to_stop: bool,
+    /// The identify stage ran (a face may give the name before that).
+    pub greeted: bool,
 }
 
 impl WorkingMemory {
@@ -66,7 +67,7 @@ impl WorkingMemory {
             status: Status::NotStarted,
             known_user: false,
             profile_questions: 0,
-            wants_to_stop: false,
+            greeted: false,
         }
     }
 

@@ -9,6 +9,7 @@ use llama_cpp_2::llama_batch::LlamaBatch;
 use llama_cpp_2::model::params::LlamaModelParams;
 use llama_cpp_2::model::{LlamaChatMessage, LlamaChatTemplate, LlamaModel};
 use llama_cpp_2::sampling::LlamaSampler;
+use llama_cpp_2::token::logit_bias::LlamaLogitBias;
 use llama_cpp_2::token::LlamaToken;
 use std::io::Read;
 use std::num::NonZeroU32;
@@ -243,6 +244,18 @@ impl LanguageModel for LlamaLm {
             .wrapping_mul(1_664_525)
             .wrapping_add(1_013_904_223);
         let mut chain = vec![g];
+        if !opts.prefer.is_empty() {
+            let biases: Vec<LlamaLogitBias> = opts
+                .prefer
+                .iter()
+                .filter_map(|(text, b)| {
+                    self.tokenize(text, false)
+                        .first()
+                        .map(|t| LlamaLogitBias::new(*t, *b))
+                })
+                .collect();
+            chain.push(LlamaSampler::logit_bias(self.model.n_vocab(), &biases));
+        }
         if let Some(avoid) = &opts.avoid {
             // The penalty sampler only knows tokens it has accepted; feed it the
             // text to avoid before it joins the chain (the grammar must not see them).

@@ -1,0 +1,200 @@
+//! A whole session on the scripted FAKE model: the state machine, the trainer
+//! and the memory dataset, deterministically.
+
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use tutor_engine::fake_llm::ScriptedLlm;
+use tutor_engine::manager::{Manager, ManagerConfig};
+use tutor_engine::prompts::Prompts;
+use tutor_engine::recall::SummaryRecall;
+use tutor_engine::script::Script;
+use tutor_engine::session::{Runner, SessionConfig, SessionReport};
+use tutor_engine::trainer::{PoseLibrary, TrainerConfig};
+
+fn home(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("tutor-engine-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d.join("memories")
+}
+
+fn summary_reply() -> Value {
+    json!({"hobbies": "cycling", "current_sports": "football twice a week", "past_sports": "none",
+           "yoga_experience": "never", "difficulties": "balance in the tree pose", "feedback": "liked it", "other": "none"})
+}
+
+fn run(script: &str, replies: Vec<Value>, memories: &Path) -> (SessionReport, Vec<Value>) {
+    let script = Script::parse(Path::new("test.jsonl"), script).unwrap();
+    let manager = Manager::new(
+        Box::new(ScriptedLlm::new(replies)),
+        Prompts::embedded(),
+        PoseLibrary::embedded(),
+        Box::new(SummaryRecall::new(memories)),
+        ManagerConfig::default(),
+    );
+    let mut events = Vec::new();
+    let mut emit = |v: &Value| events.push(v.clone());
+    let cfg = SessionConfig {
+        memories: memories.into(),
+        trainer: TrainerConfig::default(),
+        summary_attempts: 2,
+    };
+    let report = Runner::new(manager, cfg, &mut emit)
+        .unwrap()
+        .run(&script)
+        .unwrap();
+    (report, events)
+}
+
+const SCRIPT: &str = r#"
+{"say": "Hi, I am Marco.", "expect": "identify"}
+{"say": "I play football.", "expect": "profile"}
+{"say": "Never did yoga.", "expect": "plan"}
+{"say": "Ready!", "expect": "show_pose"}
+{"frames": {"synth": {"seconds": 14, "errors": {"left_elbow": 70}, "fix_after_s": 3, "seed": 1}}}
+{"say": "Next one.", "expect": "show_pose"}
+{"frames": {"synth": {"seconds": 61, "fps": 1, "errors": {"left_knee": 60}, "seed": 2}}}
+{"say": "I want to stop.", "expect": "feedback"}
+{"say": "It was fun.", "expect": "goodbye"}
+"#;
+
+fn replies() -> Vec<Value> {
+    vec![
+        json!({"tool": "identify", "name": "Marco", "say": "Hi Marco!"}),
+        json!({"tool": "profile", "say": "Do you do yoga?"}),
+        json!({"tool": "plan", "level": 1, "say": "Level one it is."}),
+        json!({"tool": "show_pose", "pose": "mountain", "say": "Mountain pose."}),
+        json!({"tool": "show_pose", "pose": "tree", "say": "Tree pose."}),
+        json!({"tool": "feedback", "say": "How was it?"}),
+        json!({"tool": "goodbye", "say": "Bye Marco."}),
+        summary_reply(),
+    ]
+}
+
+#[test]
+fn a_full_session_writes_the_memory_dataset() {
+    let mem = home("full");
+    let (report, events) = run(SCRIPT, replies(), &mem);
+    assert_eq!(report.turns, 7);
+    assert_eq!(report.interaction_success, 1.0);
+    assert!(report.summary_written, "{:?}", report.summary_error);
+    let dir = PathBuf::from(&report.session_dir);
+    assert!(dir.starts_with(mem.join("marco")), "{}", dir.display());
+    let chat = std::fs::read_to_string(dir.join("Raw_Chat.txt")).unwrap();
+    assert!(
+        chat.contains("user: Hi, I am Marco.") && chat.contains("tutor: Bye Marco."),
+        "{chat}"
+    );
+    let meta = std::fs::read_to_string(dir.join("Meta_Performance.csv")).unwrap();
+    let rows: Vec<&str> = meta.lines().collect();
+    assert_eq!(rows.len(), 3, "{meta}");
+    assert!(
+        rows[1].starts_with("mountain,1,") && rows[2].starts_with("tree,0,"),
+        "{meta}"
+    );
+    let perf = std::fs::read_to_string(dir.join("Raw_Performance.csv")).unwrap();
+    assert!(perf.lines().count() > 60, "one row per frame");
+    let summary = std::fs::read_to_string(dir.join("Summary.txt")).unwrap();
+    assert!(
+        summary.contains("Name: Marco") && summary.contains("Poses done: mountain"),
+        "{summary}"
+    );
+    assert!(
+        summary.contains("Poses failed: tree")
+            && summary.contains("Current sports: football twice a week")
+    );
+    assert!(dir.join("session.log").is_file());
+    // The worst joint got the spoken correction.
+    assert!(events
+        .iter()
+        .any(|e| e["event"] == "correction" && e["joint"] == "left_elbow"));
+    assert!(events
+        .iter()
+        .any(|e| e["event"] == "pose_end" && e["pose"] == "tree" && e["success"] == false));
+}
+
+#[test]
+fn an_illegal_call_is_refused_and_the_model_sees_why() {
+    let mem = home("refuse");
+    let script = r#"{"say": "Hello there.", "expect": "chat"}"#;
+    let replies = vec![
+        json!({"tool": "identify", "name": "Bob", "say": "Hi Bob!"}),
+        json!({"tool": "chat", "say": "Hello! What is your name?"}),
+        summary_reply(),
+    ];
+    let (report, events) = run(script, replies, &mem);
+    assert_eq!(report.refusals, 1);
+    assert_eq!(report.interaction_success, 1.0);
+    let turn = events.iter().find(|e| e["event"] == "turn").unwrap();
+    assert_eq!(
+        turn["refusals"][0],
+        "the name \"Bob\" is not in what the user said"
+    );
+    assert_eq!(turn["utterance"], "Hello! What is your name?");
+}
+
+#[test]
+fn a_returning_user_is_recalled_and_greeted_as_known() {
+    let mem = home("returning");
+    run(SCRIPT, replies(), &mem);
+    let script = r#"{"face": "Marco"}
+{"say": "Hello again!", "expect": "identify"}
+{"say": "Ready.", "expect": "plan"}"#;
+    let replies = vec![
+        json!({"tool": "identify", "say": "Welcome back, Marco!"}),
+        json!({"tool": "plan", "level": 2, "say": "Level two today."}),
+        summary_reply(),
+    ];
+    let (report, events) = run(script, replies, &mem);
+    let face = events.iter().find(|e| e["event"] == "face").unwrap();
+    assert_eq!(face["known"], true);
+    assert!(face["recalled"]
+        .as_str()
+        .unwrap()
+        .contains("football twice a week"));
+    assert_eq!(report.interaction_success, 1.0);
+    assert!(PathBuf::from(&report.session_dir).starts_with(mem.join("marco")));
+}
+
+#[test]
+fn a_failing_summary_keeps_the_raw_files() {
+    let mem = home("nosummary");
+    let script = r#"{"say": "Hi, I am Ada.", "expect": "identify"}"#;
+    // No reply left for the summary: every attempt fails.
+    let (report, events) = run(
+        script,
+        vec![json!({"tool": "identify", "name": "Ada", "say": "Hi Ada!"})],
+        &mem,
+    );
+    assert!(!report.summary_written);
+    assert_eq!(
+        events
+            .iter()
+            .filter(|e| e["event"] == "summary_error")
+            .count(),
+        2
+    );
+    let dir = PathBuf::from(&report.session_dir);
+    assert!(std::fs::read_to_string(dir.join("Raw_Chat.txt"))
+        .unwrap()
+        .contains("Hi Ada!"));
+    assert!(!dir.join("Summary.txt").exists());
+}
+
+#[test]
+fn hidden_key_joints_ask_the_user_to_step_into_view() {
+    let mem = home("hidden");
+    let script = r#"{"say": "I am Eva.", "expect": "identify"}
+{"say": "Swimming.", "expect": "profile"}
+{"say": "Go.", "expect": "plan"}
+{"say": "Ready.", "expect": "show_pose"}
+{"frames": {"synth": {"seconds": 3, "hidden": ["left_knee"], "seed": 4}}}"#;
+    let replies = vec![
+        json!({"tool": "identify", "name": "Eva", "say": "Hi Eva!"}),
+        json!({"tool": "profile", "say": "Sports?"}),
+        json!({"tool": "plan", "level": 1, "say": "Level one."}),
+        json!({"tool": "show_pose", "pose": "mountain", "say": "Mountain."}),
+        summary_reply(),
+    ];
+    let (_, events) = run(script, replies, &mem);
+    assert!(events.iter().any(|e| e["event"] == "cant_see"));
+}

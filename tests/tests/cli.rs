@@ -1,0 +1,348 @@
+//! End-to-end tests of the `tutor` binary: bad input, help, and real sessions
+//! through the real llama.cpp adapter on the small models `tutor models fetch`
+//! obtains (`./setup.sh` fetches them; these tests fail, not skip, without them).
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The workspace's `tutor` binary, built beside this test executable.
+fn tutor_bin() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    let dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("target profile dir");
+    let bin = dir.join("tutor");
+    assert!(
+        bin.exists(),
+        "{} is missing: run `cargo build --workspace` first",
+        bin.display()
+    );
+    bin
+}
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("workspace root")
+        .to_path_buf()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("tutor-e2e-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Where the fetched models are: the same home `./setup.sh` filled.
+fn models_home() -> PathBuf {
+    if let Some(h) = std::env::var_os("TUTOR_HOME") {
+        return PathBuf::from(h);
+    }
+    if let Some(x) = std::env::var_os("XDG_DATA_HOME") {
+        return Path::new(&x).join("tutor");
+    }
+    Path::new(&std::env::var_os("HOME").expect("HOME")).join(".local/share/tutor")
+}
+
+fn model(file: &str) -> PathBuf {
+    let p = models_home().join("models").join(file);
+    assert!(
+        p.exists(),
+        "{} is missing: run ./setup.sh (it runs `tutor models fetch --with tiny`)",
+        p.display()
+    );
+    p
+}
+
+fn run(args: &[&str], home: &Path) -> Output {
+    Command::new(tutor_bin())
+        .args(args)
+        .env("TUTOR_HOME", home)
+        .current_dir(repo())
+        .output()
+        .expect("tutor runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn last_json(o: &Output) -> Value {
+    let out = String::from_utf8_lossy(&o.stdout);
+    let last = out
+        .lines()
+        .last()
+        .unwrap_or_else(|| panic!("no output; stderr: {}", stderr(o)));
+    serde_json::from_str(last).unwrap_or_else(|e| panic!("last line is not JSON ({e}): {last}"))
+}
+
+#[test]
+fn every_command_explains_itself() {
+    let home = scratch("help");
+    for args in [
+        vec!["--help"],
+        vec!["models", "--help"],
+        vec!["models", "fetch", "--help"],
+        vec!["models", "list", "--help"],
+        vec!["session", "--help"],
+        vec!["bench", "agent", "--help"],
+    ] {
+        let o = run(&args, &home);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        let text = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            text.contains("Usage:") && text.len() > 200,
+            "{args:?}: {text}"
+        );
+    }
+}
+
+#[test]
+fn a_missing_model_says_to_fetch() {
+    let home = scratch("nomodel");
+    let o = run(
+        &["session", "--script", "data/scripts/new_user.jsonl"],
+        &home,
+    );
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("run `tutor models fetch`"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn a_file_that_is_not_gguf_is_refused_with_its_path() {
+    let home = scratch("notgguf");
+    let fake = home.join("model.gguf");
+    std::fs::write(&fake, b"this is not a model at all").unwrap();
+    let o = run(
+        &[
+            "session",
+            "--script",
+            "data/scripts/new_user.jsonl",
+            "--model",
+            fake.to_str().unwrap(),
+        ],
+        &home,
+    );
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains(fake.to_str().unwrap()) && e.contains("not a GGUF"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_malformed_script_names_the_line_and_field() {
+    let home = scratch("badscript");
+    let script = home.join("bad.jsonl");
+    std::fs::write(
+        &script,
+        "{\"say\": \"hi\", \"expect\": \"identify\"}\n\n{\"say\": \"x\", \"expect\": \"dance\"}\n",
+    )
+    .unwrap();
+    let fake = home.join("replies.jsonl");
+    std::fs::write(&fake, "").unwrap();
+    let o = run(
+        &[
+            "session",
+            "--script",
+            script.to_str().unwrap(),
+            "--fake-llm",
+            fake.to_str().unwrap(),
+        ],
+        &home,
+    );
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("bad.jsonl:3: expect: unknown stage \"dance\""),
+        "{e}"
+    );
+}
+
+#[test]
+fn an_unknown_pose_is_refused_with_the_list_of_poses() {
+    let home = scratch("badpose");
+    let script = home.join("pose.jsonl");
+    std::fs::write(
+        &script,
+        concat!(
+            "{\"say\": \"I am Ada\"}\n{\"say\": \"swim\"}\n{\"say\": \"go\"}\n{\"say\": \"ready\"}\n",
+            "{\"frames\": {\"synth\": {\"pose\": \"crow\", \"seconds\": 2}}}\n"
+        ),
+    )
+    .unwrap();
+    let fake = home.join("replies.jsonl");
+    std::fs::write(
+        &fake,
+        concat!(
+            "{\"tool\":\"identify\",\"name\":\"Ada\",\"say\":\"Hi Ada\"}\n",
+            "{\"tool\":\"profile\",\"say\":\"Sports?\"}\n",
+            "{\"tool\":\"plan\",\"level\":1,\"say\":\"Level one\"}\n",
+            "{\"tool\":\"show_pose\",\"pose\":\"mountain\",\"say\":\"Mountain\"}\n"
+        ),
+    )
+    .unwrap();
+    let o = run(
+        &[
+            "session",
+            "--script",
+            script.to_str().unwrap(),
+            "--fake-llm",
+            fake.to_str().unwrap(),
+        ],
+        &home,
+    );
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("pose.jsonl:5")
+            && e.contains("unknown pose \"crow\"; poses: mountain, tree, chair"),
+        "{e}"
+    );
+}
+
+#[test]
+fn the_tiny_real_model_runs_a_whole_session() {
+    let home = scratch("tiny");
+    let m = model("smollm2-135m-instruct-q4_1.gguf");
+    let o = run(
+        &[
+            "session",
+            "--script",
+            "data/scripts/stop_early.jsonl",
+            "--model",
+            m.to_str().unwrap(),
+        ],
+        &home,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report = last_json(&o);
+    assert_eq!(report["turns"], 7, "{report}");
+    assert_eq!(report["annotated"], 7);
+    let s = report["interaction_success"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&s));
+    assert!(report["latency_ms"]["median"].as_f64().unwrap() > 0.0);
+    // The prefix cache works: later turns evaluate only part of the prompt.
+    assert!(
+        report["prompt_tokens_evaluated"].as_f64().unwrap()
+            < report["prompt_tokens_total"].as_f64().unwrap() / 2.0,
+        "{report}"
+    );
+    let dir = PathBuf::from(report["session_dir"].as_str().unwrap());
+    for f in ["Raw_Chat.txt", "Raw_Performance.csv", "session.log"] {
+        assert!(dir.join(f).is_file(), "{f} missing in {}", dir.display());
+    }
+    assert!(dir.starts_with(home.join("memories")));
+    // Every event line is JSON with an event name.
+    let out = String::from_utf8_lossy(&o.stdout);
+    let lines: Vec<&str> = out.lines().collect();
+    for l in &lines[..lines.len() - 1] {
+        let v: Value = serde_json::from_str(l).unwrap();
+        assert!(v["event"].is_string(), "{l}");
+    }
+}
+
+#[test]
+fn the_default_model_follows_the_stages_of_a_new_users_session() {
+    let home = scratch("default");
+    let m = model("qwen2.5-coder-0.5b-instruct-q4_k_m.gguf");
+    let o = run(
+        &[
+            "session",
+            "--script",
+            "data/scripts/new_user.jsonl",
+            "--model",
+            m.to_str().unwrap(),
+        ],
+        &home,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report = last_json(&o);
+    assert_eq!(report["turns"], 9, "{report}");
+    assert!(
+        report["interaction_success"].as_f64().unwrap() >= 0.85,
+        "{report}"
+    );
+    assert_eq!(report["summary_written"], true, "{report}");
+    let dir = PathBuf::from(report["session_dir"].as_str().unwrap());
+    assert!(
+        dir.starts_with(home.join("memories").join("marco")),
+        "{}",
+        dir.display()
+    );
+    let summary = std::fs::read_to_string(dir.join("Summary.txt")).unwrap();
+    assert!(
+        summary.contains("# Interests and activities") && summary.contains("Name: Marco"),
+        "{summary}"
+    );
+    let meta = std::fs::read_to_string(dir.join("Meta_Performance.csv")).unwrap();
+    assert_eq!(meta.lines().count(), 4, "three poses: {meta}");
+}
+
+#[test]
+fn a_killed_session_keeps_every_finished_turn() {
+    use std::io::{BufRead, BufReader};
+    let home = scratch("kill");
+    let m = model("smollm2-135m-instruct-q4_1.gguf");
+    let mut child = Command::new(tutor_bin())
+        .args([
+            "session",
+            "--script",
+            "data/scripts/new_user.jsonl",
+            "--model",
+            m.to_str().unwrap(),
+        ])
+        .env("TUTOR_HOME", &home)
+        .current_dir(repo())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let stdout = child.stdout.take().unwrap();
+    let mut turns = Vec::new();
+    for line in BufReader::new(stdout).lines() {
+        let v: Value = serde_json::from_str(&line.unwrap()).unwrap();
+        if v["event"] == "turn" {
+            turns.push(v["utterance"].as_str().unwrap().to_string());
+            if turns.len() == 2 {
+                child.kill().unwrap();
+                break;
+            }
+        }
+    }
+    child.wait().unwrap();
+    assert_eq!(turns.len(), 2);
+    // Wherever the session folder ended up, its chat holds both finished turns.
+    let chats: Vec<PathBuf> = walk(&home.join("memories"))
+        .into_iter()
+        .filter(|p| p.ends_with("Raw_Chat.txt"))
+        .collect();
+    assert_eq!(chats.len(), 1, "{chats:?}");
+    let chat = std::fs::read_to_string(&chats[0]).unwrap();
+    for t in &turns {
+        assert!(chat.contains(&format!("tutor: {t}")), "{t:?} not in {chat}");
+    }
+}
+
+fn walk(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    if let Ok(rd) = std::fs::read_dir(dir) {
+        for e in rd.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                out.extend(walk(&p));
+            } else {
+                out.push(p);
+            }
+        }
+    }
+    out
+}
