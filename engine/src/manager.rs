@@ -225,11 +225,8 @@ impl Manager {
             s.push_str(&fill(&p.refused, &[("reason", r)]));
             s.push('\n');
         }
-        s.push_str(&p.allowed);
-        s.push_str(":\n");
-        for t in legal {
-            s.push_str(&format!("- {}: {}\n", t.name(), p.when[t.name()]));
-        }
+        let names: Vec<&str> = legal.iter().map(|t| t.name()).collect();
+        s.push_str(&format!("{}: {}\n", p.allowed, names.join(", ")));
         s.push_str(&format!(
             "{}: \"{}\"",
             p.user_says,

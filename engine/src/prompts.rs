@@ -58,8 +58,6 @@ pub struct Phrases {
     pub memory_intro: String,
     pub user_says: String,
     pub allowed: String,
-    /// When each tool is the right one, by tool name.
-    pub when: std::collections::BTreeMap<String, String>,
 }
 
 #[derive(Debug, Clone)]
@@ -122,15 +120,6 @@ fn assemble(mut t: Vec<String>, dir: &Path) -> Result<LangPrompts, PromptError> 
         path: dir.join("phrases.toml"),
         message: e.to_string(),
     })?;
-    if let Some(t) = Tool::ALL
-        .iter()
-        .find(|t| !phrases.when.contains_key(t.name()))
-    {
-        return Err(PromptError::Invalid {
-            path: dir.join("phrases.toml"),
-            message: format!("when.{} is missing", t.name()),
-        });
-    }
     let mut stages = HashMap::new();
     for (i, tool) in Tool::ALL.into_iter().enumerate() {
         stages.insert(tool, t[i + 1].trim().to_string());

@@ -47,6 +47,14 @@ fn models_home() -> PathBuf {
     Path::new(&std::env::var_os("HOME").expect("HOME")).join(".local/share/tutor")
 }
 
+/// Real-model sessions run one at a time: two llama.cpp processes with two
+/// threads each on a two-core machine would take several times longer.
+static REAL_MODEL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn real_model_lock() -> std::sync::MutexGuard<'static, ()> {
+    REAL_MODEL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn model(file: &str) -> PathBuf {
     let p = models_home().join("models").join(file);
     assert!(
@@ -211,6 +219,7 @@ fn an_unknown_pose_is_refused_with_the_list_of_poses() {
 
 #[test]
 fn the_tiny_real_model_runs_a_whole_session() {
+    let _lock = real_model_lock();
     let home = scratch("tiny");
     let m = model("smollm2-135m-instruct-q4_1.gguf");
     let o = run(
@@ -252,6 +261,7 @@ fn the_tiny_real_model_runs_a_whole_session() {
 
 #[test]
 fn the_default_model_follows_the_stages_of_a_new_users_session() {
+    let _lock = real_model_lock();
     let home = scratch("default");
     let m = model("qwen2.5-coder-0.5b-instruct-q4_k_m.gguf");
     let o = run(
@@ -289,6 +299,7 @@ fn the_default_model_follows_the_stages_of_a_new_users_session() {
 
 #[test]
 fn a_killed_session_keeps_every_finished_turn() {
+    let _lock = real_model_lock();
     use std::io::{BufRead, BufReader};
     let home = scratch("kill");
     let m = model("smollm2-135m-instruct-q4_1.gguf");

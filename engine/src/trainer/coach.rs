@@ -224,9 +224,9 @@ impl Coach {
     /// The attempt's figures; an attempt that ran out of frames is a failure.
     pub fn outcome(&self, success: bool, time_to_success_s: Option<f64>) -> PoseOutcome {
         let mut mean = [None; 9];
-        for i in 0..9 {
-            if self.counts[i] > 0 {
-                mean[i] = Some(self.sums[i] / self.counts[i] as f64);
+        for (m, (sum, n)) in mean.iter_mut().zip(self.sums.iter().zip(self.counts)) {
+            if n > 0 {
+                *m = Some(sum / n as f64);
             }
         }
         PoseOutcome {
