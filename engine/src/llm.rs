@@ -163,6 +163,12 @@ pub trait LanguageModel {
     /// Render `messages` with the model's chat template, open an assistant turn,
     /// and evaluate what is not already cached.
     fn start(&mut self, messages: &[Message]) -> Result<PromptStats, LlmError>;
+    /// Like `start`, but evaluate the prompt now (an adapter may otherwise
+    /// defer evaluation to the next sampled span): warms the cache while the
+    /// user has not spoken yet.
+    fn prefill(&mut self, messages: &[Message]) -> Result<PromptStats, LlmError> {
+        self.start(messages)
+    }
     /// Append forced text to the open reply.
     fn push(&mut self, text: &str) -> Result<(), LlmError>;
     /// Sample under `grammar` until it is complete, streaming pieces to `sink`.

@@ -149,7 +149,7 @@ impl Manager {
     /// Evaluate the system prompt ahead of the first turn, while the robot waits.
     pub fn warm(&mut self) -> Result<PromptStats, ManagerError> {
         let sys = self.system_message();
-        Ok(self.llm.start(&[sys])?)
+        Ok(self.llm.prefill(&[sys])?)
     }
 
     fn system_message(&self) -> Message {

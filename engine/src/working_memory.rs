@@ -110,12 +110,14 @@ impl WorkingMemory {
                 "goal",
             )
         };
+        let k_lang = if l == Lang::It { "lingua" } else { "language" };
         let goal_tool = crate::stage::goal_tool(self)
             .map(|t| format!(" (tool: {t})"))
             .unwrap_or_default();
         format!(
-            "{k_name}: {} | {k_lvl}: {level} | {k_shown}: {} | {k_rem}: {} | {k_status}: {}\n{k_goal}: {}{goal_tool}",
+            "{k_name}: {} | {k_lang}: {} | {k_lvl}: {level} | {k_shown}: {} | {k_rem}: {} | {k_status}: {}\n{k_goal}: {}{goal_tool}",
             self.user_name.as_deref().unwrap_or(unknown),
+            self.language,
             list(&self.poses_shown),
             list(&self.poses_remaining),
             self.status.describe(l),

@@ -98,6 +98,10 @@ pub struct LlamaLm {
     cfg: LlamaConfig,
     /// Tokens whose keys and values are in the cache, in order.
     cached: Vec<LlamaToken>,
+    /// Tokens queued after `cached` and evaluated in one batch when the next
+    /// span is sampled: a prompt, forced text and the previous span's closing
+    /// token cost one decode call instead of one each.
+    pending: Vec<LlamaToken>,
     rng_state: u32,
 }
 
@@ -141,6 +145,7 @@ impl LlamaLm {
             rng_state: cfg.seed,
             cfg,
             cached: Vec::new(),
+            pending: Vec::new(),
         })
     }
 
@@ -178,6 +183,11 @@ impl LlamaLm {
             self.cached.extend_from_slice(chunk);
         }
         Ok(())
+    }
+
+    fn flush(&mut self) -> Result<(), LlmError> {
+        let pending = std::mem::take(&mut self.pending);
+        self.eval(&pending)
     }
 
     fn piece(&self, t: LlamaToken) -> Vec<u8> {
@@ -218,7 +228,7 @@ impl LanguageModel for LlamaLm {
             .map_err(|e| LlmError::Backend(e.to_string()))?;
         self.cached.truncate(keep);
         let evaluated = tokens.len() - keep;
-        self.eval(&tokens[keep..])?;
+        self.pending = tokens[keep..].to_vec();
         Ok(PromptStats {
             total: tokens.len(),
             evaluated,
@@ -227,7 +237,14 @@ impl LanguageModel for LlamaLm {
 
     fn push(&mut self, text: &str) -> Result<(), LlmError> {
         let tokens = self.tokenize(text, false);
-        self.eval(&tokens)
+        self.pending.extend(tokens);
+        Ok(())
+    }
+
+    fn prefill(&mut self, messages: &[Message]) -> Result<PromptStats, LlmError> {
+        let stats = self.start(messages)?;
+        self.flush()?;
+        Ok(stats)
     }
 
     fn sample(
@@ -237,6 +254,7 @@ impl LanguageModel for LlamaLm {
         sink: &mut dyn FnMut(&str),
     ) -> Result<String, LlmError> {
         let (max_tokens, temperature) = (opts.max_tokens, opts.temperature);
+        self.flush()?;
         let g = LlamaSampler::grammar(self.model, &grammar.gbnf, "root")
             .map_err(|e| LlmError::Grammar(format!("{e}: {}", grammar.gbnf)))?;
         self.rng_state = self
@@ -285,7 +303,6 @@ impl LanguageModel for LlamaLm {
                 break;
             }
             bytes.extend_from_slice(&self.piece(t));
-            self.eval(&[t])?;
             // Stream whole UTF-8 characters only.
             let valid = match std::str::from_utf8(&bytes[streamed..]) {
                 Ok(s) => s.len(),
@@ -301,9 +318,11 @@ impl LanguageModel for LlamaLm {
             // the span, so seeing it means the span is complete: no need to spend
             // a sampling step on the end-of-generation token.
             if bytes.ends_with(grammar.end.as_bytes()) {
+                self.pending.push(t);
                 complete = true;
                 break;
             }
+            self.eval(&[t])?;
         }
         let mut out = String::from_utf8_lossy(&bytes).into_owned();
         if !complete && !out.ends_with(&grammar.end) {
