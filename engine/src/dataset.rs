@@ -172,10 +172,6 @@ impl Dataset {
         write_atomic(&self.dir.join("Meta_Performance.csv"), csv.as_bytes())
     }
 
-    pub fn outcomes(&self) -> &[PoseOutcome] {
-        &self.outcomes
-    }
-
     pub fn write_summary(&mut self, text: &str) -> Result<(), DatasetError> {
         write_atomic(&self.dir.join("Summary.txt"), text.as_bytes())
     }

@@ -505,10 +505,6 @@ impl Manager {
             self.history.drain(..drop);
         }
     }
-
-    pub fn history_len(&self) -> usize {
-        self.history.len()
-    }
 }
 
 /// True once `text` holds a complete sentence (a terminator and a space after it).

@@ -5,7 +5,6 @@ use crate::dataset::{Dataset, DatasetError};
 use crate::manager::{Effect, Manager, ManagerError};
 use crate::script::{load_frames_file, Event, FrameSource, Script, ScriptError};
 use crate::summary;
-use crate::tools::Tool;
 use crate::trainer::{synth, Coach, CoachEvent, Frame, PoseSpec, TrainerConfig};
 use crate::working_memory::Status;
 use serde_json::{json, Value};
@@ -448,18 +447,4 @@ impl<'a> Runner<'a> {
         }
         Ok((false, last_err))
     }
-}
-
-/// Tools annotated in a script, for reports.
-pub fn expected_stages(script: &Script) -> Vec<Tool> {
-    script
-        .events
-        .iter()
-        .filter_map(|l| match &l.event {
-            Event::Say {
-                expect: Some(t), ..
-            } => Some(*t),
-            _ => None,
-        })
-        .collect()
 }
