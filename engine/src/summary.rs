@@ -35,11 +35,12 @@ pub fn write_fields(
     for (i, (key, _)) in FIELDS.iter().enumerate() {
         let lead = if i == 0 { "{" } else { "," };
         llm.push(&format!("{lead}\"{key}\":\""))?;
-        let raw = llm.sample(
-            &Grammar::text(160, "\""),
-            &SampleOpts::greedy(60),
-            &mut |_| {},
-        )?;
+        // Short spans: greedy decoding of a small model loops ("none, none, ...")
+        // when given room. A mild bias against "none" makes the model look for the
+        // fact first; it still writes "none" when nothing fits.
+        let mut opts = SampleOpts::greedy(20);
+        opts.prefer.push(("none".to_string(), -1.5));
+        let raw = llm.sample(&Grammar::text(80, "\""), &opts, &mut |_| {})?;
         out.push((
             key.to_string(),
             raw.trim_end_matches('"').trim().to_string(),
