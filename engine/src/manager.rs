@@ -256,15 +256,17 @@ impl Manager {
         let mut refusals: Vec<String> = Vec::new();
         let mut evaluated = 0;
         let mut chosen: Option<(ToolCall, PromptStats)> = None;
-        let mut sent = self.turn_message(user_text, &legal, &refusals);
+        // The message of the last attempt is the one the history keeps.
+        let mut sent = None;
         for _attempt in 0..2 {
             if legal.is_empty() {
                 break;
             }
-            sent = self.turn_message(user_text, &legal, &refusals);
+            let message = self.turn_message(user_text, &legal, &refusals);
             let mut messages = vec![self.system_message()];
             messages.extend(self.history.iter().cloned());
-            messages.push(sent.clone());
+            messages.push(message.clone());
+            sent = Some(message);
             let stats = self.llm.start(&messages)?;
             evaluated += stats.evaluated;
             let call = self.choose_call(&legal)?;
@@ -331,7 +333,8 @@ impl Manager {
         let effect = self.apply(&reply.call)?;
         // The turn message goes into the history exactly as it was sent, so the
         // next prompt shares the cached prefix up to this reply.
-        self.history.push(sent);
+        // Chat is legal in every open state, so the loop ran at least once.
+        self.history.push(sent.expect("at least one attempt"));
         // The reply goes in as JSON, tool first: the model follows the sequence of
         // stages better than from the words alone (measured on the shipped scripts).
         self.history

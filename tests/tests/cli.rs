@@ -74,6 +74,21 @@ fn run(args: &[&str], home: &Path) -> Output {
         .expect("tutor runs")
 }
 
+/// A session on a script with a real model file from the fetched home.
+fn session(script: &str, model_file: &str, home: &Path) -> Output {
+    let m = model(model_file);
+    run(
+        &[
+            "session",
+            "--script",
+            script,
+            "--model",
+            m.to_str().unwrap(),
+        ],
+        home,
+    )
+}
+
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
@@ -221,15 +236,9 @@ fn an_unknown_pose_is_refused_with_the_list_of_poses() {
 fn the_tiny_real_model_runs_a_whole_session() {
     let _lock = real_model_lock();
     let home = scratch("tiny");
-    let m = model("smollm2-135m-instruct-q4_1.gguf");
-    let o = run(
-        &[
-            "session",
-            "--script",
-            "data/scripts/stop_early.jsonl",
-            "--model",
-            m.to_str().unwrap(),
-        ],
+    let o = session(
+        "data/scripts/stop_early.jsonl",
+        "smollm2-135m-instruct-q4_1.gguf",
         &home,
     );
     assert!(o.status.success(), "{}", stderr(&o));
@@ -263,15 +272,9 @@ fn the_tiny_real_model_runs_a_whole_session() {
 fn the_default_model_follows_the_stages_of_a_new_users_session() {
     let _lock = real_model_lock();
     let home = scratch("default");
-    let m = model("qwen2.5-coder-0.5b-instruct-q4_k_m.gguf");
-    let o = run(
-        &[
-            "session",
-            "--script",
-            "data/scripts/new_user.jsonl",
-            "--model",
-            m.to_str().unwrap(),
-        ],
+    let o = session(
+        "data/scripts/new_user.jsonl",
+        "qwen2.5-coder-0.5b-instruct-q4_k_m.gguf",
         &home,
     );
     assert!(o.status.success(), "{}", stderr(&o));
