@@ -33,7 +33,11 @@ impl ScriptedLlm {
 
     fn current_key(&self) -> Option<String> {
         // The engine forces `"key":"` or `"key":` right before each sampled span.
-        let s = self.forced.trim_end_matches('"').trim_end_matches(':');
+        let s = self
+            .forced
+            .trim_end_matches('[')
+            .trim_end_matches('"')
+            .trim_end_matches(':');
         let s = s.strip_suffix('"')?;
         let start = s.rfind('"')?;
         Some(s[start + 1..].to_string())
@@ -87,6 +91,14 @@ impl LanguageModel for ScriptedLlm {
                 self.forced
             ))
         })?;
+        // A list whose `[` was forced: the items and the closing `]`.
+        if let (true, Some(Value::Array(_))) = (self.forced.ends_with('['), reply.get(&key)) {
+            let text = reply[&key].to_string();
+            let out = text[1..].to_string();
+            sink(&out);
+            self.forced.push_str(&out);
+            return Ok(out);
+        }
         let value = match reply.get(&key) {
             Some(Value::String(s)) => s.clone(),
             Some(Value::Null) | None => {

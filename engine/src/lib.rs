@@ -3,11 +3,15 @@
 //! through the traits in [`llm`] and [`recall`].
 
 pub mod dataset;
+pub mod embed;
 pub mod fake_llm;
+pub mod graph;
 pub mod lang;
 pub mod llm;
 pub mod manager;
+pub mod memory;
 pub mod prompts;
+pub mod rag;
 pub mod recall;
 pub mod script;
 pub mod session;

@@ -19,6 +19,8 @@ pub enum RecallError {
         path: PathBuf,
         source: std::io::Error,
     },
+    #[error("cannot read the knowledge graph: {0}")]
+    Graph(String),
 }
 
 pub trait MemoryRecall {

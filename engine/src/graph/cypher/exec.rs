@@ -1,0 +1,507 @@
+//! Running a plan: pattern matching over the graph's adjacency lists, then
+//! filtering, grouping, sorting and paging, clause by clause.
+
+use super::eval::{eval, loose, Scope};
+use super::plan::*;
+use super::value::Val;
+use super::CypherError;
+use crate::graph::model::Graph;
+use std::collections::HashMap;
+use std::time::Instant;
+
+pub struct Limits {
+    pub deadline: Instant,
+    pub time_limit_ms: u64,
+    pub max_rows: usize,
+}
+
+pub struct Table {
+    pub cols: Vec<String>,
+    pub rows: Vec<Vec<Val>>,
+}
+
+struct Exec<'g> {
+    g: &'g Graph,
+    history: bool,
+    limits: &'g Limits,
+    ticks: usize,
+}
+
+pub fn run(g: &Graph, plan: &Plan, history: bool, limits: &Limits) -> Result<Table, CypherError> {
+    let mut ex = Exec {
+        g,
+        history: history || plan.history,
+        limits,
+        ticks: 0,
+    };
+    let mut out: Option<Table> = None;
+    for branch in &plan.branches {
+        let t = ex.branch(branch)?;
+        out = Some(match out {
+            None => t,
+            Some(mut acc) => {
+                if acc.cols != t.cols {
+                    return Err(CypherError::Runtime(format!(
+                        "UNION branches return different columns: {:?} and {:?}",
+                        acc.cols, t.cols
+                    )));
+                }
+                acc.rows.extend(t.rows);
+                acc
+            }
+        });
+    }
+    let mut out = out.expect("a plan has a branch");
+    if plan.branches.len() > 1 && !plan.union_all {
+        out.rows = dedupe(out.rows);
+    }
+    Ok(out)
+}
+
+fn row_key(row: &[Val]) -> String {
+    let mut k = String::new();
+    for v in row {
+        v.group_key(&mut k);
+        k.push('|');
+    }
+    k
+}
+
+fn dedupe(rows: Vec<Vec<Val>>) -> Vec<Vec<Val>> {
+    let mut seen = std::collections::HashSet::new();
+    rows.into_iter().filter(|r| seen.insert(row_key(r))).collect()
+}
+
+impl<'g> Exec<'g> {
+    fn tick(&mut self) -> Result<(), CypherError> {
+        self.ticks += 1;
+        if self.ticks % 4096 == 0 && Instant::now() > self.limits.deadline {
+            return Err(CypherError::Timeout(self.limits.time_limit_ms));
+        }
+        Ok(())
+    }
+
+    fn branch(&mut self, clauses: &[Clause]) -> Result<Table, CypherError> {
+        let mut t = Table {
+            cols: Vec::new(),
+            rows: vec![Vec::new()],
+        };
+        for c in clauses {
+            t = match c {
+                Clause::Match { optional, patterns, filter } => self.matches(t, *optional, patterns, filter.as_ref())?,
+                Clause::Unwind { list, var } => {
+                    let mut cols = t.cols.clone();
+                    cols.push(var.clone());
+                    let mut rows = Vec::new();
+                    for r in &t.rows {
+                        let v = eval(self.g, list, &Scope { cols: &t.cols, row: r, aggs: None })?;
+                        let items = match v {
+                            Val::List(l) => l,
+                            Val::Null => Vec::new(),
+                            other => vec![other],
+                        };
+                        for it in items {
+                            let mut nr = r.clone();
+                            nr.push(it);
+                            rows.push(nr);
+                        }
+                    }
+                    Table { cols, rows }
+                }
+                Clause::With { proj, filter } => {
+                    let mut t = self.project(t, proj)?;
+                    if let Some(f) = filter {
+                        let cols = t.cols.clone();
+                        t.rows.retain(|r| {
+                            matches!(eval(self.g, f, &Scope { cols: &cols, row: r, aggs: None }), Ok(Val::Bool(true)))
+                        });
+                    }
+                    t
+                }
+                Clause::Return(proj) => self.project(t, proj)?,
+            };
+            if t.rows.len() > self.limits.max_rows {
+                return Err(CypherError::TooManyRows(self.limits.max_rows));
+            }
+        }
+        Ok(t)
+    }
+
+    fn matches(&mut self, t: Table, optional: bool, pats: &[PathPat], filter: Option<&Ex>) -> Result<Table, CypherError> {
+        let mut cols = t.cols.clone();
+        let mut add = |v: &Option<String>| {
+            if let Some(v) = v {
+                if !cols.contains(v) {
+                    cols.push(v.clone());
+                }
+            }
+        };
+        for p in pats {
+            add(&p.var);
+            add(&p.start.var);
+            for (r, n) in &p.steps {
+                add(&r.var);
+                add(&n.var);
+            }
+        }
+        let mut rows = Vec::new();
+        for r in &t.rows {
+            let mut base = r.clone();
+            base.resize(cols.len(), Val::Null);
+            let mut found = vec![base.clone()];
+            for p in pats {
+                let mut next = Vec::new();
+                for row in found {
+                    self.path(p, &cols, row, &mut next)?;
+                    if next.len() > self.limits.max_rows {
+                        return Err(CypherError::TooManyRows(self.limits.max_rows));
+                    }
+                }
+                found = next;
+            }
+            if let Some(f) = filter {
+                let mut kept = Vec::new();
+                for row in found {
+                    if eval(self.g, f, &Scope { cols: &cols, row: &row, aggs: None })? == Val::Bool(true) {
+                        kept.push(row);
+                    }
+                }
+                found = kept;
+            }
+            if found.is_empty() && optional {
+                rows.push(base);
+            } else {
+                rows.extend(found);
+            }
+            if rows.len() > self.limits.max_rows {
+                return Err(CypherError::TooManyRows(self.limits.max_rows));
+            }
+        }
+        Ok(Table { cols, rows })
+    }
+
+    fn slot(cols: &[String], v: &Option<String>) -> Option<usize> {
+        v.as_ref().map(|v| cols.iter().position(|c| c == v).expect("pattern variables have columns"))
+    }
+
+    fn node_ok(&self, n: usize, pat: &NodePat, cols: &[String], row: &[Val]) -> Result<bool, CypherError> {
+        let node = &self.g.nodes[n];
+        if !pat.labels.iter().all(|(l, _)| *l == node.label) {
+            return Ok(false);
+        }
+        for (k, e, _) in &pat.props {
+            let want = eval(self.g, e, &Scope { cols, row, aggs: None })?;
+            let have = node.props.get(k).map(Val::from_json).unwrap_or(Val::Null);
+            let eq = match (&have, &want) {
+                (Val::Str(a), Val::Str(b)) if k == "name" => loose(a) == loose(b),
+                _ => have.equals(&want) == Some(true),
+            };
+            if !eq {
+                return Ok(false);
+            }
+        }
+        Ok(true)
+    }
+
+    fn rel_ok(&self, r: usize, pat: &RelPat, cols: &[String], row: &[Val]) -> Result<bool, CypherError> {
+        let rel = &self.g.rels[r];
+        if !self.history && !rel.valid() {
+            return Ok(false);
+        }
+        if !pat.types.is_empty() && !pat.types.iter().any(|(t, _)| *t == rel.rel_type) {
+            return Ok(false);
+        }
+        for (k, e, _) in &pat.props {
+            let want = eval(self.g, e, &Scope { cols, row, aggs: None })?;
+            let have = rel.props.get(k).map(Val::from_json).unwrap_or(Val::Null);
+            if have.equals(&want) != Some(true) {
+                return Ok(false);
+            }
+        }
+        Ok(true)
+    }
+
+    /// Candidate start nodes for a node pattern.
+    fn starts(&self, pat: &NodePat, cols: &[String], row: &[Val]) -> Vec<usize> {
+        if let Some(i) = Self::slot(cols, &pat.var) {
+            match row[i] {
+                Val::Node(n) => return vec![n],
+                Val::Null => {}
+                _ => return Vec::new(),
+            }
+        }
+        match pat.labels.first() {
+            Some((l, _)) => self.g.with_label(l).to_vec(),
+            None => (0..self.g.nodes.len()).collect(),
+        }
+    }
+
+    fn path(&mut self, p: &PathPat, cols: &[String], row: Vec<Val>, out: &mut Vec<Vec<Val>>) -> Result<(), CypherError> {
+        for n in self.starts(&p.start, cols, &row) {
+            self.tick()?;
+            if !self.node_ok(n, &p.start, cols, &row)? {
+                continue;
+            }
+            let mut r = row.clone();
+            if let Some(i) = Self::slot(cols, &p.start.var) {
+                r[i] = Val::Node(n);
+            }
+            let mut used = Vec::new();
+            self.step(p, 0, n, cols, r, &mut used, out)?;
+        }
+        Ok(())
+    }
+
+    /// Neighbours of `n` through one relationship allowed by `pat`.
+    fn hops(&self, n: usize, pat: &RelPat) -> Vec<(usize, usize)> {
+        let mut v = Vec::new();
+        if pat.dir != Dir::In {
+            v.extend(self.g.outgoing(n).iter().map(|&r| (r, self.g.rels[r].to)));
+        }
+        if pat.dir != Dir::Out {
+            v.extend(self.g.incoming(n).iter().map(|&r| (r, self.g.rels[r].from)));
+        }
+        v
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn step(&mut self, p: &PathPat, i: usize, at: usize, cols: &[String], row: Vec<Val>, used: &mut Vec<usize>, out: &mut Vec<Vec<Val>>) -> Result<(), CypherError> {
+        let Some((rp, np)) = p.steps.get(i) else {
+            if let Some(pi) = Self::slot(cols, &p.var) {
+                let mut row = row;
+                row[pi] = Val::List(used.iter().map(|&r| Val::Rel(r)).collect());
+                out.push(row);
+            } else {
+                out.push(row);
+            }
+            return Ok(());
+        };
+        // Walks of rp.min..=rp.max relationships, each distinct in the match.
+        let mut frontier: Vec<(usize, Vec<usize>)> = vec![(at, Vec::new())];
+        for depth in 0..=rp.max {
+            if depth >= rp.min {
+                for (end, rels) in &frontier {
+                    self.tick()?;
+                    if !self.end_ok(*end, np, cols, &row)? {
+                        continue;
+                    }
+                    let mut r = row.clone();
+                    if let Some(ri) = Self::slot(cols, &rp.var) {
+                        let v = if rp.min == 1 && rp.max == 1 {
+                            Val::Rel(rels[0])
+                        } else {
+                            Val::List(rels.iter().map(|&x| Val::Rel(x)).collect())
+                        };
+                        if r[ri] != Val::Null && r[ri] != v {
+                            continue;
+                        }
+                        r[ri] = v;
+                    }
+                    if let Some(ni) = Self::slot(cols, &np.var) {
+                        r[ni] = Val::Node(*end);
+                    }
+                    let before = used.len();
+                    used.extend(rels);
+                    self.step(p, i + 1, *end, cols, r, used, out)?;
+                    used.truncate(before);
+                }
+            }
+            if depth == rp.max {
+                break;
+            }
+            let mut next = Vec::new();
+            for (n, rels) in &frontier {
+                for (r, m) in self.hops(*n, rp) {
+                    self.tick()?;
+                    if used.contains(&r) || rels.contains(&r) || !self.rel_ok(r, rp, cols, &row)? {
+                        continue;
+                    }
+                    let mut rr = rels.clone();
+                    rr.push(r);
+                    next.push((m, rr));
+                }
+            }
+            if next.len() > self.limits.max_rows {
+                return Err(CypherError::TooManyRows(self.limits.max_rows));
+            }
+            frontier = next;
+        }
+        Ok(())
+    }
+
+    fn end_ok(&self, n: usize, np: &NodePat, cols: &[String], row: &[Val]) -> Result<bool, CypherError> {
+        if let Some(i) = Self::slot(cols, &np.var) {
+            match &row[i] {
+                Val::Null => {}
+                Val::Node(b) if *b == n => {}
+                _ => return Ok(false),
+            }
+        }
+        self.node_ok(n, np, cols, row)
+    }
+
+    fn project(&mut self, t: Table, proj: &Projection) -> Result<Table, CypherError> {
+        let mut items: Vec<(Ex, String)> = Vec::new();
+        if proj.star {
+            items.extend(t.cols.iter().map(|c| (Ex::Var(c.clone(), 0), c.clone())));
+        }
+        items.extend(proj.items.iter().cloned());
+        let aggregating = items.iter().any(|(e, _)| e.has_agg()) || proj.order.iter().any(|(e, _)| e.has_agg());
+        let names: Vec<String> = items.iter().map(|(_, n)| n.clone()).collect();
+        // Each output row with the row it came from, for ORDER BY on
+        // variables that are not projected.
+        let mut out: Vec<(Vec<Val>, Vec<Val>, Vec<Val>)> = Vec::new();
+        if !aggregating {
+            for r in &t.rows {
+                self.tick()?;
+                let s = Scope { cols: &t.cols, row: r, aggs: None };
+                let vals = items.iter().map(|(e, _)| eval(self.g, e, &s)).collect::<Result<Vec<_>, _>>()?;
+                out.push((vals, r.clone(), Vec::new()));
+            }
+        } else {
+            let mut aggs: Vec<(Agg, bool, Option<Ex>, usize)> = Vec::new();
+            let mut collect = |e: &Ex| {
+                if let Ex::Agg { func, distinct, arg, slot } = e {
+                    if !aggs.iter().any(|a| a.3 == *slot) {
+                        aggs.push((*func, *distinct, arg.as_deref().cloned(), *slot));
+                    }
+                }
+            };
+            for (e, _) in &items {
+                e.walk(&mut collect);
+            }
+            for (e, _) in &proj.order {
+                e.walk(&mut collect);
+            }
+            let n_slots = aggs.iter().map(|a| a.3 + 1).max().unwrap_or(0);
+            let keys: Vec<usize> = (0..items.len()).filter(|&i| !items[i].0.has_agg()).collect();
+            let mut groups: Vec<(Vec<usize>, Vec<Val>)> = Vec::new();
+            let mut index: HashMap<String, usize> = HashMap::new();
+            for (ri, r) in t.rows.iter().enumerate() {
+                self.tick()?;
+                let s = Scope { cols: &t.cols, row: r, aggs: None };
+                let kv = keys.iter().map(|&i| eval(self.g, &items[i].0, &s)).collect::<Result<Vec<_>, _>>()?;
+                let k = row_key(&kv);
+                match index.get(&k) {
+                    Some(&gi) => groups[gi].0.push(ri),
+                    None => {
+                        index.insert(k, groups.len());
+                        groups.push((vec![ri], kv));
+                    }
+                }
+            }
+            // No rows and no grouping keys: one row of empty aggregates.
+            if groups.is_empty() && keys.is_empty() {
+                groups.push((Vec::new(), Vec::new()));
+            }
+            let empty = vec![Val::Null; t.cols.len()];
+            for (members, _) in groups {
+                let mut slots = vec![Val::Null; n_slots];
+                for (func, distinct, arg, slot) in &aggs {
+                    let mut vals = Vec::new();
+                    for &m in &members {
+                        let s = Scope { cols: &t.cols, row: &t.rows[m], aggs: None };
+                        let v = match arg {
+                            Some(a) => eval(self.g, a, &s)?,
+                            None => Val::Bool(true),
+                        };
+                        if v != Val::Null {
+                            vals.push(v);
+                        }
+                    }
+                    if *distinct {
+                        let mut seen = std::collections::HashSet::new();
+                        vals.retain(|v| {
+                            let mut k = String::new();
+                            v.group_key(&mut k);
+                            seen.insert(k)
+                        });
+                    }
+                    slots[*slot] = aggregate(*func, vals)?;
+                }
+                let first = members.first().map(|&m| t.rows[m].clone()).unwrap_or_else(|| empty.clone());
+                let s = Scope { cols: &t.cols, row: &first, aggs: Some(&slots) };
+                let vals = items.iter().map(|(e, _)| eval(self.g, e, &s)).collect::<Result<Vec<_>, _>>()?;
+                out.push((vals, first, slots));
+            }
+        }
+        if proj.distinct {
+            let mut seen = std::collections::HashSet::new();
+            out.retain(|(v, _, _)| seen.insert(row_key(v)));
+        }
+        if !proj.order.is_empty() {
+            let mut cols = names.clone();
+            cols.extend(t.cols.iter().cloned());
+            let mut keyed = Vec::with_capacity(out.len());
+            for (vals, src, slots) in out {
+                let mut row = vals.clone();
+                row.extend(src.iter().cloned());
+                let mut k = Vec::new();
+                for (e, _) in &proj.order {
+                    // An ORDER BY expression that is a projected item is its column.
+                    let v = match items.iter().position(|(ie, _)| ie == e) {
+                        Some(i) => vals[i].clone(),
+                        None => eval(self.g, e, &Scope { cols: &cols, row: &row, aggs: Some(&slots) })?,
+                    };
+                    k.push(v);
+                }
+                keyed.push((k, vals));
+            }
+            keyed.sort_by(|a, b| {
+                for (i, (_, desc)) in proj.order.iter().enumerate() {
+                    let o = a.0[i].order(&b.0[i]);
+                    let o = if *desc { o.reverse() } else { o };
+                    if o.is_ne() {
+                        return o;
+                    }
+                }
+                std::cmp::Ordering::Equal
+            });
+            out = keyed.into_iter().map(|(_, v)| (v, Vec::new(), Vec::new())).collect();
+        }
+        let count = |e: &Option<Ex>| -> Result<Option<usize>, CypherError> {
+            match e {
+                None => Ok(None),
+                Some(e) => match eval(self.g, e, &Scope { cols: &[], row: &[], aggs: None })? {
+                    Val::Int(i) if i >= 0 => Ok(Some(i as usize)),
+                    other => Err(CypherError::Runtime(format!("SKIP and LIMIT need a whole number, not {}", other.display(self.g)))),
+                },
+            }
+        };
+        let skip = count(&proj.skip)?.unwrap_or(0);
+        let limit = count(&proj.limit)?.unwrap_or(usize::MAX);
+        let rows = out.into_iter().skip(skip).take(limit).map(|(v, _, _)| v).collect();
+        Ok(Table { cols: names, rows })
+    }
+}
+
+fn aggregate(func: Agg, vals: Vec<Val>) -> Result<Val, CypherError> {
+    Ok(match func {
+        Agg::Count => Val::Int(vals.len() as i64),
+        Agg::Collect => Val::List(vals),
+        Agg::Sum => {
+            if vals.iter().all(|v| matches!(v, Val::Int(_))) {
+                Val::Int(vals.iter().map(|v| if let Val::Int(i) = v { *i } else { 0 }).sum())
+            } else {
+                let mut s = 0.0;
+                for v in &vals {
+                    s += v.as_f64().ok_or_else(|| CypherError::Runtime("sum of a value that is not a number".into()))?;
+                }
+                Val::Float(s)
+            }
+        }
+        Agg::Avg => {
+            if vals.is_empty() {
+                Val::Null
+            } else {
+                let mut s = 0.0;
+                for v in &vals {
+                    s += v.as_f64().ok_or_else(|| CypherError::Runtime("avg of a value that is not a number".into()))?;
+                }
+                Val::Float(s / vals.len() as f64)
+            }
+        }
+        Agg::Min => vals.into_iter().min_by(|a, b| a.order(b)).unwrap_or(Val::Null),
+        Agg::Max => vals.into_iter().max_by(|a, b| a.order(b)).unwrap_or(Val::Null),
+    })
+}

@@ -1,0 +1,15 @@
+//! Long-term memory: the knowledge graph (indradb), its schema, ingest from
+//! memory datasets, openCypher queries, renderers and exports.
+
+pub mod cypher;
+pub mod export;
+pub mod extract;
+pub mod forget;
+pub mod ingest;
+pub mod model;
+pub mod recall;
+pub mod render;
+pub mod resolve;
+pub mod schema;
+pub mod sources;
+pub mod store;

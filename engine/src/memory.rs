@@ -1,0 +1,134 @@
+//! Long-term memory as one thing: the knowledge graph and the RAG index under
+//! `$TUTOR_HOME`, fed from memory dataset folders and emptied of a person on
+//! request.
+
+use crate::embed::Embedder;
+use crate::graph::forget::{self, Forgotten};
+use crate::graph::ingest::{self, Extractor, IngestError, Outcome};
+use crate::graph::resolve::Resolver;
+use crate::graph::sources::{self, SourceError};
+use crate::graph::store::{GraphStore, StoreError};
+use crate::rag::{RagError, RagIndex};
+use crate::recall::user_dir_name;
+use crate::trainer::PoseLibrary;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, thiserror::Error)]
+pub enum MemoryError {
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    #[error(transparent)]
+    Ingest(#[from] IngestError),
+    #[error(transparent)]
+    Rag(#[from] RagError),
+    #[error("removing {path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+}
+
+/// Where the graph and the index live under a home folder.
+pub fn graph_path(home: &Path) -> PathBuf {
+    home.join("graph").join("graph.kg")
+}
+
+pub fn rag_dir(home: &Path) -> PathBuf {
+    home.join("rag")
+}
+
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct IngestReport {
+    pub outcomes: Vec<Outcome>,
+    pub unreadable: Vec<String>,
+    pub chunks_added: usize,
+}
+
+impl IngestReport {
+    pub fn failed(&self) -> usize {
+        self.outcomes.iter().filter(|o| matches!(o, Outcome::Failed { .. })).count() + self.unreadable.len()
+    }
+}
+
+pub struct Memory {
+    pub graph: GraphStore,
+    pub rag: Option<RagIndex>,
+    pub resolver: Resolver,
+}
+
+impl Memory {
+    /// The graph at `home`; the RAG index too when an embedder is given.
+    pub fn open(home: &Path, embedder: Option<&dyn Embedder>, poses: &PoseLibrary) -> Result<Self, MemoryError> {
+        let graph = GraphStore::open(&graph_path(home))?;
+        let rag = embedder.map(|e| RagIndex::open(&rag_dir(home), e)).transpose()?;
+        Ok(Memory {
+            graph,
+            rag,
+            resolver: Resolver::new(poses),
+        })
+    }
+
+    /// Ingest every session under `paths`, oldest first. A session that fails
+    /// extraction is reported and left out of both the graph and the index.
+    pub fn ingest(
+        &mut self,
+        paths: &[PathBuf],
+        extractor: &mut dyn Extractor,
+        mut embedder: Option<&mut dyn Embedder>,
+        progress: &mut dyn FnMut(&Outcome),
+    ) -> Result<IngestReport, MemoryError> {
+        let (docs, errors) = sources::collect(paths);
+        let mut report = IngestReport {
+            unreadable: errors.iter().map(SourceError::to_string).collect(),
+            ..Default::default()
+        };
+        for doc in &docs {
+            let outcome = ingest::ingest(&mut self.graph, &self.resolver, extractor, doc)?;
+            if !matches!(outcome, Outcome::Failed { .. }) {
+                if let (Some(rag), Some(e)) = (self.rag.as_mut(), embedder.as_deref_mut()) {
+                    report.chunks_added += rag.add(doc, e)?;
+                }
+            }
+            progress(&outcome);
+            report.outcomes.push(outcome);
+        }
+        Ok(report)
+    }
+
+    /// Remove `user` from the graph, the index and the memory dataset.
+    pub fn forget(&mut self, user: &str, memories: &Path) -> Result<ForgetReport, MemoryError> {
+        let mut r = ForgetReport {
+            user: user.to_string(),
+            ..Default::default()
+        };
+        if let Some((cs, f)) = forget::plan(self.graph.graph(), user) {
+            self.graph.apply(&cs)?;
+            r.graph = f;
+        }
+        if let Some(rag) = self.rag.as_mut() {
+            r.chunks = rag.remove_user(user)?;
+        }
+        let dir = memories.join(user_dir_name(user));
+        if dir.is_dir() {
+            r.dataset_sessions = std::fs::read_dir(&dir).map(|d| d.count()).unwrap_or(0);
+            std::fs::remove_dir_all(&dir).map_err(|source| MemoryError::Io { path: dir.clone(), source })?;
+            r.dataset_dir = Some(dir.display().to_string());
+        }
+        Ok(r)
+    }
+}
+
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct ForgetReport {
+    pub user: String,
+    pub graph: Forgotten,
+    pub chunks: usize,
+    pub dataset_sessions: usize,
+    pub dataset_dir: Option<String>,
+}
+
+impl ForgetReport {
+    pub fn found(&self) -> bool {
+        self.graph.nodes > 0 || self.chunks > 0 || self.dataset_dir.is_some()
+    }
+}
