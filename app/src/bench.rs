@@ -59,7 +59,7 @@ pub fn run(home: &Home, cmd: BenchCommand) -> Result<()> {
             turns.push(t);
         }
     };
-    let report = run_script(&run_home, &engine, &script, llm, &mut emit)?;
+    let report = run_script(&run_home, &engine, &script, llm, None, &mut emit)?;
     if !keep {
         let _ = std::fs::remove_dir_all(&tmp);
     }

@@ -1,7 +1,10 @@
 //! `tutor`: a robot yoga tutor on local models. A thin binary over the engine.
 
+mod ask_cmd;
 mod bench;
+mod graph_cmd;
 mod home;
+mod memory_cmd;
 mod models_cmd;
 mod session_cmd;
 
@@ -33,6 +36,20 @@ enum Command {
     },
     /// Run a whole tutoring session headless from a script, printing JSON lines
     Session(session_cmd::SessionArgs),
+    /// Long-term memory: ingest memory datasets into the knowledge graph and the RAG index
+    Memory {
+        #[command(subcommand)]
+        command: memory_cmd::MemoryCommand,
+    },
+    /// Answer a question from long-term memory (rag, naive-graph, graph-query, hybrid)
+    Ask(ask_cmd::AskArgs),
+    /// Query, export or describe the knowledge graph
+    Graph {
+        #[command(subcommand)]
+        command: graph_cmd::GraphCommand,
+    },
+    /// Remove a person's facts, sessions and index entries everywhere
+    Forget(memory_cmd::ForgetArgs),
     /// Benchmarks that print figures
     Bench {
         #[command(subcommand)]
@@ -53,6 +70,10 @@ fn main() -> std::process::ExitCode {
     let result = match cli.command {
         Command::Models { command } => models_cmd::run(&home, command),
         Command::Session(args) => session_cmd::run(&home, args),
+        Command::Memory { command } => memory_cmd::run(&home, command),
+        Command::Ask(args) => ask_cmd::run(&home, args),
+        Command::Graph { command } => graph_cmd::run(&home, command),
+        Command::Forget(args) => memory_cmd::forget(&home, args),
         Command::Bench { command } => bench::run(&home, command),
     };
     match result {

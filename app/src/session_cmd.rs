@@ -10,9 +10,11 @@ use tutor_engine::lang::Lang;
 use tutor_engine::llm::LanguageModel;
 use tutor_engine::manager::{Manager, ManagerConfig};
 use tutor_engine::prompts::Prompts;
-use tutor_engine::recall::SummaryRecall;
+use tutor_engine::graph::recall::GraphRecall;
+use tutor_engine::memory::graph_path;
+use tutor_engine::recall::{FirstOf, SummaryRecall};
 use tutor_engine::script::Script;
-use tutor_engine::session::{seed_memories, Runner, SessionConfig, SessionReport};
+use tutor_engine::session::{seed_memories, IngestTarget, Runner, SessionConfig, SessionReport};
 use tutor_engine::trainer::{PoseLibrary, TrainerConfig};
 use tutor_models::llama::{LlamaConfig, LlamaLm};
 use tutor_models::manifest::Manifest;
@@ -68,6 +70,11 @@ pub struct SessionArgs {
     /// Print only the final report line
     #[arg(long)]
     pub quiet: bool,
+    /// Do not ingest the finished session into the knowledge graph and the RAG index
+    #[arg(long)]
+    pub no_ingest: bool,
+    #[command(flatten)]
+    pub embed: crate::memory_cmd::EmbedArgs,
     #[command(flatten)]
     pub engine: EngineArgs,
 }
@@ -131,6 +138,7 @@ pub fn run_script(
     args: &EngineArgs,
     script_path: &Path,
     llm: Box<dyn LanguageModel>,
+    ingest: Option<IngestTarget>,
     emit: &mut dyn FnMut(&serde_json::Value),
 ) -> Result<SessionReport> {
     let script = Script::load(script_path)?;
@@ -159,7 +167,12 @@ pub fn run_script(
         lang: args.lang.or(script.meta.lang),
         ..Default::default()
     };
-    let recall = Box::new(SummaryRecall::new(&memories));
+    // The graph knows what was ingested; summaries on disk cover sessions
+    // that were not (seeded memories, an ingest that failed).
+    let recall = Box::new(FirstOf(vec![
+        Box::new(GraphRecall::new(graph_path(&home.root))),
+        Box::new(SummaryRecall::new(&memories)),
+    ]));
     let manager = Manager::new(llm, prompts, poses, recall, cfg);
     let trainer = TrainerConfig {
         tolerance_deg: args.tolerance,
@@ -176,6 +189,10 @@ pub fn run_script(
         },
         emit,
     )?;
+    let runner = match ingest {
+        Some(t) => runner.ingest_into(t),
+        None => runner,
+    };
     Ok(runner.run(&script)?)
 }
 
@@ -190,7 +207,22 @@ pub fn run(home: &Home, args: SessionArgs) -> Result<()> {
             let _ = out.flush();
         }
     };
-    let report = run_script(home, &args.engine, &args.script, llm, &mut emit)?;
+    let ingest = if args.no_ingest {
+        None
+    } else {
+        let embedder = match crate::memory_cmd::load_embedder(home, &args.embed) {
+            Ok(e) => Some(e),
+            Err(e) => {
+                eprintln!("note: the RAG index will not be updated: {e:#}");
+                None
+            }
+        };
+        Some(IngestTarget {
+            home: home.root.clone(),
+            embedder,
+        })
+    };
+    let report = run_script(home, &args.engine, &args.script, llm, ingest, &mut emit)?;
     println!("{}", serde_json::to_string(&report)?);
     Ok(())
 }

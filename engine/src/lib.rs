@@ -11,6 +11,7 @@ pub mod llm;
 pub mod manager;
 pub mod memory;
 pub mod prompts;
+pub mod qa;
 pub mod rag;
 pub mod recall;
 pub mod script;

@@ -51,17 +51,20 @@ impl IngestReport {
 }
 
 pub struct Memory {
+    home: PathBuf,
     pub graph: GraphStore,
     pub rag: Option<RagIndex>,
     pub resolver: Resolver,
 }
 
 impl Memory {
-    /// The graph at `home`; the RAG index too when an embedder is given.
+    /// The graph and the RAG index at `home`. Without an embedder the index
+    /// can be pruned (forget) but not extended or searched.
     pub fn open(home: &Path, embedder: Option<&dyn Embedder>, poses: &PoseLibrary) -> Result<Self, MemoryError> {
         let graph = GraphStore::open(&graph_path(home))?;
-        let rag = embedder.map(|e| RagIndex::open(&rag_dir(home), e)).transpose()?;
+        let rag = Some(RagIndex::open(&rag_dir(home), embedder)?);
         Ok(Memory {
+            home: home.to_path_buf(),
             graph,
             rag,
             resolver: Resolver::new(poses),
@@ -89,10 +92,23 @@ impl Memory {
                     report.chunks_added += rag.add(doc, e)?;
                 }
             }
+            self.log(&outcome);
             progress(&outcome);
             report.outcomes.push(outcome);
         }
         Ok(report)
+    }
+
+    /// Every ingest outcome, failures with their error, goes to
+    /// `graph/ingest.log` (JSON lines): the record of what could not be read.
+    fn log(&self, outcome: &Outcome) {
+        use std::io::Write;
+        let path = self.home.join("graph").join("ingest.log");
+        let line = serde_json::json!({"at_unix_s": std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0), "outcome": outcome});
+        let _ = std::fs::create_dir_all(self.home.join("graph"));
+        if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(&path) {
+            let _ = writeln!(f, "{line}");
+        }
     }
 
     /// Remove `user` from the graph, the index and the memory dataset.
@@ -107,6 +123,22 @@ impl Memory {
         }
         if let Some(rag) = self.rag.as_mut() {
             r.chunks = rag.remove_user(user)?;
+        }
+        // The ingest log names people too.
+        let log = self.home.join("graph").join("ingest.log");
+        if let Ok(text) = std::fs::read_to_string(&log) {
+            let key = crate::graph::resolve::normalise(user);
+            let kept: String = text
+                .lines()
+                .filter(|l| {
+                    serde_json::from_str::<serde_json::Value>(l)
+                        .ok()
+                        .and_then(|v| v["outcome"]["user"].as_str().map(crate::graph::resolve::normalise))
+                        .is_none_or(|u| u != key)
+                })
+                .map(|l| format!("{l}\n"))
+                .collect();
+            crate::dataset::write_atomic(&log, kept.as_bytes()).map_err(|e| MemoryError::Io { path: e.path, source: e.source })?;
         }
         let dir = memories.join(user_dir_name(user));
         if dir.is_dir() {

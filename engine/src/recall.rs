@@ -28,6 +28,20 @@ pub trait MemoryRecall {
     fn recall(&self, user: &str) -> Result<Option<Recollection>, RecallError>;
 }
 
+/// The first recall that knows the user.
+pub struct FirstOf(pub Vec<Box<dyn MemoryRecall>>);
+
+impl MemoryRecall for FirstOf {
+    fn recall(&self, user: &str) -> Result<Option<Recollection>, RecallError> {
+        for r in &self.0 {
+            if let Some(x) = r.recall(user)? {
+                return Ok(Some(x));
+            }
+        }
+        Ok(None)
+    }
+}
+
 /// The folder name a user's sessions live under.
 pub fn user_dir_name(user: &str) -> String {
     let s: String = user

@@ -84,6 +84,8 @@ pub struct SessionReport {
     pub summary_written: bool,
     pub summary_error: Option<String>,
     pub session_dir: String,
+    /// The ingest event, when the session was ingested.
+    pub ingest: Option<Value>,
 }
 
 /// A session id that sorts by start time.
@@ -154,7 +156,29 @@ struct ActivePose {
     spec: PoseSpec,
 }
 
+/// Where a finished session is ingested into long-term memory.
+pub struct IngestTarget {
+    pub home: PathBuf,
+    pub embedder: Option<Box<dyn crate::embed::Embedder>>,
+}
+
+fn ingest_dir(
+    target: &mut IngestTarget,
+    poses: &crate::trainer::PoseLibrary,
+    llm: &mut dyn crate::llm::LanguageModel,
+    dir: PathBuf,
+) -> Result<crate::memory::IngestReport, crate::memory::MemoryError> {
+    let mut mem = crate::memory::Memory::open(&target.home, target.embedder.as_deref(), poses)?;
+    let mut ex = crate::graph::extract::LlmExtractor { llm };
+    let emb: Option<&mut dyn crate::embed::Embedder> = match target.embedder.as_mut() {
+        Some(e) => Some(e.as_mut()),
+        None => None,
+    };
+    mem.ingest(&[dir], &mut ex, emb, &mut |_| {})
+}
+
 pub struct Runner<'a> {
+    ingest: Option<IngestTarget>,
     manager: Manager,
     cfg: SessionConfig,
     emit: &'a mut dyn FnMut(&Value),
@@ -174,6 +198,7 @@ impl<'a> Runner<'a> {
         let session_id = new_session_id();
         let dataset = Dataset::create(&cfg.memories, &session_id)?;
         Ok(Self {
+            ingest: None,
             manager,
             cfg,
             emit,
@@ -183,6 +208,35 @@ impl<'a> Runner<'a> {
             pose: None,
             poses: Vec::new(),
         })
+    }
+
+    /// Ingest the session into the graph and the RAG index once its summary
+    /// is written.
+    pub fn ingest_into(mut self, target: IngestTarget) -> Self {
+        self.ingest = Some(target);
+        self
+    }
+
+    /// A failed ingest is reported, never fatal: the dataset is on disk and
+    /// `tutor memory ingest` can take it later.
+    fn ingest_session(&mut self) -> Result<Option<Value>, SessionError> {
+        let Some(mut target) = self.ingest.take() else {
+            return Ok(None);
+        };
+        let started = std::time::Instant::now();
+        // The user's whole folder: earlier sessions that were never ingested
+        // (seeded, or whose ingest failed) go in too, in order; ingested ones are
+        // skipped as unchanged.
+        let dir = self.dataset.dir().parent().unwrap_or(self.dataset.dir()).to_path_buf();
+        let poses = self.manager.poses().clone();
+        let result = ingest_dir(&mut target, &poses, self.manager.llm(), dir);
+        let v = match result {
+            Ok(r) => json!({"event": "ingest", "outcomes": r.outcomes, "unreadable": r.unreadable, "chunks_added": r.chunks_added,
+                "ms": started.elapsed().as_secs_f64() * 1000.0}),
+            Err(e) => json!({"event": "ingest_error", "error": e.to_string()}),
+        };
+        self.out(v.clone())?;
+        Ok(Some(v))
     }
 
     pub fn manager(&mut self) -> &mut Manager {
@@ -268,6 +322,7 @@ impl<'a> Runner<'a> {
         }
         self.dataset.finish_anonymous()?;
         let (summary_written, summary_error) = self.summarise()?;
+        let ingest = if summary_written { self.ingest_session()? } else { None };
         let mean = |v: &[f64]| {
             if v.is_empty() {
                 0.0
@@ -295,6 +350,7 @@ impl<'a> Runner<'a> {
             summary_written,
             summary_error,
             session_dir: self.dataset.dir().display().to_string(),
+            ingest,
         })
     }
 

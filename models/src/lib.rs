@@ -3,3 +3,4 @@
 pub mod fetch;
 pub mod llama;
 pub mod manifest;
+pub mod minilm;

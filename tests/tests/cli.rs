@@ -2,105 +2,12 @@
 //! through the real llama.cpp adapter on the small models `tutor models fetch`
 //! obtains (`./setup.sh` fetches them; these tests fail, not skip, without them).
 
+mod common;
+
+use common::*;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-/// The workspace's `tutor` binary, built beside this test executable.
-fn tutor_bin() -> PathBuf {
-    let exe = std::env::current_exe().expect("test executable path");
-    let dir = exe
-        .parent()
-        .and_then(Path::parent)
-        .expect("target profile dir");
-    let bin = dir.join("tutor");
-    assert!(
-        bin.exists(),
-        "{} is missing: run `cargo build --workspace` first",
-        bin.display()
-    );
-    bin
-}
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("workspace root")
-        .to_path_buf()
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tutor-e2e-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// Where the fetched models are: the same home `./setup.sh` filled.
-fn models_home() -> PathBuf {
-    if let Some(h) = std::env::var_os("TUTOR_HOME") {
-        return PathBuf::from(h);
-    }
-    if let Some(x) = std::env::var_os("XDG_DATA_HOME") {
-        return Path::new(&x).join("tutor");
-    }
-    Path::new(&std::env::var_os("HOME").expect("HOME")).join(".local/share/tutor")
-}
-
-/// Real-model sessions run one at a time: two llama.cpp processes with two
-/// threads each on a two-core machine would take several times longer.
-static REAL_MODEL: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-fn real_model_lock() -> std::sync::MutexGuard<'static, ()> {
-    REAL_MODEL.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-fn model(file: &str) -> PathBuf {
-    let p = models_home().join("models").join(file);
-    assert!(
-        p.exists(),
-        "{} is missing: run ./setup.sh (it runs `tutor models fetch --with tiny`)",
-        p.display()
-    );
-    p
-}
-
-fn run(args: &[&str], home: &Path) -> Output {
-    Command::new(tutor_bin())
-        .args(args)
-        .env("TUTOR_HOME", home)
-        .current_dir(repo())
-        .output()
-        .expect("tutor runs")
-}
-
-/// A session on a script with a real model file from the fetched home.
-fn session(script: &str, model_file: &str, home: &Path) -> Output {
-    let m = model(model_file);
-    run(
-        &[
-            "session",
-            "--script",
-            script,
-            "--model",
-            m.to_str().unwrap(),
-        ],
-        home,
-    )
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn last_json(o: &Output) -> Value {
-    let out = String::from_utf8_lossy(&o.stdout);
-    let last = out
-        .lines()
-        .last()
-        .unwrap_or_else(|| panic!("no output; stderr: {}", stderr(o)));
-    serde_json::from_str(last).unwrap_or_else(|e| panic!("last line is not JSON ({e}): {last}"))
-}
+use std::process::Command;
 
 #[test]
 fn every_command_explains_itself() {
@@ -112,6 +19,12 @@ fn every_command_explains_itself() {
         vec!["models", "list", "--help"],
         vec!["session", "--help"],
         vec!["bench", "agent", "--help"],
+        vec!["memory", "ingest", "--help"],
+        vec!["ask", "--help"],
+        vec!["graph", "query", "--help"],
+        vec!["graph", "export", "--help"],
+        vec!["graph", "schema", "--help"],
+        vec!["forget", "--help"],
     ] {
         let o = run(&args, &home);
         assert!(o.status.success(), "{args:?}: {}", stderr(&o));
@@ -298,6 +211,15 @@ fn the_default_model_follows_the_stages_of_a_new_users_session() {
     );
     let meta = std::fs::read_to_string(dir.join("Meta_Performance.csv")).unwrap();
     assert_eq!(meta.lines().count(), 4, "three poses: {meta}");
+    // The finished session went into the graph and the RAG index.
+    let ingest = &report["ingest"];
+    assert_eq!(ingest["event"], "ingest", "{report}");
+    assert_eq!(ingest["outcomes"][0]["outcome"], "added", "{ingest}");
+    assert!(ingest["chunks_added"].as_u64().unwrap() >= 1, "{ingest}");
+    let o = run(&["graph", "query", "MATCH (p:Person {name: 'Marco'})-[r:PERFORMED]->(y:YogaPose) RETURN count(r) AS n", "--json"], &home);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(rows, serde_json::json!([{"n": 3}]));
 }
 
 #[test]

@@ -10,9 +10,12 @@ use super::sources::{is_none, SessionDoc};
 use crate::llm::{Grammar, LanguageModel, Message, Role, SampleOpts};
 use serde_json::{json, Value};
 
-/// Items per field and characters per item: small models loop when given room.
-const MAX_ITEMS: usize = 4;
+/// Characters per item: small models loop when given room.
 const MAX_CHARS: usize = 40;
+/// Logit bias against closing a field's list at once: without it the 0.5B
+/// model answers `[]` for every field after the first (measured on the
+/// fixture summary: 1 fact at 0, 7 at -2, 12 at -4 with some invented).
+const EMPTY_BIAS: f32 = -3.0;
 
 pub struct LlmExtractor<'m> {
     pub llm: &'m mut dyn LanguageModel,
@@ -46,7 +49,7 @@ pub fn field_grammar(def: &ExtractDef) -> Grammar {
              txt ::= [a-zA-Z0-9À-ÿ] [a-zA-Z0-9À-ÿ ',.-]{{0,{}}}\n\
              label ::= [A-Z] [a-zA-Z]{{1,20}}\n\
              rel ::= [A-Z] [A-Z_]{{1,20}}\n",
-            MAX_ITEMS - 1,
+            def.max_items.max(1) - 1,
             MAX_CHARS - 1
         ),
         end: "]".into(),
@@ -92,6 +95,8 @@ pub fn facts_of(schema: &Schema, def: &ExtractDef, items: &[Value]) -> Result<Ve
             }
         };
         let name = obj.get("name").and_then(Value::as_str).unwrap_or("").trim().to_string();
+        let names = if def.split { split_items(&name) } else { vec![name] };
+        for name in names {
         if is_none(&name) {
             continue;
         }
@@ -110,6 +115,12 @@ pub fn facts_of(schema: &Schema, def: &ExtractDef, items: &[Value]) -> Result<Ve
                     Some(r) => (l.name.clone(), r.rel_type.clone(), false),
                     None => continue,
                 },
+                // A new label under a built-in relation's verb ("Nurse", WORKS)
+                // is that relation's label.
+                None if builtin_by_verb(schema, &obj).is_some() => {
+                    let r = builtin_by_verb(schema, &obj).expect("just checked");
+                    (r.to.clone(), r.rel_type.clone(), false)
+                }
                 None => {
                     let relation = obj
                         .get("relation")
@@ -133,8 +144,42 @@ pub fn facts_of(schema: &Schema, def: &ExtractDef, items: &[Value]) -> Result<Ve
             props,
             custom,
         });
+        }
     }
     Ok(out)
+}
+
+/// "painting and pottery" → painting, pottery; "volleyball at school" →
+/// volleyball; "swimming three times a week" → swimming.
+pub fn split_items(s: &str) -> Vec<String> {
+    const STOP: [&str; 22] = [
+        "at", "in", "on", "with", "since", "when", "every", "each", "once", "twice", "three", "four",
+        "a", "the", "for", "from", "al", "alla", "ogni", "per", "da", "nel",
+    ];
+    s.split([',', ';', '/'])
+        .flat_map(|p| p.split(" and ").flat_map(|q| q.split(" e ")).map(str::to_string).collect::<Vec<_>>())
+        .map(|p| {
+            let words: Vec<&str> = p.split_whitespace().collect();
+            let keep = words
+                .iter()
+                .enumerate()
+                .position(|(i, w)| i > 0 && STOP.contains(&w.to_lowercase().as_str()))
+                .unwrap_or(words.len());
+            words[..keep].join(" ")
+        })
+        .filter(|p| !p.trim().is_empty())
+        .collect()
+}
+
+fn builtin_by_verb<'s>(schema: &'s Schema, obj: &Props) -> Option<&'s super::schema::RelationDef> {
+    let verb = obj.get("relation").and_then(Value::as_str)?.to_uppercase();
+    if verb.len() < 4 {
+        return None;
+    }
+    schema
+        .relations
+        .iter()
+        .find(|r| r.from == "Person" && r.to != "*" && !r.per_session && r.rel_type.starts_with(&verb))
 }
 
 /// A label as CamelCase letters only, which indradb and Cypher both accept.
@@ -161,9 +206,11 @@ impl Extractor for LlmExtractor<'_> {
         for (i, def) in schema.extract.iter().enumerate() {
             let lead = if i == 0 { "{" } else { "," };
             self.llm.push(&format!("{lead}\"{}\":[", def.field))?;
-            let mut opts = SampleOpts::greedy(16 * MAX_ITEMS as u32);
+            let mut opts = SampleOpts::greedy(16 * def.max_items as u32);
             opts.prefer.push(("none".to_string(), -2.0));
+            opts.prefer.push(("]".to_string(), EMPTY_BIAS));
             let raw = self.llm.sample(&field_grammar(def), &opts, &mut |_| {})?;
+            tracing::debug!(field = %def.field, raw = %raw, "extracted");
             let items: Vec<Value> =
                 serde_json::from_str(&format!("[{raw}")).map_err(|e| ExtractError::Malformed {
                     field: def.field.clone(),

@@ -71,6 +71,14 @@ pub struct ExtractDef {
     pub set: BTreeMap<String, serde_json::Value>,
     pub item: Vec<String>,
     pub ask: String,
+    #[serde(default = "default_items")]
+    pub max_items: usize,
+    #[serde(default)]
+    pub split: bool,
+}
+
+fn default_items() -> usize {
+    4
 }
 
 #[derive(Debug, Clone, Deserialize)]

@@ -107,8 +107,10 @@ impl RagIndex {
         })
     }
 
-    /// Open the index in `dir`, creating it if absent.
-    pub fn open(dir: &Path, embedder: &dyn Embedder) -> Result<Self, RagError> {
+    /// Open the index in `dir`, creating it if absent. With an embedder, the
+    /// index must have been built by the same one; without, it can be read and
+    /// pruned but not extended or searched.
+    pub fn open(dir: &Path, embedder: Option<&dyn Embedder>) -> Result<Self, RagError> {
         let io = |path: &Path| {
             let path = path.to_path_buf();
             move |source| RagError::Io { path, source }
@@ -132,20 +134,22 @@ impl RagIndex {
             }
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => (
                 Meta {
-                    embedder: embedder.name(),
-                    dim: embedder.dim(),
+                    embedder: embedder.map(|e| e.name()).unwrap_or_default(),
+                    dim: embedder.map(|e| e.dim()).unwrap_or(0),
                     ..Default::default()
                 },
                 Vec::new(),
             ),
             Err(e) => return Err(io(&meta_path)(e)),
         };
-        if meta.embedder != embedder.name() || meta.dim != embedder.dim() {
-            return Err(RagError::Embedder {
-                built: meta.embedder,
-                dim: meta.dim,
-                given: embedder.name(),
-            });
+        if let Some(e) = embedder {
+            if meta.embedder != e.name() || meta.dim != e.dim() {
+                return Err(RagError::Embedder {
+                    built: meta.embedder,
+                    dim: meta.dim,
+                    given: e.name(),
+                });
+            }
         }
         let tdir = dir.join("tantivy");
         std::fs::create_dir_all(&tdir).map_err(io(&tdir))?;
@@ -205,6 +209,13 @@ impl RagIndex {
     pub fn add(&mut self, doc: &SessionDoc, embedder: &mut dyn Embedder) -> Result<usize, RagError> {
         if self.has(doc) {
             return Ok(0);
+        }
+        if self.meta.embedder != embedder.name() || self.meta.dim != embedder.dim() {
+            return Err(RagError::Embedder {
+                built: self.meta.embedder.clone(),
+                dim: self.meta.dim,
+                given: embedder.name(),
+            });
         }
         let texts = chunk::split(&doc.summary, CHUNK_CHARS, OVERLAP_CHARS);
         let inputs: Vec<String> = texts.iter().map(|t| format!("{}: {t}", doc.user)).collect();

@@ -102,10 +102,15 @@ impl QueryResult {
 
     /// A plain-text table.
     pub fn table(&self) -> String {
-        let cell = |v: &Value| match v {
-            Value::String(s) => s.clone(),
-            other => other.to_string(),
-        };
+        fn cell(v: &Value) -> String {
+            match v {
+                Value::String(s) => s.clone(),
+                // Lists read as prose: models copy brackets and quotes badly.
+                Value::Array(a) if a.is_empty() => "(none)".into(),
+                Value::Array(a) => a.iter().map(cell).collect::<Vec<_>>().join(", "),
+                other => other.to_string(),
+            }
+        }
         let cells: Vec<Vec<String>> = self.rows.iter().map(|r| r.iter().map(cell).collect()).collect();
         let mut w: Vec<usize> = self.columns.iter().map(|c| c.chars().count()).collect();
         for r in &cells {

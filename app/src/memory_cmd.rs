@@ -1,0 +1,146 @@
+//! `tutor memory ingest` and `tutor forget`: feeding and pruning long-term
+//! memory (the knowledge graph and the RAG index under $TUTOR_HOME).
+
+use crate::home::Home;
+use crate::session_cmd::{load_llm, EngineArgs};
+use anyhow::{anyhow, Result};
+use clap::{Args, Subcommand};
+use std::path::PathBuf;
+use tutor_engine::embed::{Embedder, FakeEmbedder};
+use tutor_engine::graph::extract::LlmExtractor;
+use tutor_engine::graph::ingest::{Extractor, NoExtractor, Outcome};
+use tutor_engine::memory::Memory;
+use tutor_engine::trainer::PoseLibrary;
+use tutor_models::minilm::MiniLm;
+
+#[derive(Args, Clone, Default)]
+pub struct EmbedArgs {
+    /// Use the FAKE hashed-words embedder instead of MiniLM. For tests only.
+    #[arg(long)]
+    pub fake_embedder: bool,
+}
+
+/// The embedder for the RAG index: MiniLM from the models folder.
+pub fn load_embedder(home: &Home, args: &EmbedArgs) -> Result<Box<dyn Embedder>> {
+    if args.fake_embedder {
+        eprintln!("note: using the FAKE hashed-words embedder");
+        return Ok(Box::new(FakeEmbedder { dim: 384 }));
+    }
+    Ok(Box::new(MiniLm::load(&home.models())?))
+}
+
+#[derive(Subcommand)]
+pub enum MemoryCommand {
+    /// Build or update the knowledge graph and the RAG index from memory dataset
+    /// folders (session folders, user folders, a memories folder, or folders of
+    /// plain per-user summary .txt files)
+    Ingest {
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Only the deterministic facts (name, level, language, poses): no LLM
+        #[arg(long)]
+        no_llm: bool,
+        /// Print one JSON object per session and a final report
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        embed: EmbedArgs,
+        #[command(flatten)]
+        engine: EngineArgs,
+    },
+}
+
+pub fn run(home: &Home, cmd: MemoryCommand) -> Result<()> {
+    let MemoryCommand::Ingest {
+        dirs,
+        no_llm,
+        json,
+        embed,
+        engine,
+    } = cmd;
+    let mut embedder = load_embedder(home, &embed)?;
+    let poses = PoseLibrary::embedded();
+    let mut mem = Memory::open(&home.root, Some(embedder.as_ref()), &poses)?;
+    let mut llm_box;
+    let mut none = NoExtractor;
+    let mut llm_ex;
+    let extractor: &mut dyn Extractor = if no_llm {
+        &mut none
+    } else {
+        llm_box = load_llm(home, &engine)?;
+        llm_ex = LlmExtractor { llm: llm_box.as_mut() };
+        &mut llm_ex
+    };
+    let mut progress = |o: &Outcome| {
+        if json {
+            println!("{}", serde_json::to_string(o).expect("serialises"));
+        } else {
+            match o {
+                Outcome::Added { user, session, facts, nodes, edges } => {
+                    println!("added    {user} {session}: {facts} extracted facts, {nodes} nodes and {edges} relationships written")
+                }
+                Outcome::Unchanged { user, session } => println!("unchanged {user} {session}"),
+                Outcome::Failed { user, session, error } => println!("FAILED   {user} {session}: {error}"),
+            }
+        }
+    };
+    let report = mem.ingest(&dirs, extractor, Some(embedder.as_mut()), &mut progress)?;
+    for u in &report.unreadable {
+        eprintln!("unreadable: {u}");
+    }
+    let g = mem.graph.graph();
+    let summary = serde_json::json!({
+        "sessions": report.outcomes.len(),
+        "added": report.outcomes.iter().filter(|o| matches!(o, Outcome::Added { .. })).count(),
+        "unchanged": report.outcomes.iter().filter(|o| matches!(o, Outcome::Unchanged { .. })).count(),
+        "failed": report.failed(),
+        "rag_chunks_added": report.chunks_added,
+        "graph": {"nodes": g.nodes.len(), "relationships": g.rels.len(), "people": g.with_label("Person").len()},
+    });
+    if json {
+        println!("{summary}");
+    } else {
+        println!(
+            "{} sessions: {} added, {} unchanged, {} failed; {} RAG chunks added; the graph has {} people, {} nodes, {} relationships",
+            summary["sessions"], summary["added"], summary["unchanged"], summary["failed"], report.chunks_added,
+            g.with_label("Person").len(), g.nodes.len(), g.rels.len()
+        );
+    }
+    if report.failed() > 0 {
+        return Err(anyhow!(
+            "{} session(s) could not be ingested (see above); the graph holds the others",
+            report.failed()
+        ));
+    }
+    Ok(())
+}
+
+#[derive(Args)]
+pub struct ForgetArgs {
+    /// The person to forget
+    pub name: String,
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn forget(home: &Home, args: ForgetArgs) -> Result<()> {
+    let mut mem = Memory::open(&home.root, None, &PoseLibrary::embedded())?;
+    let r = mem.forget(&args.name, &home.memories())?;
+    if args.json {
+        println!("{}", serde_json::to_string(&r)?);
+    } else if !r.found() {
+        println!("nothing is known about {:?}: nothing removed", args.name);
+    } else {
+        println!(
+            "forgot {}: {} graph nodes ({} sessions) and {} relationships, {} RAG chunks, {} memory dataset folder(s){}",
+            args.name,
+            r.graph.nodes,
+            r.graph.sessions,
+            r.graph.relationships,
+            r.chunks,
+            r.dataset_sessions,
+            r.dataset_dir.as_deref().map(|d| format!(" in {d}")).unwrap_or_default()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,112 @@
+//! Helpers shared by the end-to-end test files.
+#![allow(dead_code)]
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The workspace's `tutor` binary, built beside this test executable.
+pub fn tutor_bin() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    let dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("target profile dir");
+    let bin = dir.join("tutor");
+    assert!(
+        bin.exists(),
+        "{} is missing: run `cargo build --workspace` first",
+        bin.display()
+    );
+    bin
+}
+
+pub fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("workspace root")
+        .to_path_buf()
+}
+
+pub fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("tutor-e2e-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Where the fetched models are: the same home `./setup.sh` filled.
+pub fn models_home() -> PathBuf {
+    if let Some(h) = std::env::var_os("TUTOR_HOME") {
+        return PathBuf::from(h);
+    }
+    if let Some(x) = std::env::var_os("XDG_DATA_HOME") {
+        return Path::new(&x).join("tutor");
+    }
+    Path::new(&std::env::var_os("HOME").expect("HOME")).join(".local/share/tutor")
+}
+
+/// Real-model sessions run one at a time: two llama.cpp processes with two
+/// threads each on a two-core machine would take several times longer.
+pub static REAL_MODEL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+pub fn real_model_lock() -> std::sync::MutexGuard<'static, ()> {
+    REAL_MODEL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+pub fn model(file: &str) -> PathBuf {
+    let p = models_home().join("models").join(file);
+    assert!(
+        p.exists(),
+        "{} is missing: run ./setup.sh (it runs `tutor models fetch --with tiny`)",
+        p.display()
+    );
+    p
+}
+
+pub fn run(args: &[&str], home: &Path) -> Output {
+    Command::new(tutor_bin())
+        .args(args)
+        .env("TUTOR_HOME", home)
+        .current_dir(repo())
+        .output()
+        .expect("tutor runs")
+}
+
+/// A session on a script with a real model file from the fetched home.
+pub fn session(script: &str, model_file: &str, home: &Path) -> Output {
+    let m = model(model_file);
+    link_models(home);
+    run(
+        &[
+            "session",
+            "--script",
+            script,
+            "--model",
+            m.to_str().unwrap(),
+        ],
+        home,
+    )
+}
+
+/// The scratch home shares the fetched models (the embedder is found there).
+pub fn link_models(home: &Path) {
+    let to = home.join("models");
+    if !to.exists() {
+        std::os::unix::fs::symlink(models_home().join("models"), to).unwrap();
+    }
+}
+
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+pub fn last_json(o: &Output) -> Value {
+    let out = String::from_utf8_lossy(&o.stdout);
+    let last = out
+        .lines()
+        .last()
+        .unwrap_or_else(|| panic!("no output; stderr: {}", stderr(o)));
+    serde_json::from_str(last).unwrap_or_else(|e| panic!("last line is not JSON ({e}): {last}"))
+}
+
