@@ -39,7 +39,11 @@ pub struct AskArgs {
 
 pub fn run(home: &Home, args: AskArgs) -> Result<()> {
     let needs_rag = matches!(args.method, Method::Rag | Method::Hybrid);
-    let mut embedder = if needs_rag { Some(load_embedder(home, &args.embed)?) } else { None };
+    let mut embedder = if needs_rag {
+        Some(load_embedder(home, &args.embed)?)
+    } else {
+        None
+    };
     let mem = Memory::open(&home.root, embedder.as_deref(), &PoseLibrary::embedded())?;
     if mem.graph.graph().nodes.is_empty() {
         eprintln!("note: long-term memory is empty; run a session or `tutor memory ingest DIR`");
@@ -51,7 +55,9 @@ pub fn run(home: &Home, args: AskArgs) -> Result<()> {
         k: args.k,
         history: args.with_history,
     };
-    let emb = embedder.as_mut().map(|e| e.as_mut() as &mut dyn tutor_engine::embed::Embedder);
+    let emb = embedder
+        .as_mut()
+        .map(|e| e.as_mut() as &mut dyn tutor_engine::embed::Embedder);
     let a = ask(llm.as_mut(), &mem, emb, &args.question, &opts)?;
     if args.json {
         println!("{}", serde_json::to_string(&a)?);

@@ -22,14 +22,35 @@ pub enum BenchCommand {
         #[command(flatten)]
         engine: EngineArgs,
     },
+    /// Long-term memory on a generated population: identity retrieval, a
+    /// two-hop Cypher aggregation, a RAG query, ingesting one session
+    Memory {
+        /// Users to generate
+        #[arg(long, default_value_t = 10_000)]
+        users: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Time this Cypher query instead of the built-in two-hop aggregation
+        #[arg(long)]
+        query: Option<String>,
+    },
 }
 
 pub fn run(home: &Home, cmd: BenchCommand) -> Result<()> {
-    let BenchCommand::Agent {
-        script,
-        keep,
-        engine,
-    } = cmd;
+    let (script, keep, engine) = match cmd {
+        BenchCommand::Agent {
+            script,
+            keep,
+            engine,
+        } => (script, keep, engine),
+        BenchCommand::Memory { users, seed, query } => {
+            let minilm = tutor_models::minilm::MiniLm::load(&home.models())
+                .map(|m| Box::new(m) as Box<dyn tutor_engine::embed::Embedder>)
+                .map_err(|e| eprintln!("note: no MiniLM query embedding timing: {e}"))
+                .ok();
+            return crate::bench_memory::run(users, seed, query.as_deref(), minilm);
+        }
+    };
     let llm = load_llm(home, &engine)?;
     let tmp = std::env::temp_dir().join(format!("tutor-bench-{}", std::process::id()));
     let run_home = if keep {

@@ -50,7 +50,13 @@ pub fn run(home: &Home, cmd: GraphCommand) -> Result<()> {
     let store = GraphStore::open(&graph_path(&home.root))?;
     let g = store.graph();
     match cmd {
-        GraphCommand::Query { cypher, json, with_history, limit, timeout_ms } => {
+        GraphCommand::Query {
+            cypher,
+            json,
+            with_history,
+            limit,
+            timeout_ms,
+        } => {
             let opts = QueryOpts {
                 history: with_history,
                 row_limit: limit,
@@ -70,7 +76,9 @@ pub fn run(home: &Home, cmd: GraphCommand) -> Result<()> {
         GraphCommand::Export { format, out } => {
             let text = export(g, format);
             match out {
-                Some(p) => std::fs::write(&p, text).with_context(|| format!("writing {}", p.display()))?,
+                Some(p) => {
+                    std::fs::write(&p, text).with_context(|| format!("writing {}", p.display()))?
+                }
                 None => print!("{text}"),
             }
         }

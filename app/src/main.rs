@@ -2,6 +2,7 @@
 
 mod ask_cmd;
 mod bench;
+mod bench_memory;
 mod graph_cmd;
 mod home;
 mod memory_cmd;

@@ -68,7 +68,9 @@ pub fn run(home: &Home, cmd: MemoryCommand) -> Result<()> {
         &mut none
     } else {
         llm_box = load_llm(home, &engine)?;
-        llm_ex = LlmExtractor { llm: llm_box.as_mut() };
+        llm_ex = LlmExtractor {
+            llm: llm_box.as_mut(),
+        };
         &mut llm_ex
     };
     let mut progress = |o: &Outcome| {
@@ -76,11 +78,21 @@ pub fn run(home: &Home, cmd: MemoryCommand) -> Result<()> {
             println!("{}", serde_json::to_string(o).expect("serialises"));
         } else {
             match o {
-                Outcome::Added { user, session, facts, nodes, edges } => {
+                Outcome::Added {
+                    user,
+                    session,
+                    facts,
+                    nodes,
+                    edges,
+                } => {
                     println!("added    {user} {session}: {facts} extracted facts, {nodes} nodes and {edges} relationships written")
                 }
                 Outcome::Unchanged { user, session } => println!("unchanged {user} {session}"),
-                Outcome::Failed { user, session, error } => println!("FAILED   {user} {session}: {error}"),
+                Outcome::Failed {
+                    user,
+                    session,
+                    error,
+                } => println!("FAILED   {user} {session}: {error}"),
             }
         }
     };

@@ -46,7 +46,11 @@ pub struct IngestReport {
 
 impl IngestReport {
     pub fn failed(&self) -> usize {
-        self.outcomes.iter().filter(|o| matches!(o, Outcome::Failed { .. })).count() + self.unreadable.len()
+        self.outcomes
+            .iter()
+            .filter(|o| matches!(o, Outcome::Failed { .. }))
+            .count()
+            + self.unreadable.len()
     }
 }
 
@@ -60,7 +64,11 @@ pub struct Memory {
 impl Memory {
     /// The graph and the RAG index at `home`. Without an embedder the index
     /// can be pruned (forget) but not extended or searched.
-    pub fn open(home: &Path, embedder: Option<&dyn Embedder>, poses: &PoseLibrary) -> Result<Self, MemoryError> {
+    pub fn open(
+        home: &Path,
+        embedder: Option<&dyn Embedder>,
+        poses: &PoseLibrary,
+    ) -> Result<Self, MemoryError> {
         let graph = GraphStore::open(&graph_path(home))?;
         let rag = Some(RagIndex::open(&rag_dir(home), embedder)?);
         Ok(Memory {
@@ -106,7 +114,11 @@ impl Memory {
         let path = self.home.join("graph").join("ingest.log");
         let line = serde_json::json!({"at_unix_s": std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0), "outcome": outcome});
         let _ = std::fs::create_dir_all(self.home.join("graph"));
-        if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(&path) {
+        if let Ok(mut f) = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&path)
+        {
             let _ = writeln!(f, "{line}");
         }
     }
@@ -133,17 +145,27 @@ impl Memory {
                 .filter(|l| {
                     serde_json::from_str::<serde_json::Value>(l)
                         .ok()
-                        .and_then(|v| v["outcome"]["user"].as_str().map(crate::graph::resolve::normalise))
+                        .and_then(|v| {
+                            v["outcome"]["user"]
+                                .as_str()
+                                .map(crate::graph::resolve::normalise)
+                        })
                         .is_none_or(|u| u != key)
                 })
                 .map(|l| format!("{l}\n"))
                 .collect();
-            crate::dataset::write_atomic(&log, kept.as_bytes()).map_err(|e| MemoryError::Io { path: e.path, source: e.source })?;
+            crate::dataset::write_atomic(&log, kept.as_bytes()).map_err(|e| MemoryError::Io {
+                path: e.path,
+                source: e.source,
+            })?;
         }
         let dir = memories.join(user_dir_name(user));
         if dir.is_dir() {
             r.dataset_sessions = std::fs::read_dir(&dir).map(|d| d.count()).unwrap_or(0);
-            std::fs::remove_dir_all(&dir).map_err(|source| MemoryError::Io { path: dir.clone(), source })?;
+            std::fs::remove_dir_all(&dir).map_err(|source| MemoryError::Io {
+                path: dir.clone(),
+                source,
+            })?;
             r.dataset_dir = Some(dir.display().to_string());
         }
         Ok(r)

@@ -32,7 +32,12 @@ pub enum Method {
 }
 
 impl Method {
-    pub const ALL: [Method; 4] = [Method::Rag, Method::NaiveGraph, Method::GraphQuery, Method::Hybrid];
+    pub const ALL: [Method; 4] = [
+        Method::Rag,
+        Method::NaiveGraph,
+        Method::GraphQuery,
+        Method::Hybrid,
+    ];
 
     pub fn as_str(self) -> &'static str {
         match self {
@@ -50,7 +55,9 @@ impl std::str::FromStr for Method {
         Method::ALL
             .into_iter()
             .find(|m| m.as_str() == s)
-            .ok_or_else(|| format!("unknown method {s:?}; methods: rag, naive-graph, graph-query, hybrid"))
+            .ok_or_else(|| {
+                format!("unknown method {s:?}; methods: rag, naive-graph, graph-query, hybrid")
+            })
     }
 }
 
@@ -113,24 +120,42 @@ pub fn cypher_prompt() -> String {
 
 /// Ask the model for a query; parse and validate it; on an error, show the
 /// model the error once and ask again.
-pub fn write_query(llm: &mut dyn LanguageModel, memory: &Memory, question: &str, user: Option<&str>) -> Result<(Option<String>, Option<String>, usize), LlmError> {
+pub fn write_query(
+    llm: &mut dyn LanguageModel,
+    memory: &Memory,
+    question: &str,
+    user: Option<&str>,
+) -> Result<(Option<String>, Option<String>, usize), LlmError> {
     let q = match user {
         Some(u) => format!("Q: {question} (the person is {u})"),
         None => format!("Q: {question}"),
     };
-    let mut messages = vec![Message::new(Role::System, cypher_prompt()), Message::new(Role::User, q)];
+    let mut messages = vec![
+        Message::new(Role::System, cypher_prompt()),
+        Message::new(Role::User, q),
+    ];
     let mut last_err = None;
     for attempt in 1..=2 {
         llm.start(&messages)?;
         llm.push("{\"cypher\":\"MATCH ")?;
-        let raw = llm.sample(&Grammar::text(400, "\"}"), &SampleOpts::greedy(160), &mut |_| {})?;
+        let raw = llm.sample(
+            &Grammar::text(400, "\"}"),
+            &SampleOpts::greedy(160),
+            &mut |_| {},
+        )?;
         let text = format!("MATCH {}", raw.trim_end_matches("\"}").trim());
         match cypher::prepare(memory.graph.graph(), &text) {
             Ok(_) => return Ok((Some(text), None, attempt)),
             Err(e) => {
                 let msg = e.to_string();
-                messages.push(Message::new(Role::Assistant, format!("{{\"cypher\":\"{text}\"}}")));
-                messages.push(Message::new(Role::User, format!("That query is wrong: {msg}. Write a corrected query.")));
+                messages.push(Message::new(
+                    Role::Assistant,
+                    format!("{{\"cypher\":\"{text}\"}}"),
+                ));
+                messages.push(Message::new(
+                    Role::User,
+                    format!("That query is wrong: {msg}. Write a corrected query."),
+                ));
                 last_err = Some((text, msg));
             }
         }
@@ -179,7 +204,11 @@ pub fn ask(
                     Ok(r) => {
                         let mut shown = r.clone();
                         shown.rows.truncate(MAX_ROWS_IN_CONTEXT);
-                        parts.push(format!("Query: {}\nResult:\n{}", a.query.as_deref().unwrap_or(""), shown.table()));
+                        parts.push(format!(
+                            "Query: {}\nResult:\n{}",
+                            a.query.as_deref().unwrap_or(""),
+                            shown.table()
+                        ));
                         a.rows = Some(r.objects());
                     }
                     Err(e) => {
@@ -211,18 +240,36 @@ pub fn ask(
         a.timings_ms.insert("retrieve".into(), ms(t));
         let chunks: Vec<String> = hits
             .iter()
-            .map(|h| format!("[{} / session {}]\n{}", h.chunk.user, h.chunk.session, h.chunk.text))
+            .map(|h| {
+                format!(
+                    "[{} / session {}]\n{}",
+                    h.chunk.user, h.chunk.session, h.chunk.text
+                )
+            })
             .collect();
-        parts.push(if chunks.is_empty() { "No summary matched.".to_string() } else { chunks.join("\n\n") });
+        parts.push(if chunks.is_empty() {
+            "No summary matched.".to_string()
+        } else {
+            chunks.join("\n\n")
+        });
     }
     let (context, truncated) = cut(&parts.join("\n\n"), MAX_CONTEXT_CHARS);
     a.context = context;
     a.context_truncated = truncated;
     let t = Instant::now();
-    let system = ANSWER_PROMPT.replace("{method}", opts.method.as_str()).replace("{context}", &a.context);
-    llm.start(&[Message::new(Role::System, system), Message::new(Role::User, question.to_string())])?;
+    let system = ANSWER_PROMPT
+        .replace("{method}", opts.method.as_str())
+        .replace("{context}", &a.context);
+    llm.start(&[
+        Message::new(Role::System, system),
+        Message::new(Role::User, question.to_string()),
+    ])?;
     llm.push("{\"answer\":\"")?;
-    let raw = llm.sample(&Grammar::text(400, "\"}"), &SampleOpts::greedy(100), &mut |_| {})?;
+    let raw = llm.sample(
+        &Grammar::text(400, "\"}"),
+        &SampleOpts::greedy(100),
+        &mut |_| {},
+    )?;
     a.answer = raw.trim_end_matches("\"}").trim().to_string();
     a.timings_ms.insert("answer".into(), ms(t));
     a.timings_ms.insert("total".into(), ms(total));

@@ -227,12 +227,19 @@ impl<'a> Runner<'a> {
         // The user's whole folder: earlier sessions that were never ingested
         // (seeded, or whose ingest failed) go in too, in order; ingested ones are
         // skipped as unchanged.
-        let dir = self.dataset.dir().parent().unwrap_or(self.dataset.dir()).to_path_buf();
+        let dir = self
+            .dataset
+            .dir()
+            .parent()
+            .unwrap_or(self.dataset.dir())
+            .to_path_buf();
         let poses = self.manager.poses().clone();
         let result = ingest_dir(&mut target, &poses, self.manager.llm(), dir);
         let v = match result {
-            Ok(r) => json!({"event": "ingest", "outcomes": r.outcomes, "unreadable": r.unreadable, "chunks_added": r.chunks_added,
-                "ms": started.elapsed().as_secs_f64() * 1000.0}),
+            Ok(r) => {
+                json!({"event": "ingest", "outcomes": r.outcomes, "unreadable": r.unreadable, "chunks_added": r.chunks_added,
+                "ms": started.elapsed().as_secs_f64() * 1000.0})
+            }
             Err(e) => json!({"event": "ingest_error", "error": e.to_string()}),
         };
         self.out(v.clone())?;
@@ -322,7 +329,11 @@ impl<'a> Runner<'a> {
         }
         self.dataset.finish_anonymous()?;
         let (summary_written, summary_error) = self.summarise()?;
-        let ingest = if summary_written { self.ingest_session()? } else { None };
+        let ingest = if summary_written {
+            self.ingest_session()?
+        } else {
+            None
+        };
         let mean = |v: &[f64]| {
             if v.is_empty() {
                 0.0

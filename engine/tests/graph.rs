@@ -36,18 +36,37 @@ fn session(root: &Path, user: &str, id: &str, level: u8, body: &str, meta: Optio
     }
 }
 
-const META_HEAD: &str = "pose,success,mean_neck,mean_left_knee,time_to_success_s,time_held_s,frames\n";
+const META_HEAD: &str =
+    "pose,success,mean_neck,mean_left_knee,time_to_success_s,time_held_s,frames\n";
 
 /// The memories folder of the fixture, and the fake model's extraction
 /// replies in ingest order (sessions sort by id).
 fn fixture(root: &Path) -> Vec<Value> {
     session(root, "giulia", "20261101-100000-0000000", 1, "Current sports: swimming three times a week\nPast sports: volleyball\nHobbies: painting and pottery\nOther: works as a nurse",
         Some(&format!("{META_HEAD}mountain,1,5.0,8.0,4.0,10.0,100\nchair,1,9.0,12.0,6.0,10.0,120\ntree,0,20.0,45.0,,3.0,600\n")));
-    session(root, "marco", "20261105-100000-0000000", 1, "Current sports: swimming and football\nHobbies: painting\nOther: teacher",
-        Some(&format!("{META_HEAD}tree,0,25.0,50.0,,2.0,600\n")));
-    session(root, "giulia", "20261201-100000-0000000", 2, "Current sports: cycling\nPast sports: swimming, she stopped\nFeedback: wants harder poses",
-        Some(&format!("{META_HEAD}albero,1,6.0,10.0,12.0,10.0,200\nwarrior,0,15.0,30.0,,4.0,600\n")));
-    std::fs::write(root.join("anna.txt"), "Name: Anna\nTraining level: 3\nAnna loves hiking and has a dog.\nPoses done: dancer\n").unwrap();
+    session(
+        root,
+        "marco",
+        "20261105-100000-0000000",
+        1,
+        "Current sports: swimming and football\nHobbies: painting\nOther: teacher",
+        Some(&format!("{META_HEAD}tree,0,25.0,50.0,,2.0,600\n")),
+    );
+    session(
+        root,
+        "giulia",
+        "20261201-100000-0000000",
+        2,
+        "Current sports: cycling\nPast sports: swimming, she stopped\nFeedback: wants harder poses",
+        Some(&format!(
+            "{META_HEAD}albero,1,6.0,10.0,12.0,10.0,200\nwarrior,0,15.0,30.0,,4.0,600\n"
+        )),
+    );
+    std::fs::write(
+        root.join("anna.txt"),
+        "Name: Anna\nTraining level: 3\nAnna loves hiking and has a dog.\nPoses done: dancer\n",
+    )
+    .unwrap();
     let reply = |v: Value| {
         let mut o = json!({"current_sports": [], "past_sports": [], "hobbies": [], "interests": [], "job": [], "feedback": [], "emotions": [], "difficulties": [], "other": []});
         for (k, x) in v.as_object().unwrap() {
@@ -56,10 +75,18 @@ fn fixture(root: &Path) -> Vec<Value> {
         o
     };
     vec![
-        reply(json!({"current_sports": [{"name": "Swimming", "frequency": "three times a week"}], "past_sports": ["volleyball"], "hobbies": ["painting", "Pottery"], "job": ["nurse"]})),
-        reply(json!({"current_sports": [{"name": "swimming", "frequency": "weekly"}, {"name": "football", "frequency": "none"}], "hobbies": ["paintings"], "job": ["teacher"]})),
-        reply(json!({"current_sports": [{"name": "cycling", "frequency": "daily"}], "past_sports": ["swimming"], "feedback": ["wants harder poses"], "emotions": ["happy"]})),
-        reply(json!({"hobbies": ["hiking"], "other": [{"label": "Pet", "relation": "OWNS", "name": "dog"}, {"label": "Sprot", "relation": "PLAYS", "name": "tennis"}]})),
+        reply(
+            json!({"current_sports": [{"name": "Swimming", "frequency": "three times a week"}], "past_sports": ["volleyball"], "hobbies": ["painting", "Pottery"], "job": ["nurse"]}),
+        ),
+        reply(
+            json!({"current_sports": [{"name": "swimming", "frequency": "weekly"}, {"name": "football", "frequency": "none"}], "hobbies": ["paintings"], "job": ["teacher"]}),
+        ),
+        reply(
+            json!({"current_sports": [{"name": "cycling", "frequency": "daily"}], "past_sports": ["swimming"], "feedback": ["wants harder poses"], "emotions": ["happy"]}),
+        ),
+        reply(
+            json!({"hobbies": ["hiking"], "other": [{"label": "Pet", "relation": "OWNS", "name": "dog"}, {"label": "Sprot", "relation": "PLAYS", "name": "tennis"}]}),
+        ),
     ]
 }
 
@@ -73,7 +100,9 @@ fn build(name: &str) -> (PathBuf, Memory) {
     let mut llm = ScriptedLlm::new(replies);
     let mut ex = LlmExtractor { llm: &mut llm };
     let mut emb = FakeEmbedder { dim: 64 };
-    let r = m.ingest(&[mem_dir], &mut ex, Some(&mut emb), &mut |_| {}).unwrap();
+    let r = m
+        .ingest(&[mem_dir], &mut ex, Some(&mut emb), &mut |_| {})
+        .unwrap();
     assert_eq!(r.failed(), 0, "{r:?}");
     assert_eq!(r.outcomes.len(), 4);
     assert_eq!(llm.remaining(), 0);
@@ -97,12 +126,22 @@ fn shared_concepts_link_users_and_resolution_merges_spellings() {
     // Italian "albero" is the tree pose: Giulia has two attempts at one node.
     let rows = q(&m, "MATCH (:Person {name: 'giulia'})-[r:PERFORMED]->(y:YogaPose {name: 'Tree'}) RETURN r.success AS ok ORDER BY ok");
     assert_eq!(rows, vec![json!({"ok": false}), json!({"ok": true})]);
-    assert_eq!(g.with_label("YogaPose").len(), 5, "mountain chair tree warrior dancer");
+    assert_eq!(
+        g.with_label("YogaPose").len(),
+        5,
+        "mountain chair tree warrior dancer"
+    );
     // A misspelt built-in label from the model is the built-in one; a new one is marked custom.
-    let rows = q(&m, "MATCH (p:Person {name: 'Anna'})-[:PRACTISES]->(s:Sport) RETURN s.name AS s");
+    let rows = q(
+        &m,
+        "MATCH (p:Person {name: 'Anna'})-[:PRACTISES]->(s:Sport) RETURN s.name AS s",
+    );
     assert_eq!(rows, vec![json!({"s": "tennis"})]);
     let rows = q(&m, "MATCH (:Person {name: 'Anna'})-[r:RELATED_TO]->(x:Pet) RETURN x.name AS pet, x.custom AS custom, r.relation AS how");
-    assert_eq!(rows, vec![json!({"pet": "dog", "custom": true, "how": "OWNS"})]);
+    assert_eq!(
+        rows,
+        vec![json!({"pet": "dog", "custom": true, "how": "OWNS"})]
+    );
     assert!(Schema::embedded().label("Pet").is_none());
 }
 
@@ -110,14 +149,28 @@ fn shared_concepts_link_users_and_resolution_merges_spellings() {
 fn later_sessions_invalidate_contradicted_facts() {
     let (_h, m) = build("time");
     // Giulia stopped swimming: only Marco swims now; history shows both.
-    let now = q(&m, "MATCH (p:Person)-[:PRACTISES]->(:Sport {name: 'swimming'}) RETURN collect(p.name) AS who");
+    let now = q(
+        &m,
+        "MATCH (p:Person)-[:PRACTISES]->(:Sport {name: 'swimming'}) RETURN collect(p.name) AS who",
+    );
     assert_eq!(now, vec![json!({"who": ["Marco"]})]);
     let hist = query(m.graph.graph(), "MATCH (p:Person)-[:PRACTISES]->(:Sport {name: 'swimming'}) RETURN p.name AS who ORDER BY who", &QueryOpts { history: true, ..Default::default() }).unwrap().objects();
-    assert_eq!(hist, vec![json!({"who": "Giulia"}), json!({"who": "Marco"})]);
+    assert_eq!(
+        hist,
+        vec![json!({"who": "Giulia"}), json!({"who": "Marco"})]
+    );
     let ended = q(&m, "MATCH (:Person {name: 'Giulia'})-[r:PRACTISES]->(s:Sport) WHERE r.valid = false RETURN s.name AS s, r.ended_in AS e, r.first_seen AS f");
-    assert_eq!(ended, vec![json!({"s": "swimming", "e": "20261201-100000-0000000", "f": "20261101-100000-0000000"})]);
+    assert_eq!(
+        ended,
+        vec![
+            json!({"s": "swimming", "e": "20261201-100000-0000000", "f": "20261101-100000-0000000"})
+        ]
+    );
     // One current level: the new one replaced the old.
-    let lvl = q(&m, "MATCH (:Person {name: 'Giulia'})-[:HAS_LEVEL]->(l:TrainingLevel) RETURN l.level AS level");
+    let lvl = q(
+        &m,
+        "MATCH (:Person {name: 'Giulia'})-[:HAS_LEVEL]->(l:TrainingLevel) RETURN l.level AS level",
+    );
     assert_eq!(lvl, vec![json!({"level": 2})]);
     // Missing frequency ("none") does not overwrite or invent one.
     let f = q(&m, "MATCH (:Person {name: 'Marco'})-[r:PRACTISES]->(:Sport {name: 'football'}) RETURN r.frequency AS f");
@@ -128,18 +181,44 @@ fn later_sessions_invalidate_contradicted_facts() {
 fn the_executor_answers_counting_and_grouping_queries() {
     let (_h, m) = build("exec");
     let fails = q(&m, "MATCH (p:Person)-[r:PERFORMED]->(y:YogaPose) WHERE r.success = false RETURN y.name AS pose, count(*) AS fails ORDER BY fails DESC, pose LIMIT 2");
-    assert_eq!(fails, vec![json!({"pose": "tree", "fails": 2}), json!({"pose": "warrior", "fails": 1})]);
+    assert_eq!(
+        fails,
+        vec![
+            json!({"pose": "tree", "fails": 2}),
+            json!({"pose": "warrior", "fails": 1})
+        ]
+    );
     let two = q(&m, "MATCH (p:Person)-[:PRACTISES]->(s:Sport) WITH p, count(s) AS n WHERE n >= 2 RETURN p.name AS name ORDER BY name");
-    assert_eq!(two, vec![json!({"name": "Giulia"}), json!({"name": "Marco"})]);
+    assert_eq!(
+        two,
+        vec![json!({"name": "Giulia"}), json!({"name": "Marco"})]
+    );
     let jobs = q(&m, "MATCH (p:Person) OPTIONAL MATCH (p)-[:WORKS_AS]->(j:Job) RETURN p.name AS name, j.name AS job ORDER BY name");
-    assert_eq!(jobs, vec![json!({"name": "Anna", "job": null}), json!({"name": "Giulia", "job": "nurse"}), json!({"name": "Marco", "job": "teacher"})]);
+    assert_eq!(
+        jobs,
+        vec![
+            json!({"name": "Anna", "job": null}),
+            json!({"name": "Giulia", "job": "nurse"}),
+            json!({"name": "Marco", "job": "teacher"})
+        ]
+    );
     let hop2 = q(&m, "MATCH (a:Person {name: 'Giulia'})-[:ENJOYS]->(:Hobby)<-[:ENJOYS]-(b:Person) RETURN DISTINCT b.name AS other");
     assert_eq!(hop2, vec![json!({"other": "Marco"})]);
     let by_level = q(&m, "MATCH (l:TrainingLevel)<-[:HAS_LEVEL]-(p:Person)-[r:PERFORMED]->(y:YogaPose) RETURN l.level AS level, sum(CASE WHEN r.success THEN 1 ELSE 0 END) AS ok, count(r) AS tries ORDER BY level");
-    assert_eq!(by_level, vec![json!({"level": 1, "ok": 0, "tries": 1}), json!({"level": 2, "ok": 3, "tries": 5}), json!({"level": 3, "ok": 1, "tries": 1})]);
+    assert_eq!(
+        by_level,
+        vec![
+            json!({"level": 1, "ok": 0, "tries": 1}),
+            json!({"level": 2, "ok": 3, "tries": 5}),
+            json!({"level": 3, "ok": 1, "tries": 1})
+        ]
+    );
     let avg = q(&m, "MATCH (p:Person {name: 'Giulia'})-[r:PERFORMED]->(y:YogaPose) WHERE r.mean_error IS NOT NULL RETURN round(avg(r.mean_error), 1) AS e, min(r.time_held_s) AS lo, max(r.frames) AS hi");
     assert_eq!(avg, vec![json!({"e": 16.0, "lo": 3.0, "hi": 600})]);
-    let none = q(&m, "MATCH (p:Person)-[:PRACTISES]->(:Sport {name: 'rowing'}) RETURN count(p) AS n");
+    let none = q(
+        &m,
+        "MATCH (p:Person)-[:PRACTISES]->(:Sport {name: 'rowing'}) RETURN count(p) AS n",
+    );
     assert_eq!(none, vec![json!({"n": 0})]);
     let listed = q(&m, "UNWIND ['tree', 'chair'] AS pose MATCH (y:YogaPose {name: pose}) RETURN y.level AS l ORDER BY l");
     assert_eq!(listed, vec![json!({"l": 1}), json!({"l": 1})]);
@@ -154,24 +233,66 @@ fn bad_queries_say_what_and_where() {
         Err(CypherError::Syntax { line, col, .. }) => assert_eq!((line, col), (1, 7)),
         other => panic!("{other:?}"),
     }
-    match query(g, "MATCH (p:Person)\nCREATE (p)-[:ENJOYS]->(:Hobby {name: 'x'}) RETURN p", &o) {
-        Err(CypherError::Write { clause, line, .. }) => assert_eq!((clause.as_str(), line), ("CREATE", 2)),
+    match query(
+        g,
+        "MATCH (p:Person)\nCREATE (p)-[:ENJOYS]->(:Hobby {name: 'x'}) RETURN p",
+        &o,
+    ) {
+        Err(CypherError::Write { clause, line, .. }) => {
+            assert_eq!((clause.as_str(), line), ("CREATE", 2))
+        }
         other => panic!("{other:?}"),
     }
     let e = query(g, "MATCH (p:Sprot) RETURN p", &o).unwrap_err();
-    assert!(matches!(&e, CypherError::Unknown { kind, name, col: 10, .. } if kind == "label" && name == "Sprot"), "{e}");
-    assert!(e.to_string().contains("Sport"), "lists the known labels: {e}");
-    let e = query(g, "MATCH (p:Person)-[r:PERFORMED]->(y) WHERE r.sucess RETURN y", &o).unwrap_err();
-    assert!(matches!(&e, CypherError::Unknown { kind, name, .. } if kind == "property" && name == "sucess"), "{e}");
+    assert!(
+        matches!(&e, CypherError::Unknown { kind, name, col: 10, .. } if kind == "label" && name == "Sprot"),
+        "{e}"
+    );
+    assert!(
+        e.to_string().contains("Sport"),
+        "lists the known labels: {e}"
+    );
+    let e = query(
+        g,
+        "MATCH (p:Person)-[r:PERFORMED]->(y) WHERE r.sucess RETURN y",
+        &o,
+    )
+    .unwrap_err();
+    assert!(
+        matches!(&e, CypherError::Unknown { kind, name, .. } if kind == "property" && name == "sucess"),
+        "{e}"
+    );
     let e = query(g, "MATCH (p:Person)-[:LIKES]->(y) RETURN y", &o).unwrap_err();
-    assert!(matches!(&e, CypherError::Unknown { kind, .. } if kind == "relationship type"), "{e}");
+    assert!(
+        matches!(&e, CypherError::Unknown { kind, .. } if kind == "relationship type"),
+        "{e}"
+    );
     let e = query(g, "MATCH (p:Person) RETURN q.name", &o).unwrap_err();
-    assert!(matches!(&e, CypherError::Unknown { kind, .. } if kind == "variable"), "{e}");
+    assert!(
+        matches!(&e, CypherError::Unknown { kind, .. } if kind == "variable"),
+        "{e}"
+    );
     let e = query(g, "MATCH (p:Person) DETACH DELETE p", &o).unwrap_err();
     assert!(matches!(e, CypherError::Write { .. }), "{e}");
-    let limited = query(g, "MATCH (n) RETURN n", &QueryOpts { row_limit: 3, ..Default::default() }).unwrap();
+    let limited = query(
+        g,
+        "MATCH (n) RETURN n",
+        &QueryOpts {
+            row_limit: 3,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     assert!(limited.truncated && limited.rows.len() == 3);
-    let e = query(g, "MATCH (a), (b), (c) RETURN count(*)", &QueryOpts { max_rows: 1000, ..Default::default() }).unwrap_err();
+    let e = query(
+        g,
+        "MATCH (a), (b), (c) RETURN count(*)",
+        &QueryOpts {
+            max_rows: 1000,
+            ..Default::default()
+        },
+    )
+    .unwrap_err();
     assert!(matches!(e, CypherError::TooManyRows(1000)), "{e}");
 }
 
@@ -182,13 +303,90 @@ fn reingest_changes_nothing_and_the_store_survives_reopening() {
     let mut llm = ScriptedLlm::new([]);
     let mut ex = LlmExtractor { llm: &mut llm };
     let mut emb = FakeEmbedder { dim: 64 };
-    let r = m.ingest(&[home.join("memories")], &mut ex, Some(&mut emb), &mut |_| {}).unwrap();
-    assert!(r.outcomes.iter().all(|o| matches!(o, Outcome::Unchanged { .. })), "{r:?}");
+    let r = m
+        .ingest(
+            &[home.join("memories")],
+            &mut ex,
+            Some(&mut emb),
+            &mut |_| {},
+        )
+        .unwrap();
+    assert!(
+        r.outcomes
+            .iter()
+            .all(|o| matches!(o, Outcome::Unchanged { .. })),
+        "{r:?}"
+    );
     assert_eq!(r.chunks_added, 0);
     assert_eq!(std::fs::read(graph_path(&home)).unwrap(), before);
+    // The view kept up in place equals the one rebuilt from snapshot + journal.
     let reopened = GraphStore::open(&graph_path(&home)).unwrap();
-    assert_eq!(reopened.graph().nodes, m.graph.graph().nodes);
-    assert_eq!(reopened.graph().rels.len(), m.graph.graph().rels.len());
+    assert_eq!(canonical(reopened.graph()), canonical(m.graph.graph()));
+    assert!(
+        home.join("graph/graph.journal").exists(),
+        "later sessions are journal records"
+    );
+}
+
+fn canonical(g: &tutor_engine::graph::model::Graph) -> (Vec<String>, Vec<String>) {
+    let mut n: Vec<String> = g
+        .nodes
+        .iter()
+        .map(|n| format!("{:?} {} {:?}", n.id, n.label, n.props))
+        .collect();
+    let mut r: Vec<String> = g
+        .rels
+        .iter()
+        .map(|r| {
+            format!(
+                "{:?} {} {:?} {:?}",
+                g.nodes[r.from].id, r.rel_type, g.nodes[r.to].id, r.props
+            )
+        })
+        .collect();
+    n.sort();
+    r.sort();
+    (n, r)
+}
+
+#[test]
+fn a_journal_record_torn_by_a_crash_is_a_change_that_never_happened() {
+    let (home, m) = build("torn");
+    let jp = home.join("graph/graph.journal");
+    let full = std::fs::read(&jp).unwrap();
+    let records = full.iter().filter(|&&b| b == b'\n').count();
+    assert!(records >= 2, "{records}");
+    // Cut the last record in half.
+    let last_start = full[..full.len() - 1]
+        .iter()
+        .rposition(|&b| b == b'\n')
+        .unwrap()
+        + 1;
+    std::fs::write(&jp, &full[..last_start + (full.len() - last_start) / 2]).unwrap();
+    let torn = GraphStore::open(&graph_path(&home)).unwrap();
+    assert!(
+        torn.graph().person("anna").is_none(),
+        "the last session (Anna) is gone"
+    );
+    assert!(torn.graph().person("marco").is_some());
+    assert_eq!(
+        std::fs::read(&jp).unwrap(),
+        &full[..last_start],
+        "the torn tail is dropped"
+    );
+    drop(m);
+    // A bad record in the middle is corruption, not a crash.
+    let mut bad = full.clone();
+    bad[10] ^= 1;
+    std::fs::write(&jp, &bad).unwrap();
+    let e = GraphStore::open(&graph_path(&home))
+        .err()
+        .expect("corrupt")
+        .to_string();
+    assert!(
+        e.contains("graph.journal is corrupt (record 1 has a bad checksum)"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -196,12 +394,22 @@ fn a_failed_extraction_leaves_the_graph_as_it_was() {
     let (home, mut m) = build("fail");
     let before = std::fs::read(graph_path(&home)).unwrap();
     let extra = home.join("more");
-    session(&extra, "luca", "20261210-100000-0000000", 1, "Hobbies: chess", None);
+    session(
+        &extra,
+        "luca",
+        "20261210-100000-0000000",
+        1,
+        "Hobbies: chess",
+        None,
+    );
     // The fake has no reply left: extraction fails for this session.
     let mut llm = ScriptedLlm::new([]);
     let mut ex = LlmExtractor { llm: &mut llm };
     let r = m.ingest(&[extra], &mut ex, None, &mut |_| {}).unwrap();
-    assert!(matches!(&r.outcomes[0], Outcome::Failed { user, .. } if user == "Luca"), "{r:?}");
+    assert!(
+        matches!(&r.outcomes[0], Outcome::Failed { user, .. } if user == "Luca"),
+        "{r:?}"
+    );
     assert_eq!(std::fs::read(graph_path(&home)).unwrap(), before);
     assert!(m.graph.graph().person("luca").is_none());
 }
@@ -215,7 +423,10 @@ fn a_corrupt_store_is_detected_at_open() {
     bytes[n - 10] ^= 0x20;
     std::fs::write(&p, &bytes).unwrap();
     let e = GraphStore::open(&p).err().expect("corrupt").to_string();
-    assert!(e.contains("corrupt") && e.contains("checksum") && e.contains("graph.kg"), "{e}");
+    assert!(
+        e.contains("corrupt") && e.contains("checksum") && e.contains("graph.kg"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -228,9 +439,21 @@ fn forget_removes_a_person_everywhere() {
     assert!(!home.join("memories/giulia").exists());
     assert!(m.graph.graph().person("Giulia").is_none());
     // Marco still shares the painting hobby; Giulia's own concepts are gone.
-    assert_eq!(q(&m, "MATCH (h:Hobby {name: 'painting'}) RETURN count(h) AS n"), vec![json!({"n": 1})]);
-    assert_eq!(q(&m, "MATCH (h:Hobby {name: 'pottery'}) RETURN count(h) AS n"), vec![json!({"n": 0})]);
-    assert_eq!(q(&m, "MATCH (s:Session) RETURN count(s) AS n"), vec![json!({"n": 2})]);
+    assert_eq!(
+        q(
+            &m,
+            "MATCH (h:Hobby {name: 'painting'}) RETURN count(h) AS n"
+        ),
+        vec![json!({"n": 1})]
+    );
+    assert_eq!(
+        q(&m, "MATCH (h:Hobby {name: 'pottery'}) RETURN count(h) AS n"),
+        vec![json!({"n": 0})]
+    );
+    assert_eq!(
+        q(&m, "MATCH (s:Session) RETURN count(s) AS n"),
+        vec![json!({"n": 2})]
+    );
     let rag = m.rag.as_ref().unwrap();
     assert!(rag.chunks().iter().all(|c| c.user != "Giulia"));
     let reopened = GraphStore::open(&graph_path(&home)).unwrap();
@@ -244,7 +467,10 @@ fn rag_fuses_bm25_and_dense_ranks_and_filters_by_user() {
     let rag = m.rag.as_ref().unwrap();
     let mut emb = FakeEmbedder { dim: 64 };
     use tutor_engine::embed::Embedder;
-    let qv = emb.embed(&["who likes pottery".to_string()]).unwrap().remove(0);
+    let qv = emb
+        .embed(&["who likes pottery".to_string()])
+        .unwrap()
+        .remove(0);
     let hits = rag.search("who likes pottery", &qv, None, 2).unwrap();
     assert_eq!(hits[0].chunk.user, "Giulia");
     assert!(hits[0].bm25_rank.is_some() && hits[0].dense_rank.is_some());
@@ -257,7 +483,10 @@ fn exports_parse_in_their_formats() {
     let (_h, m) = build("export");
     let g = m.graph.graph();
     let cy = export(g, Format::Cypher);
-    let statements: Vec<&str> = cy.lines().filter(|l| !l.starts_with("//") && !l.trim().is_empty()).collect();
+    let statements: Vec<&str> = cy
+        .lines()
+        .filter(|l| !l.starts_with("//") && !l.trim().is_empty())
+        .collect();
     assert_eq!(statements.len(), g.nodes.len() + g.rels.len() + 1);
     for s in &statements {
         open_cypher::parse(s).unwrap_or_else(|e| panic!("{s}: {}", e.render(s)));

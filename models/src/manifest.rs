@@ -191,7 +191,13 @@ mod tests {
             .collect();
         assert_eq!(
             ids,
-            ["qwen2.5-coder-0.5b-instruct", "smollm2-135m-instruct"]
+            [
+                "qwen2.5-coder-0.5b-instruct",
+                "smollm2-135m-instruct",
+                "all-minilm-l6-v2",
+                "all-minilm-l6-v2-tokenizer",
+                "all-minilm-l6-v2-config"
+            ]
         );
         assert!(m
             .selected(&["nope".into()])

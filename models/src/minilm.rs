@@ -43,8 +43,9 @@ impl MiniLm {
             path: path.into(),
             message: e.to_string(),
         };
-        let config: Config = serde_json::from_str(&std::fs::read_to_string(&cfg).map_err(|e| load_err(&cfg, &e))?)
-            .map_err(|e| load_err(&cfg, &e))?;
+        let config: Config =
+            serde_json::from_str(&std::fs::read_to_string(&cfg).map_err(|e| load_err(&cfg, &e))?)
+                .map_err(|e| load_err(&cfg, &e))?;
         let mut tokenizer = Tokenizer::from_file(&tok).map_err(|e| load_err(&tok, &e))?;
         tokenizer.with_padding(Some(PaddingParams::default()));
         tokenizer
@@ -55,8 +56,9 @@ impl MiniLm {
             .map_err(|e| load_err(&tok, &e))?;
         // SAFETY: the file is memory-mapped read-only and not modified while
         // mapped (models are written once, atomically, by the fetcher).
-        let vb = unsafe { VarBuilder::from_mmaped_safetensors(&[&weights], DType::F32, &Device::Cpu) }
-            .map_err(|e| load_err(&weights, &e))?;
+        let vb =
+            unsafe { VarBuilder::from_mmaped_safetensors(&[&weights], DType::F32, &Device::Cpu) }
+                .map_err(|e| load_err(&weights, &e))?;
         let model = BertModel::load(vb, &config).map_err(|e| load_err(&weights, &e))?;
         Ok(MiniLm {
             model,
@@ -82,10 +84,19 @@ impl MiniLm {
         let ids = Tensor::from_vec(ids, (n, len), dev).map_err(|e| e.to_string())?;
         let mask = Tensor::from_vec(mask, (n, len), dev).map_err(|e| e.to_string())?;
         let types = ids.zeros_like().map_err(|e| e.to_string())?;
-        let out = self.model.forward(&ids, &types, Some(&mask)).map_err(|e| e.to_string())?;
+        let out = self
+            .model
+            .forward(&ids, &types, Some(&mask))
+            .map_err(|e| e.to_string())?;
         // Mean over real tokens only.
-        let m = mask.to_dtype(DType::F32).and_then(|m| m.unsqueeze(2)).map_err(|e| e.to_string())?;
-        let summed = out.broadcast_mul(&m).and_then(|x| x.sum(1)).map_err(|e| e.to_string())?;
+        let m = mask
+            .to_dtype(DType::F32)
+            .and_then(|m| m.unsqueeze(2))
+            .map_err(|e| e.to_string())?;
+        let summed = out
+            .broadcast_mul(&m)
+            .and_then(|x| x.sum(1))
+            .map_err(|e| e.to_string())?;
         let counts = m.sum(1).map_err(|e| e.to_string())?;
         let mean = summed.broadcast_div(&counts).map_err(|e| e.to_string())?;
         let mut rows: Vec<Vec<f32>> = mean.to_vec2().map_err(|e| e.to_string())?;

@@ -216,7 +216,15 @@ fn the_default_model_follows_the_stages_of_a_new_users_session() {
     assert_eq!(ingest["event"], "ingest", "{report}");
     assert_eq!(ingest["outcomes"][0]["outcome"], "added", "{ingest}");
     assert!(ingest["chunks_added"].as_u64().unwrap() >= 1, "{ingest}");
-    let o = run(&["graph", "query", "MATCH (p:Person {name: 'Marco'})-[r:PERFORMED]->(y:YogaPose) RETURN count(r) AS n", "--json"], &home);
+    let o = run(
+        &[
+            "graph",
+            "query",
+            "MATCH (p:Person {name: 'Marco'})-[r:PERFORMED]->(y:YogaPose) RETURN count(r) AS n",
+            "--json",
+        ],
+        &home,
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let rows: Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(rows, serde_json::json!([{"n": 3}]));

@@ -9,7 +9,12 @@ use serde_json::{json, Value};
 use std::path::Path;
 
 fn ok(o: &std::process::Output) -> String {
-    assert!(o.status.success(), "stdout: {}\nstderr: {}", String::from_utf8_lossy(&o.stdout), stderr(o));
+    assert!(
+        o.status.success(),
+        "stdout: {}\nstderr: {}",
+        String::from_utf8_lossy(&o.stdout),
+        stderr(o)
+    );
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
@@ -39,7 +44,10 @@ fn ingest_fixtures(home: &Path) -> String {
 fn ingest_builds_a_graph_that_answers_counting_queries() {
     let home = scratch("mem-count");
     let out = ingest_fixtures(&home);
-    assert!(out.contains("4 sessions: 4 added, 0 unchanged, 0 failed"), "{out}");
+    assert!(
+        out.contains("4 sessions: 4 added, 0 unchanged, 0 failed"),
+        "{out}"
+    );
     assert_eq!(
         rows(&home, "MATCH (p:Person)-[:PRACTISES]->(s:Sport {name: 'swimming'}) RETURN count(DISTINCT p) AS n, collect(p.name) AS who"),
         json!([{"n": 2, "who": ["Giulia", "Anna"]}])
@@ -59,33 +67,92 @@ fn ingest_builds_a_graph_that_answers_counting_queries() {
         json!([{"level": 1, "failures": 3}, {"level": 2, "failures": 1}])
     );
     // Ingesting the same folders again changes nothing.
-    let again = ok(&run(&["memory", "ingest", "data/fixtures/memories", "data/fixtures/summaries", "--no-llm", "--fake-embedder"], &home));
-    assert!(again.contains("4 sessions: 0 added, 4 unchanged, 0 failed"), "{again}");
-    let table = ok(&run(&["graph", "query", "MATCH (p:Person) RETURN p.name AS name ORDER BY name"], &home));
-    assert!(table.starts_with("name\n") && table.contains("Luca") && table.contains("(4 rows)"), "{table}");
+    let again = ok(&run(
+        &[
+            "memory",
+            "ingest",
+            "data/fixtures/memories",
+            "data/fixtures/summaries",
+            "--no-llm",
+            "--fake-embedder",
+        ],
+        &home,
+    ));
+    assert!(
+        again.contains("4 sessions: 0 added, 4 unchanged, 0 failed"),
+        "{again}"
+    );
+    let table = ok(&run(
+        &[
+            "graph",
+            "query",
+            "MATCH (p:Person) RETURN p.name AS name ORDER BY name",
+        ],
+        &home,
+    ));
+    assert!(
+        table.starts_with("name\n") && table.contains("Luca") && table.contains("(4 rows)"),
+        "{table}"
+    );
 }
 
 #[test]
 fn bad_queries_and_bad_stores_fail_clearly() {
     let home = scratch("mem-bad");
     ingest_fixtures(&home);
-    let o = run(&["graph", "query", "MATCH (p:Person) SET p.name = 'x' RETURN p"], &home);
+    let o = run(
+        &[
+            "graph",
+            "query",
+            "MATCH (p:Person) SET p.name = 'x' RETURN p",
+        ],
+        &home,
+    );
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("SET at 1:18 is refused: queries are read-only"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("SET at 1:18 is refused: queries are read-only"),
+        "{}",
+        stderr(&o)
+    );
     let o = run(&["graph", "query", "MATCH (p:Persn) RETURN p"], &home);
-    assert!(stderr(&o).contains("unknown label \"Persn\" at 1:10"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("unknown label \"Persn\" at 1:10"),
+        "{}",
+        stderr(&o)
+    );
     let o = run(&["graph", "query", "MATCH (p:Person RETURN p"], &home);
-    assert!(stderr(&o).contains("invalid Cypher at 1:7"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("invalid Cypher at 1:7"),
+        "{}",
+        stderr(&o)
+    );
     // A malformed summary: an extraction error for that session, the graph as it was.
     let bad = home.join("bad");
     std::fs::create_dir_all(bad.join("zoe/20261212-100000-0000000")).unwrap();
-    std::fs::write(bad.join("zoe/20261212-100000-0000000/Summary.txt"), "Name: Zoe\nHobbies: knitting\n").unwrap();
+    std::fs::write(
+        bad.join("zoe/20261212-100000-0000000/Summary.txt"),
+        "Name: Zoe\nHobbies: knitting\n",
+    )
+    .unwrap();
     std::fs::write(bad.join("replies.jsonl"), "{\"current_sports\": 3}\n").unwrap();
     let before = std::fs::read(home.join("graph/graph.kg")).unwrap();
-    let o = run(&["memory", "ingest", bad.join("zoe").to_str().unwrap(), "--fake-llm", bad.join("replies.jsonl").to_str().unwrap(), "--fake-embedder"], &home);
+    let o = run(
+        &[
+            "memory",
+            "ingest",
+            bad.join("zoe").to_str().unwrap(),
+            "--fake-llm",
+            bad.join("replies.jsonl").to_str().unwrap(),
+            "--fake-embedder",
+        ],
+        &home,
+    );
     assert!(!o.status.success());
     let out = String::from_utf8_lossy(&o.stdout);
-    assert!(out.contains("FAILED   Zoe 20261212-100000-0000000: extraction"), "{out}");
+    assert!(
+        out.contains("FAILED   Zoe 20261212-100000-0000000: extraction"),
+        "{out}"
+    );
     assert_eq!(std::fs::read(home.join("graph/graph.kg")).unwrap(), before);
     let log = std::fs::read_to_string(home.join("graph/ingest.log")).unwrap();
     assert!(log.contains("\"failed\"") && log.contains("Zoe"), "{log}");
@@ -95,29 +162,71 @@ fn bad_queries_and_bad_stores_fail_clearly() {
     bytes.truncate(bytes.len() / 2);
     std::fs::write(&p, bytes).unwrap();
     let o = run(&["graph", "query", "MATCH (p:Person) RETURN p"], &home);
-    assert!(stderr(&o).contains("graph.kg is corrupt (checksum mismatch)"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("graph.kg is corrupt (checksum mismatch)"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
 fn exports_and_forget() {
     let home = scratch("mem-export");
     ingest_fixtures(&home);
-    for (fmt, needle) in [("cypher", "CREATE (:`Person`"), ("graphml", "<graphml"), ("dot", "digraph tutor"), ("json", "\"relationships\"")] {
+    for (fmt, needle) in [
+        ("cypher", "CREATE (:`Person`"),
+        ("graphml", "<graphml"),
+        ("dot", "digraph tutor"),
+        ("json", "\"relationships\""),
+    ] {
         let out = home.join(format!("g.{fmt}"));
-        ok(&run(&["graph", "export", "--format", fmt, "--out", out.to_str().unwrap()], &home));
+        ok(&run(
+            &[
+                "graph",
+                "export",
+                "--format",
+                fmt,
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            &home,
+        ));
         let text = std::fs::read_to_string(&out).unwrap();
-        assert!(text.contains(needle), "{fmt}: {}", &text[..200.min(text.len())]);
+        assert!(
+            text.contains(needle),
+            "{fmt}: {}",
+            &text[..200.min(text.len())]
+        );
     }
-    let js: Value = serde_json::from_str(&std::fs::read_to_string(home.join("g.json")).unwrap()).unwrap();
+    let js: Value =
+        serde_json::from_str(&std::fs::read_to_string(home.join("g.json")).unwrap()).unwrap();
     assert!(js["nodes"].as_array().unwrap().len() > 20);
     let out = ok(&run(&["forget", "Anna", "--json"], &home));
     let r: Value = serde_json::from_str(&out).unwrap();
     assert_eq!(r["graph"]["sessions"], 1, "{r}");
     assert!(r["chunks"].as_u64().unwrap() >= 1, "{r}");
-    assert_eq!(rows(&home, "MATCH (p:Person {name: 'Anna'}) RETURN count(p) AS n"), json!([{"n": 0}]));
+    assert_eq!(
+        rows(
+            &home,
+            "MATCH (p:Person {name: 'Anna'}) RETURN count(p) AS n"
+        ),
+        json!([{"n": 0}])
+    );
     // Anna's own concepts went; shared ones stayed.
-    assert_eq!(rows(&home, "MATCH (h:Hobby {name: 'gardening'}) RETURN count(h) AS n"), json!([{"n": 0}]));
-    assert_eq!(rows(&home, "MATCH (h:Hobby {name: 'painting'}) RETURN count(h) AS n"), json!([{"n": 1}]));
+    assert_eq!(
+        rows(
+            &home,
+            "MATCH (h:Hobby {name: 'gardening'}) RETURN count(h) AS n"
+        ),
+        json!([{"n": 0}])
+    );
+    assert_eq!(
+        rows(
+            &home,
+            "MATCH (h:Hobby {name: 'painting'}) RETURN count(h) AS n"
+        ),
+        json!([{"n": 1}])
+    );
     let chunks = std::fs::read_to_string(home.join("rag/chunks.json")).unwrap();
     assert!(!chunks.contains("Anna"), "RAG still has Anna");
     let log = std::fs::read_to_string(home.join("graph/ingest.log")).unwrap();
@@ -133,26 +242,58 @@ fn the_default_model_extracts_facts_and_answers_with_every_method() {
     link_models(&home);
     let m = model("qwen2.5-coder-0.5b-instruct-q4_k_m.gguf");
     let m = m.to_str().unwrap();
-    let out = ok(&run(&["memory", "ingest", "data/fixtures/memories", "data/fixtures/summaries", "--model", m, "--json"], &home));
+    let out = ok(&run(
+        &[
+            "memory",
+            "ingest",
+            "data/fixtures/memories",
+            "data/fixtures/summaries",
+            "--model",
+            m,
+            "--json",
+        ],
+        &home,
+    ));
     let last: Value = serde_json::from_str(out.lines().last().unwrap()).unwrap();
     assert_eq!(last["added"], 4, "{out}");
     // Real extraction found Giulia's sport and hobbies in her summary.
     assert_eq!(
-        rows(&home, "MATCH (:Person {name: 'Giulia'})-[:PRACTISES]->(s:Sport) RETURN collect(s.name) AS s"),
+        rows(
+            &home,
+            "MATCH (:Person {name: 'Giulia'})-[:PRACTISES]->(s:Sport) RETURN collect(s.name) AS s"
+        ),
         json!([{"s": ["swimming"]}])
     );
-    let hobbies = rows(&home, "MATCH (:Person {name: 'Giulia'})-[:ENJOYS]->(h:Hobby) RETURN h.name AS h ORDER BY h");
-    assert!(hobbies.as_array().unwrap().contains(&json!({"h": "painting"})), "{hobbies}");
+    let hobbies = rows(
+        &home,
+        "MATCH (:Person {name: 'Giulia'})-[:ENJOYS]->(h:Hobby) RETURN h.name AS h ORDER BY h",
+    );
+    assert!(
+        hobbies
+            .as_array()
+            .unwrap()
+            .contains(&json!({"h": "painting"})),
+        "{hobbies}"
+    );
     for method in ["graph-query", "naive-graph", "rag", "hybrid"] {
-        for (q, user) in [("What are Giulia's hobbies?", Some("Giulia")), ("How many people practise swimming?", None)] {
+        for (q, user) in [
+            ("What are Giulia's hobbies?", Some("Giulia")),
+            ("How many people practise swimming?", None),
+        ] {
             let mut args = vec!["ask", q, "--method", method, "--model", m, "--json"];
             if let Some(u) = user {
                 args.extend(["--user", u]);
             }
             let a: Value = serde_json::from_str(&ok(&run(&args, &home))).unwrap();
             assert_eq!(a["method"], method);
-            assert!(!a["answer"].as_str().unwrap().is_empty(), "{method} {q}: {a}");
-            assert!(!a["context"].as_str().unwrap().is_empty(), "{method} {q}: {a}");
+            assert!(
+                !a["answer"].as_str().unwrap().is_empty(),
+                "{method} {q}: {a}"
+            );
+            assert!(
+                !a["context"].as_str().unwrap().is_empty(),
+                "{method} {q}: {a}"
+            );
             assert!(a["timings_ms"]["total"].as_f64().unwrap() > 0.0);
             if method == "graph-query" || method == "hybrid" {
                 assert!(a["query"].as_str().unwrap().starts_with("MATCH"), "{a}");

@@ -20,7 +20,9 @@ impl std::str::FromStr for Format {
             "graphml" => Ok(Format::Graphml),
             "dot" => Ok(Format::Dot),
             "json" => Ok(Format::Json),
-            other => Err(format!("unknown export format {other:?}; formats: cypher, graphml, dot, json")),
+            other => Err(format!(
+                "unknown export format {other:?}; formats: cypher, graphml, dot, json"
+            )),
         }
     }
 }
@@ -54,7 +56,10 @@ fn cypher_value(v: &Value) -> String {
         Value::Bool(b) => b.to_string(),
         Value::Number(n) => n.to_string(),
         Value::String(s) => cypher_str(s),
-        Value::Array(a) => format!("[{}]", a.iter().map(cypher_value).collect::<Vec<_>>().join(", ")),
+        Value::Array(a) => format!(
+            "[{}]",
+            a.iter().map(cypher_value).collect::<Vec<_>>().join(", ")
+        ),
         // Neo4j has no map properties: store them as JSON text.
         Value::Object(_) => cypher_str(&v.to_string()),
     }
@@ -118,16 +123,29 @@ fn graphml(g: &Graph) -> String {
     s.push_str("  <key id=\"label\" for=\"node\" attr.name=\"label\" attr.type=\"string\"/>\n");
     s.push_str("  <key id=\"type\" for=\"edge\" attr.name=\"type\" attr.type=\"string\"/>\n");
     for k in &node_keys {
-        s.push_str(&format!("  <key id=\"n_{0}\" for=\"node\" attr.name=\"{0}\" attr.type=\"string\"/>\n", xml(k)));
+        s.push_str(&format!(
+            "  <key id=\"n_{0}\" for=\"node\" attr.name=\"{0}\" attr.type=\"string\"/>\n",
+            xml(k)
+        ));
     }
     for k in &edge_keys {
-        s.push_str(&format!("  <key id=\"e_{0}\" for=\"edge\" attr.name=\"{0}\" attr.type=\"string\"/>\n", xml(k)));
+        s.push_str(&format!(
+            "  <key id=\"e_{0}\" for=\"edge\" attr.name=\"{0}\" attr.type=\"string\"/>\n",
+            xml(k)
+        ));
     }
     s.push_str("  <graph id=\"tutor\" edgedefault=\"directed\">\n");
     for (i, n) in g.nodes.iter().enumerate() {
-        s.push_str(&format!("    <node id=\"n{i}\">\n      <data key=\"label\">{}</data>\n", xml(&n.label)));
+        s.push_str(&format!(
+            "    <node id=\"n{i}\">\n      <data key=\"label\">{}</data>\n",
+            xml(&n.label)
+        ));
         for (k, v) in &n.props {
-            s.push_str(&format!("      <data key=\"n_{}\">{}</data>\n", xml(k), xml(&scalar(v))));
+            s.push_str(&format!(
+                "      <data key=\"n_{}\">{}</data>\n",
+                xml(k),
+                xml(&scalar(v))
+            ));
         }
         s.push_str("    </node>\n");
     }
@@ -139,7 +157,11 @@ fn graphml(g: &Graph) -> String {
             xml(&r.rel_type)
         ));
         for (k, v) in &r.props {
-            s.push_str(&format!("      <data key=\"e_{}\">{}</data>\n", xml(k), xml(&scalar(v))));
+            s.push_str(&format!(
+                "      <data key=\"e_{}\">{}</data>\n",
+                xml(k),
+                xml(&scalar(v))
+            ));
         }
         s.push_str("    </edge>\n");
     }
@@ -148,17 +170,30 @@ fn graphml(g: &Graph) -> String {
 }
 
 fn dot_str(s: &str) -> String {
-    format!("\"{}\"", s.replace('\\', "\\\\").replace('"', "\\\"").replace('\n', "\\n"))
+    format!(
+        "\"{}\"",
+        s.replace('\\', "\\\\")
+            .replace('"', "\\\"")
+            .replace('\n', "\\n")
+    )
 }
 
 fn dot(g: &Graph) -> String {
     let mut s = String::from("digraph tutor {\n  node [shape=box];\n");
     for (i, n) in g.nodes.iter().enumerate() {
-        s.push_str(&format!("  n{i} [label={}];\n", dot_str(&format!("{}\n{}", n.label, n.name()))));
+        s.push_str(&format!(
+            "  n{i} [label={}];\n",
+            dot_str(&format!("{}\n{}", n.label, n.name()))
+        ));
     }
     for r in &g.rels {
         let style = if r.valid() { "" } else { ", style=dashed" };
-        s.push_str(&format!("  n{} -> n{} [label={}{style}];\n", r.from, r.to, dot_str(&r.rel_type)));
+        s.push_str(&format!(
+            "  n{} -> n{} [label={}{style}];\n",
+            r.from,
+            r.to,
+            dot_str(&r.rel_type)
+        ));
     }
     s.push_str("}\n");
     s

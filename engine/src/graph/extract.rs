@@ -78,7 +78,11 @@ pub fn prompt(schema: &Schema) -> String {
 }
 
 /// Turn one field's parsed items into facts.
-pub fn facts_of(schema: &Schema, def: &ExtractDef, items: &[Value]) -> Result<Vec<Fact>, ExtractError> {
+pub fn facts_of(
+    schema: &Schema,
+    def: &ExtractDef,
+    items: &[Value],
+) -> Result<Vec<Fact>, ExtractError> {
     let rel = schema
         .relation(&def.relation)
         .expect("schema checks extraction relations");
@@ -94,56 +98,69 @@ pub fn facts_of(schema: &Schema, def: &ExtractDef, items: &[Value]) -> Result<Ve
                 })
             }
         };
-        let name = obj.get("name").and_then(Value::as_str).unwrap_or("").trim().to_string();
-        let names = if def.split { split_items(&name) } else { vec![name] };
-        for name in names {
-        if is_none(&name) {
-            continue;
-        }
-        let mut props: Props = def.set.clone().into_iter().collect();
-        for (k, v) in &obj {
-            if rel.properties.contains_key(k) && v.as_str().is_none_or(|s| !is_none(s)) {
-                props.insert(k.clone(), v.clone());
-            }
-        }
-        let (label, rel_type, custom) = if rel.to == "*" {
-            let raw = obj.get("label").and_then(Value::as_str).unwrap_or("Thing");
-            match schema.near_label(raw) {
-                // A misspelt or re-invented built-in label is the built-in one,
-                // with the relation the schema gives it.
-                Some(l) => match schema.relations.iter().find(|r| r.from == "Person" && r.to == l.name) {
-                    Some(r) => (l.name.clone(), r.rel_type.clone(), false),
-                    None => continue,
-                },
-                // A new label under a built-in relation's verb ("Nurse", WORKS)
-                // is that relation's label.
-                None if builtin_by_verb(schema, &obj).is_some() => {
-                    let r = builtin_by_verb(schema, &obj).expect("just checked");
-                    (r.to.clone(), r.rel_type.clone(), false)
-                }
-                None => {
-                    let relation = obj
-                        .get("relation")
-                        .and_then(Value::as_str)
-                        .unwrap_or("RELATED_TO")
-                        .to_uppercase();
-                    props.insert("relation".into(), json!(relation));
-                    (camel(raw), rel.rel_type.clone(), true)
-                }
-            }
+        let name = obj
+            .get("name")
+            .and_then(Value::as_str)
+            .unwrap_or("")
+            .trim()
+            .to_string();
+        let names = if def.split {
+            split_items(&name)
         } else {
-            (rel.to.clone(), rel.rel_type.clone(), false)
+            vec![name]
         };
-        if label.is_empty() {
-            continue;
-        }
-        out.push(Fact {
-            rel_type,
-            label,
-            name,
-            props,
-            custom,
-        });
+        for name in names {
+            if is_none(&name) {
+                continue;
+            }
+            let mut props: Props = def.set.clone().into_iter().collect();
+            for (k, v) in &obj {
+                if rel.properties.contains_key(k) && v.as_str().is_none_or(|s| !is_none(s)) {
+                    props.insert(k.clone(), v.clone());
+                }
+            }
+            let (label, rel_type, custom) = if rel.to == "*" {
+                let raw = obj.get("label").and_then(Value::as_str).unwrap_or("Thing");
+                match schema.near_label(raw) {
+                    // A misspelt or re-invented built-in label is the built-in one,
+                    // with the relation the schema gives it.
+                    Some(l) => match schema
+                        .relations
+                        .iter()
+                        .find(|r| r.from == "Person" && r.to == l.name)
+                    {
+                        Some(r) => (l.name.clone(), r.rel_type.clone(), false),
+                        None => continue,
+                    },
+                    // A new label under a built-in relation's verb ("Nurse", WORKS)
+                    // is that relation's label.
+                    None if builtin_by_verb(schema, &obj).is_some() => {
+                        let r = builtin_by_verb(schema, &obj).expect("just checked");
+                        (r.to.clone(), r.rel_type.clone(), false)
+                    }
+                    None => {
+                        let relation = obj
+                            .get("relation")
+                            .and_then(Value::as_str)
+                            .unwrap_or("RELATED_TO")
+                            .to_uppercase();
+                        props.insert("relation".into(), json!(relation));
+                        (camel(raw), rel.rel_type.clone(), true)
+                    }
+                }
+            } else {
+                (rel.to.clone(), rel.rel_type.clone(), false)
+            };
+            if label.is_empty() {
+                continue;
+            }
+            out.push(Fact {
+                rel_type,
+                label,
+                name,
+                props,
+                custom,
+            });
         }
     }
     Ok(out)
@@ -153,11 +170,16 @@ pub fn facts_of(schema: &Schema, def: &ExtractDef, items: &[Value]) -> Result<Ve
 /// volleyball; "swimming three times a week" → swimming.
 pub fn split_items(s: &str) -> Vec<String> {
     const STOP: [&str; 22] = [
-        "at", "in", "on", "with", "since", "when", "every", "each", "once", "twice", "three", "four",
-        "a", "the", "for", "from", "al", "alla", "ogni", "per", "da", "nel",
+        "at", "in", "on", "with", "since", "when", "every", "each", "once", "twice", "three",
+        "four", "a", "the", "for", "from", "al", "alla", "ogni", "per", "da", "nel",
     ];
     s.split([',', ';', '/'])
-        .flat_map(|p| p.split(" and ").flat_map(|q| q.split(" e ")).map(str::to_string).collect::<Vec<_>>())
+        .flat_map(|p| {
+            p.split(" and ")
+                .flat_map(|q| q.split(" e "))
+                .map(str::to_string)
+                .collect::<Vec<_>>()
+        })
         .map(|p| {
             let words: Vec<&str> = p.split_whitespace().collect();
             let keep = words
@@ -176,10 +198,9 @@ fn builtin_by_verb<'s>(schema: &'s Schema, obj: &Props) -> Option<&'s super::sch
     if verb.len() < 4 {
         return None;
     }
-    schema
-        .relations
-        .iter()
-        .find(|r| r.from == "Person" && r.to != "*" && !r.per_session && r.rel_type.starts_with(&verb))
+    schema.relations.iter().find(|r| {
+        r.from == "Person" && r.to != "*" && !r.per_session && r.rel_type.starts_with(&verb)
+    })
 }
 
 /// A label as CamelCase letters only, which indradb and Cypher both accept.

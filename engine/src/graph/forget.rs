@@ -19,7 +19,11 @@ pub fn plan(g: &Graph, person: &str) -> Option<(ChangeSet, Forgotten)> {
     for &r in g.outgoing(p).iter().chain(g.incoming(p)) {
         let rel = &g.rels[r];
         let other = if rel.from == p { rel.to } else { rel.from };
-        let key = (g.nodes[rel.from].id, rel.rel_type.clone(), g.nodes[rel.to].id);
+        let key = (
+            g.nodes[rel.from].id,
+            rel.rel_type.clone(),
+            g.nodes[rel.to].id,
+        );
         if !cs.delete_edges.contains(&key) {
             cs.delete_edges.push(key);
         }

@@ -82,7 +82,12 @@ pub fn ingest(
 ) -> Result<Outcome, IngestError> {
     let schema = Schema::embedded();
     if let Some(s) = store.graph().find("Session", &normalise(&doc.session)) {
-        if store.graph().nodes[s].props.get("digest").and_then(Value::as_str) == Some(&doc.digest) {
+        if store.graph().nodes[s]
+            .props
+            .get("digest")
+            .and_then(Value::as_str)
+            == Some(&doc.digest)
+        {
             return Ok(Outcome::Unchanged {
                 user: doc.user.clone(),
                 session: doc.session.clone(),
@@ -149,7 +154,11 @@ impl<'a> Planner<'a> {
                 let display = match (label, self.resolver.pose(name)) {
                     ("YogaPose", Some((p, _))) => p.to_string(),
                     ("Person" | "Session" | "Language", _) => name.trim().to_string(),
-                    _ => name.split_whitespace().collect::<Vec<_>>().join(" ").to_lowercase(),
+                    _ => name
+                        .split_whitespace()
+                        .collect::<Vec<_>>()
+                        .join(" ")
+                        .to_lowercase(),
                 };
                 props.insert("name".into(), json!(display));
                 props.insert("key".into(), json!(key));
@@ -273,7 +282,10 @@ impl<'a> Planner<'a> {
     fn attempt(&mut self, from: [u8; 16], to: [u8; 16], attempt: Value) {
         let key = (from, "PERFORMED".to_string(), to);
         let mut attempts: Vec<Value> = match self.edge_index.get(&key) {
-            Some(&i) => self.edges[i].props["attempts"].as_array().cloned().unwrap_or_default(),
+            Some(&i) => self.edges[i].props["attempts"]
+                .as_array()
+                .cloned()
+                .unwrap_or_default(),
             None => {
                 let fi = self.g.index_of(&from);
                 fi.map(|fi| {
@@ -324,7 +336,13 @@ fn session_date(session: &str) -> Option<String> {
 }
 
 /// The writes that merge `doc` and its `facts` into `g`.
-pub fn plan(g: &Graph, schema: &Schema, resolver: &Resolver, doc: &SessionDoc, facts: &[Fact]) -> ChangeSet {
+pub fn plan(
+    g: &Graph,
+    schema: &Schema,
+    resolver: &Resolver,
+    doc: &SessionDoc,
+    facts: &[Fact],
+) -> ChangeSet {
     let mut p = Planner {
         g,
         resolver,
@@ -338,10 +356,19 @@ pub fn plan(g: &Graph, schema: &Schema, resolver: &Resolver, doc: &SessionDoc, f
     let known_session = g.find("Session", &normalise(&doc.session)).is_some();
     let sessions = g
         .find("Person", &person_key)
-        .map(|i| g.outgoing(i).iter().filter(|&&r| g.rels[r].rel_type == "ATTENDED").count())
+        .map(|i| {
+            g.outgoing(i)
+                .iter()
+                .filter(|&&r| g.rels[r].rel_type == "ATTENDED")
+                .count()
+        })
         .unwrap_or(0)
         + usize::from(!known_session);
-    let Some(person) = p.node("Person", &doc.user, Props::from_iter([("sessions".to_string(), json!(sessions))])) else {
+    let Some(person) = p.node(
+        "Person",
+        &doc.user,
+        Props::from_iter([("sessions".to_string(), json!(sessions))]),
+    ) else {
         return ChangeSet::default();
     };
     let mut sp = Props::new();

@@ -13,7 +13,10 @@ pub struct GraphRecall {
 
 impl GraphRecall {
     pub fn new(path: PathBuf) -> Self {
-        Self { path, max_chars: 900 }
+        Self {
+            path,
+            max_chars: 900,
+        }
     }
 }
 

@@ -9,7 +9,11 @@ use std::collections::BTreeMap;
 
 fn attempt_text(r: &Rel) -> String {
     let ok = r.props.get("success").and_then(Value::as_bool) == Some(true);
-    let mut s = if ok { "succeeded".to_string() } else { "failed".to_string() };
+    let mut s = if ok {
+        "succeeded".to_string()
+    } else {
+        "failed".to_string()
+    };
     if let Some(e) = r.props.get("mean_error").and_then(Value::as_f64) {
         s.push_str(&format!(", mean error {e:.0}°"));
     }
@@ -48,7 +52,13 @@ pub fn person(g: &Graph, person: usize, history: bool) -> String {
                     .map(|f| format!(" ({f})"))
                     .unwrap_or_default();
                 let when = if !r.valid() {
-                    format!(" [stopped, session {}]", r.props.get("ended_in").and_then(Value::as_str).unwrap_or("?"))
+                    format!(
+                        " [stopped, session {}]",
+                        r.props
+                            .get("ended_in")
+                            .and_then(Value::as_str)
+                            .unwrap_or("?")
+                    )
                 } else {
                     String::new()
                 };
@@ -60,8 +70,19 @@ pub fn person(g: &Graph, person: usize, history: bool) -> String {
             }
             "PERFORMED" => ("poses".to_string(), format!("{name}: {}", attempt_text(r))),
             "RELATED_TO" => {
-                let how = r.props.get("relation").and_then(Value::as_str).unwrap_or("RELATED_TO");
-                (format!("{} ({}, custom)", how.to_lowercase().replace('_', " "), target.label), name)
+                let how = r
+                    .props
+                    .get("relation")
+                    .and_then(Value::as_str)
+                    .unwrap_or("RELATED_TO");
+                (
+                    format!(
+                        "{} ({}, custom)",
+                        how.to_lowercase().replace('_', " "),
+                        target.label
+                    ),
+                    name,
+                )
             }
             other => {
                 let mut item = name;
@@ -73,7 +94,12 @@ pub fn person(g: &Graph, person: usize, history: bool) -> String {
         };
         groups.entry(head).or_default().push(item);
     }
-    let mut s = format!("{} ({} session{})\n", p.name(), sessions, if sessions == 1 { "" } else { "s" });
+    let mut s = format!(
+        "{} ({} session{})\n",
+        p.name(),
+        sessions,
+        if sessions == 1 { "" } else { "s" }
+    );
     for (head, items) in groups {
         s.push_str(&format!("- {head}: {}\n", items.join("; ")));
     }
@@ -85,29 +111,50 @@ pub fn person(g: &Graph, person: usize, history: bool) -> String {
 pub fn subgraph(g: &Graph, person: usize, max_others: usize) -> String {
     let mut s = person_line(g, person);
     let mut shared: BTreeMap<String, Vec<String>> = BTreeMap::new();
+    let mut visited = std::collections::HashSet::new();
     for &ri in g.outgoing(person) {
         let r = &g.rels[ri];
-        if !r.valid() || matches!(r.rel_type.as_str(), "ATTENDED" | "GAVE_FEEDBACK" | "SPEAKS" | "HAS_LEVEL") {
+        // Poses, levels and languages are shared by whole classes of users:
+        // naming them says nothing about this person.
+        if !r.valid()
+            || matches!(
+                r.rel_type.as_str(),
+                "ATTENDED" | "GAVE_FEEDBACK" | "SPEAKS" | "HAS_LEVEL" | "PERFORMED"
+            )
+            || !visited.insert(r.to)
+        {
             continue;
         }
         let concept = r.to;
-        let mut others: Vec<String> = g
-            .incoming(concept)
-            .iter()
-            .map(|&i| &g.rels[i])
-            .filter(|o| o.valid() && o.from != person && o.rel_type == r.rel_type)
-            .map(|o| g.nodes[o.from].name().to_string())
-            .collect();
-        others.sort();
-        others.dedup();
-        if !others.is_empty() {
-            let more = others.len().saturating_sub(max_others);
-            others.truncate(max_others);
+        // Popular concepts (a pose everyone tried) have thousands of links:
+        // count them as integers and name only the first few.
+        let mut seen = std::collections::HashSet::new();
+        let mut others: Vec<&str> = Vec::new();
+        for &i in g.incoming(concept) {
+            let o = &g.rels[i];
+            if o.tid == r.tid
+                && o.from != person
+                && o.valid()
+                && seen.insert(o.from)
+                && others.len() < max_others
+            {
+                others.push(g.nodes[o.from].name());
+            }
+        }
+        if !seen.is_empty() {
+            let more = seen.len().saturating_sub(max_others);
             let mut line = others.join(", ");
             if more > 0 {
                 line.push_str(&format!(" and {more} more"));
             }
-            shared.insert(format!("{} {}", r.rel_type.to_lowercase().replace('_', " "), g.nodes[concept].name()), vec![line]);
+            shared.insert(
+                format!(
+                    "{} {}",
+                    r.rel_type.to_lowercase().replace('_', " "),
+                    g.nodes[concept].name()
+                ),
+                vec![line],
+            );
         }
     }
     if !shared.is_empty() {
@@ -127,5 +174,9 @@ fn person_line(g: &Graph, p: usize) -> String {
 pub fn whole(g: &Graph, history: bool) -> String {
     let mut people: Vec<usize> = g.with_label("Person").to_vec();
     people.sort_by_key(|&i| g.nodes[i].name().to_lowercase());
-    people.iter().map(|&p| person(g, p, history)).collect::<Vec<_>>().join("\n")
+    people
+        .iter()
+        .map(|&p| person(g, p, history))
+        .collect::<Vec<_>>()
+        .join("\n")
 }

@@ -67,7 +67,9 @@ pub fn normalise(s: &str) -> String {
 }
 
 fn strip_article(s: &str) -> String {
-    for a in ["a ", "an ", "the ", "il ", "lo ", "la ", "un ", "una ", "some "] {
+    for a in [
+        "a ", "an ", "the ", "il ", "lo ", "la ", "un ", "una ", "some ",
+    ] {
         if let Some(rest) = s.strip_prefix(a) {
             return rest.to_string();
         }
@@ -77,7 +79,13 @@ fn strip_article(s: &str) -> String {
 
 fn strip_pose_words(s: &str) -> String {
     let mut out = s.to_string();
-    for w in [" pose", "posizione dell'", "posizione della ", "posizione del ", "posizione "] {
+    for w in [
+        " pose",
+        "posizione dell'",
+        "posizione della ",
+        "posizione del ",
+        "posizione ",
+    ] {
         out = out.replace(w, "");
     }
     out.trim().to_string()
@@ -91,14 +99,33 @@ pub fn singular(s: &str) -> String {
         None => ("", s),
     };
     const KEEP: [&str; 12] = [
-        "tennis", "pilates", "gymnastics", "athletics", "aerobics", "news", "chess", "series",
-        "physics", "crossfit", "bus", "yes",
+        "tennis",
+        "pilates",
+        "gymnastics",
+        "athletics",
+        "aerobics",
+        "news",
+        "chess",
+        "series",
+        "physics",
+        "crossfit",
+        "bus",
+        "yes",
     ];
-    let one = if last.len() <= 3 || KEEP.contains(&last) || last.ends_with("ss") || last.ends_with("us") || last.ends_with("is") {
+    let one = if last.len() <= 3
+        || KEEP.contains(&last)
+        || last.ends_with("ss")
+        || last.ends_with("us")
+        || last.ends_with("is")
+    {
         last.to_string()
     } else if let Some(stem) = last.strip_suffix("ies") {
         format!("{stem}y")
-    } else if last.ends_with("sses") || last.ends_with("shes") || last.ends_with("ches") || last.ends_with("xes") {
+    } else if last.ends_with("sses")
+        || last.ends_with("shes")
+        || last.ends_with("ches")
+        || last.ends_with("xes")
+    {
         last[..last.len() - 2].to_string()
     } else if let Some(stem) = last.strip_suffix('s') {
         stem.to_string()

@@ -115,19 +115,31 @@ impl Schema {
         let bad = |m: String| Err(SchemaError::Invalid(m));
         for r in &self.relations {
             if self.label(&r.from).is_none() {
-                return bad(format!("relation {} comes from unknown label {}", r.rel_type, r.from));
+                return bad(format!(
+                    "relation {} comes from unknown label {}",
+                    r.rel_type, r.from
+                ));
             }
             if r.to != "*" && self.label(&r.to).is_none() {
-                return bad(format!("relation {} goes to unknown label {}", r.rel_type, r.to));
+                return bad(format!(
+                    "relation {} goes to unknown label {}",
+                    r.rel_type, r.to
+                ));
             }
         }
         for e in &self.extract {
             let Some(r) = self.relation(&e.relation) else {
-                return bad(format!("extract field {} names unknown relation {}", e.field, e.relation));
+                return bad(format!(
+                    "extract field {} names unknown relation {}",
+                    e.field, e.relation
+                ));
             };
             for k in e.set.keys() {
                 if !r.properties.contains_key(k) {
-                    return bad(format!("extract field {} sets unknown property {k}", e.field));
+                    return bad(format!(
+                        "extract field {} sets unknown property {k}",
+                        e.field
+                    ));
                 }
             }
             if !e.item.iter().any(|i| i == "name") {
@@ -186,7 +198,10 @@ impl Schema {
         s.push_str("Relationships (every one has first_seen, last_seen, valid):\n");
         for r in &self.relations {
             let to = if r.to == "*" { "AnyLabel" } else { &r.to };
-            s.push_str(&format!("- (:{})-[:{}]->(:{to}): {}", r.from, r.rel_type, r.about));
+            s.push_str(&format!(
+                "- (:{})-[:{}]->(:{to}): {}",
+                r.from, r.rel_type, r.about
+            ));
             if !r.properties.is_empty() {
                 let p: Vec<String> = r
                     .properties
@@ -209,7 +224,12 @@ impl Schema {
                 .iter()
                 .map(|(k, t)| format!("`{k}` {}", t.as_str()))
                 .collect();
-            s.push_str(&format!("| {} | {} | {} |\n", l.name, l.about, p.join(", ")));
+            s.push_str(&format!(
+                "| {} | {} | {} |\n",
+                l.name,
+                l.about,
+                p.join(", ")
+            ));
         }
         s.push_str("\n## Relations\n\nEvery relation also has `first_seen`, `last_seen` (session ids), `valid` and `ended_in`.\n\n| pattern | about | properties | notes |\n|---|---|---|---|\n");
         for r in &self.relations {
@@ -266,9 +286,19 @@ mod tests {
     fn embedded_schema_is_consistent() {
         let s = Schema::embedded();
         assert!(s.label("Person").is_some());
-        assert!(s.relation("PRACTISES").unwrap().properties.contains_key("frequency"));
-        assert_eq!(s.relation_property("PERFORMED", "success"), Some(PropType::Bool));
-        assert_eq!(s.relation_property("PERFORMED", "valid"), Some(PropType::Bool));
+        assert!(s
+            .relation("PRACTISES")
+            .unwrap()
+            .properties
+            .contains_key("frequency"));
+        assert_eq!(
+            s.relation_property("PERFORMED", "success"),
+            Some(PropType::Bool)
+        );
+        assert_eq!(
+            s.relation_property("PERFORMED", "valid"),
+            Some(PropType::Bool)
+        );
         assert_eq!(s.relation_property("PERFORMED", "sucess"), None);
         assert!(s.prompt_text().contains("(:Person)-[:PRACTISES]->(:Sport)"));
         assert!(s.markdown().contains("| WORKS_AS |") || s.markdown().contains("[:WORKS_AS]"));

@@ -69,8 +69,19 @@ fn list(v: Option<&String>) -> Vec<String> {
 /// Words that mean "nothing" in the summary's fields and the model's answers.
 pub fn is_none(s: &str) -> bool {
     matches!(
-        s.trim().to_lowercase().trim_matches(|c: char| !c.is_alphanumeric()),
-        "" | "none" | "nessuno" | "nessuna" | "niente" | "n/a" | "na" | "unknown" | "nothing" | "no" | "null"
+        s.trim()
+            .to_lowercase()
+            .trim_matches(|c: char| !c.is_alphanumeric()),
+        "" | "none"
+            | "nessuno"
+            | "nessuna"
+            | "niente"
+            | "n/a"
+            | "na"
+            | "unknown"
+            | "nothing"
+            | "no"
+            | "null"
     )
 }
 
@@ -92,7 +103,12 @@ pub fn parse_meta(path: &Path, text: &str) -> Result<Vec<PoseAttempt>, SourceErr
         if cells.len() != header.len() {
             return Err(serr(
                 path,
-                format!("line {}: {} cells, header has {}", i + 2, cells.len(), header.len()),
+                format!(
+                    "line {}: {} cells, header has {}",
+                    i + 2,
+                    cells.len(),
+                    header.len()
+                ),
             ));
         }
         let num = |c: Option<usize>| -> Result<Option<f64>, SourceError> {
@@ -143,7 +159,13 @@ pub fn read_session_dir(dir: &Path) -> Result<SessionDoc, SourceError> {
         .and_then(|p| p.file_name())
         .map(|s| s.to_string_lossy().to_string());
     let fallback_session = dir.file_name().map(|s| s.to_string_lossy().to_string());
-    doc(&summary_path, &summary, meta.as_deref().map(|m| (meta_path.as_path(), m)), fallback_user, fallback_session)
+    doc(
+        &summary_path,
+        &summary,
+        meta.as_deref().map(|m| (meta_path.as_path(), m)),
+        fallback_user,
+        fallback_session,
+    )
 }
 
 /// A plain summary file: the user is its `Name:` line or the file's stem.
@@ -171,7 +193,12 @@ fn doc(
         .cloned()
         .or(fallback_user)
         .filter(|u| !u.trim().is_empty() && u != "unknown")
-        .ok_or_else(|| serr(path, "no Name: line and no user folder to say whose summary this is"))?;
+        .ok_or_else(|| {
+            serr(
+                path,
+                "no Name: line and no user folder to say whose summary this is",
+            )
+        })?;
     let mut h = Sha256::new();
     h.update(summary.as_bytes());
     if let Some((_, m)) = meta {
@@ -183,7 +210,13 @@ fn doc(
         .filter(|s| !is_none(s))
         .cloned()
         .or(fallback_session)
-        .unwrap_or_else(|| format!("summary-{}-{}", super::resolve::normalise(&user).replace(' ', "_"), &digest[..8]));
+        .unwrap_or_else(|| {
+            format!(
+                "summary-{}-{}",
+                super::resolve::normalise(&user).replace(' ', "_"),
+                &digest[..8]
+            )
+        });
     let attempts = match meta {
         Some((mp, m)) => parse_meta(mp, m)?,
         None => {
@@ -239,7 +272,11 @@ pub fn collect(paths: &[PathBuf]) -> (Vec<SessionDoc>, Vec<SourceError>) {
     (docs, errors)
 }
 
-fn push(r: Result<SessionDoc, SourceError>, docs: &mut Vec<SessionDoc>, errors: &mut Vec<SourceError>) {
+fn push(
+    r: Result<SessionDoc, SourceError>,
+    docs: &mut Vec<SessionDoc>,
+    errors: &mut Vec<SourceError>,
+) {
     match r {
         Ok(d) => docs.push(d),
         Err(e) => errors.push(e),
@@ -263,9 +300,14 @@ fn walk(dir: &Path, docs: &mut Vec<SessionDoc>, errors: &mut Vec<SourceError>, d
     };
     entries.sort();
     for e in entries {
-        let name = e.file_name().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
-        if name.starts_with('.') {
-            continue; // .pending sessions are not finished
+        let name = e
+            .file_name()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_default();
+        // .pending sessions are not finished; unknown/ holds sessions of people
+        // who never said their name, which no person can own.
+        if name.starts_with('.') || (name == "unknown" && e.is_dir()) {
+            continue;
         }
         if e.is_dir() {
             walk(&e, docs, errors, depth + 1);

@@ -1,8 +1,13 @@
-//! The graph's datastore: indradb's in-memory datastore, persisted to one file
-//! under `$TUTOR_HOME/graph/` that is written through a temporary file in the
-//! same folder and a rename (indradb's own msgpack sync renames from the
-//! system temporary folder, which fails across file systems), with a checksum
-//! so that a corrupt store is detected when it is opened.
+//! The graph's datastore: indradb's in-memory datastore, persisted under
+//! `$TUTOR_HOME/graph/` as a snapshot (`graph.kg`, written through a temporary
+//! file in the same folder and a rename: indradb's own msgpack sync renames
+//! from the system temporary folder, which fails across file systems) and a
+//! journal of change sets appended after it (`graph.journal`), so that one
+//! session costs one short fsynced append rather than a rewrite of the whole
+//! graph. Every snapshot and journal record carries a SHA-256: a corrupt store
+//! is detected when it is opened, and a record torn by a crash is a change set
+//! that never happened. The journal is folded into the snapshot once it
+//! outgrows it.
 
 use super::model::{Graph, Node, Props, StoredEdge};
 use indradb::{
@@ -59,6 +64,9 @@ impl ChangeSet {
 
 pub struct GraphStore {
     path: Option<PathBuf>,
+    /// Bytes of valid journal records after the snapshot.
+    journal_len: u64,
+    snapshot_len: u64,
     db: Database<MemoryDatastore>,
     graph: Graph,
 }
@@ -72,6 +80,8 @@ impl GraphStore {
     pub fn in_memory() -> Self {
         GraphStore {
             path: None,
+            journal_len: 0,
+            snapshot_len: 0,
             db: MemoryDatastore::new_db(),
             graph: Graph::default(),
         }
@@ -81,6 +91,8 @@ impl GraphStore {
     pub fn open(path: &Path) -> Result<Self, StoreError> {
         let mut s = GraphStore {
             path: Some(path.to_path_buf()),
+            journal_len: 0,
+            snapshot_len: 0,
             db: MemoryDatastore::new_db(),
             graph: Graph::default(),
         };
@@ -96,17 +108,90 @@ impl GraphStore {
         &self.graph
     }
 
-    /// Discard what is in memory and read the file again.
+    /// Persist from now on to `path` (a store built in memory, e.g. by a
+    /// benchmark): writes the snapshot there.
+    pub fn save_to(&mut self, path: &Path) -> Result<(), StoreError> {
+        self.path = Some(path.to_path_buf());
+        self.snapshot()
+    }
+
+    fn journal_path(&self) -> Option<PathBuf> {
+        self.path.as_ref().map(|p| p.with_extension("journal"))
+    }
+
+    /// Discard what is in memory and read the files again.
     fn reload(&mut self) -> Result<(), StoreError> {
         self.db = MemoryDatastore::new_db();
+        self.journal_len = 0;
+        self.snapshot_len = 0;
         if let Some(path) = self.path.clone() {
             match std::fs::read(&path) {
-                Ok(bytes) => self.load_bytes(&path, &bytes)?,
+                Ok(bytes) => {
+                    self.snapshot_len = bytes.len() as u64;
+                    self.load_bytes(&path, &bytes)?
+                }
                 Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
                 Err(source) => return Err(StoreError::Io { path, source }),
             }
+            self.replay()?;
         }
         self.rebuild()
+    }
+
+    fn replay(&mut self) -> Result<(), StoreError> {
+        let Some(jp) = self.journal_path() else {
+            return Ok(());
+        };
+        let bytes = match std::fs::read(&jp) {
+            Ok(b) => b,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+            Err(source) => return Err(StoreError::Io { path: jp, source }),
+        };
+        let corrupt = |what: String| StoreError::Corrupt {
+            path: jp.clone(),
+            what,
+        };
+        let mut pos = 0usize;
+        let mut n = 0;
+        while pos < bytes.len() {
+            n += 1;
+            let Some(nl) = bytes[pos..].iter().position(|&b| b == b'\n') else {
+                break; // a record torn by a crash: it never happened
+            };
+            let line = &bytes[pos..pos + nl];
+            let last = pos + nl + 1 >= bytes.len();
+            let ok = line.len() > 65
+                && line[64] == b' '
+                && hex(&Sha256::digest(&line[65..])).as_bytes() == &line[..64];
+            if !ok {
+                if last {
+                    break;
+                }
+                return Err(corrupt(format!("record {n} has a bad checksum")));
+            }
+            let v: Value = serde_json::from_slice(&line[65..])
+                .map_err(|e| corrupt(format!("record {n}: {e}")))?;
+            let cs = changes_from_json(&v)
+                .ok_or_else(|| corrupt(format!("record {n} is not a change set")))?;
+            self.write(&cs)?;
+            pos += nl + 1;
+        }
+        self.journal_len = pos as u64;
+        if (pos as u64) < bytes.len() as u64 {
+            // Drop the torn tail so that the next record starts on a clean line.
+            let f = std::fs::OpenOptions::new()
+                .write(true)
+                .open(&jp)
+                .map_err(|source| StoreError::Io {
+                    path: jp.clone(),
+                    source,
+                })?;
+            f.set_len(pos as u64).map_err(|source| StoreError::Io {
+                path: jp.clone(),
+                source,
+            })?;
+        }
+        Ok(())
     }
 
     fn load_bytes(&mut self, path: &Path, bytes: &[u8]) -> Result<(), StoreError> {
@@ -118,7 +203,8 @@ impl GraphStore {
             .iter()
             .position(|&b| b == b'\n')
             .ok_or_else(|| corrupt("no header line"))?;
-        let header = std::str::from_utf8(&bytes[..nl]).map_err(|_| corrupt("header is not text"))?;
+        let header =
+            std::str::from_utf8(&bytes[..nl]).map_err(|_| corrupt("header is not text"))?;
         let body = &bytes[nl + 1..];
         let want = header
             .strip_prefix(MAGIC)
@@ -134,22 +220,41 @@ impl GraphStore {
                 .and_then(|s| uuid::Uuid::parse_str(s).ok())
                 .ok_or_else(|| corrupt("bad id"))
         };
-        for n in v["vertices"].as_array().ok_or_else(|| corrupt("no vertices"))? {
+        for n in v["vertices"]
+            .as_array()
+            .ok_or_else(|| corrupt("no vertices"))?
+        {
             let id = id_of(&n["id"])?;
-            let t = ident(n["t"].as_str().ok_or_else(|| corrupt("vertex without type"))?)?;
+            let t = ident(
+                n["t"]
+                    .as_str()
+                    .ok_or_else(|| corrupt("vertex without type"))?,
+            )?;
             items.push(BulkInsertItem::Vertex(Vertex::with_id(id, t)));
             for (k, val) in n["props"].as_object().into_iter().flatten() {
-                items.push(BulkInsertItem::VertexProperty(id, ident(k)?, Json::new(val.clone())));
+                items.push(BulkInsertItem::VertexProperty(
+                    id,
+                    ident(k)?,
+                    Json::new(val.clone()),
+                ));
             }
         }
         for e in v["edges"].as_array().ok_or_else(|| corrupt("no edges"))? {
             let edge = Edge::new(
                 id_of(&e["out"])?,
-                ident(e["t"].as_str().ok_or_else(|| corrupt("edge without type"))?)?,
+                ident(
+                    e["t"]
+                        .as_str()
+                        .ok_or_else(|| corrupt("edge without type"))?,
+                )?,
                 id_of(&e["in"])?,
             );
             for (k, val) in e["props"].as_object().into_iter().flatten() {
-                items.push(BulkInsertItem::EdgeProperty(edge.clone(), ident(k)?, Json::new(val.clone())));
+                items.push(BulkInsertItem::EdgeProperty(
+                    edge.clone(),
+                    ident(k)?,
+                    Json::new(val.clone()),
+                ));
             }
             items.push(BulkInsertItem::Edge(edge));
         }
@@ -172,7 +277,9 @@ impl GraphStore {
 
     fn dump(&self) -> Result<(Vec<Node>, Vec<StoredEdge>), StoreError> {
         let mut nodes = Vec::new();
-        let q = AllVertexQuery.properties().map_err(|e| StoreError::Indradb(e.to_string()))?;
+        let q = AllVertexQuery
+            .properties()
+            .map_err(|e| StoreError::Indradb(e.to_string()))?;
         let mut seen = std::collections::HashSet::new();
         for out in self.db.get(q).map_err(db_err)? {
             if let QueryOutputValue::VertexProperties(vps) = out {
@@ -204,10 +311,12 @@ impl GraphStore {
                 }
             }
         }
-        nodes.sort_by(|a, b| a.id.cmp(&b.id));
+        nodes.sort_by_key(|n| n.id);
         let mut edges = Vec::new();
         let mut seen_edges = std::collections::HashSet::new();
-        let q = AllEdgeQuery.properties().map_err(|e| StoreError::Indradb(e.to_string()))?;
+        let q = AllEdgeQuery
+            .properties()
+            .map_err(|e| StoreError::Indradb(e.to_string()))?;
         for out in self.db.get(q).map_err(db_err)? {
             if let QueryOutputValue::EdgeProperties(eps) = out {
                 for ep in eps {
@@ -248,9 +357,21 @@ impl GraphStore {
         if cs.is_empty() {
             return Ok(());
         }
-        let result = self.write(cs).and_then(|_| self.save());
+        let result = self.write(cs).and_then(|_| self.persist(cs));
         match result {
-            Ok(()) => self.rebuild(),
+            Ok(()) => {
+                let in_place = cs.delete_nodes.is_empty()
+                    && cs.delete_edges.is_empty()
+                    && self.graph.apply(&cs.nodes, &cs.edges);
+                if in_place {
+                    Ok(())
+                } else {
+                    tracing::debug!(
+                        "graph view rebuilt after a change set it could not apply in place"
+                    );
+                    self.rebuild()
+                }
+            }
             Err(e) => {
                 if self.path.is_some() {
                     self.reload()?;
@@ -268,7 +389,11 @@ impl GraphStore {
                 .map_err(db_err)?;
             for (k, v) in &n.props {
                 self.db
-                    .set_properties(SpecificVertexQuery::single(id), ident(k)?, &Json::new(v.clone()))
+                    .set_properties(
+                        SpecificVertexQuery::single(id),
+                        ident(k)?,
+                        &Json::new(v.clone()),
+                    )
                     .map_err(db_err)?;
             }
         }
@@ -288,25 +413,80 @@ impl GraphStore {
             }
             for (k, v) in &e.props {
                 self.db
-                    .set_properties(SpecificEdgeQuery::single(edge.clone()), ident(k)?, &Json::new(v.clone()))
+                    .set_properties(
+                        SpecificEdgeQuery::single(edge.clone()),
+                        ident(k)?,
+                        &Json::new(v.clone()),
+                    )
                     .map_err(db_err)?;
             }
         }
         for (from, t, to) in &cs.delete_edges {
             let edge = Edge::new(to_uuid(*from), ident(t)?, to_uuid(*to));
-            self.db.delete(SpecificEdgeQuery::single(edge)).map_err(db_err)?;
+            self.db
+                .delete(SpecificEdgeQuery::single(edge))
+                .map_err(db_err)?;
         }
         if !cs.delete_nodes.is_empty() {
             let ids = cs.delete_nodes.iter().map(|i| to_uuid(*i)).collect();
-            self.db.delete(SpecificVertexQuery::new(ids)).map_err(db_err)?;
+            self.db
+                .delete(SpecificVertexQuery::new(ids))
+                .map_err(db_err)?;
         }
         Ok(())
     }
 
-    fn save(&self) -> Result<(), StoreError> {
-        let Some(path) = &self.path else {
+    /// Append `cs` to the journal, or write a snapshot when there is none
+    /// yet or the journal has outgrown it.
+    fn persist(&mut self, cs: &ChangeSet) -> Result<(), StoreError> {
+        let (Some(path), Some(jp)) = (self.path.clone(), self.journal_path()) else {
             return Ok(());
         };
+        if !path.exists() || self.journal_len > self.snapshot_len.max(1 << 20) {
+            return self.snapshot();
+        }
+        use std::io::Write;
+        let body = serde_json::to_vec(&changes_to_json(cs)).expect("JSON values serialise");
+        let mut rec = hex(&Sha256::digest(&body)).into_bytes();
+        rec.push(b' ');
+        rec.extend_from_slice(&body);
+        rec.push(b'\n');
+        let io = |source| StoreError::Io {
+            path: jp.clone(),
+            source,
+        };
+        let mut f = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&jp)
+            .map_err(io)?;
+        f.write_all(&rec).map_err(io)?;
+        f.sync_data().map_err(io)?;
+        self.journal_len += rec.len() as u64;
+        Ok(())
+    }
+
+    /// Write the whole graph as the snapshot and empty the journal. A crash
+    /// in between replays records the snapshot already holds, which changes
+    /// nothing: every record sets values, none adds to them.
+    fn snapshot(&mut self) -> Result<(), StoreError> {
+        let Some(path) = self.path.clone() else {
+            return Ok(());
+        };
+        self.save(&path)?;
+        self.snapshot_len = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+        if let Some(jp) = self.journal_path() {
+            match std::fs::remove_file(&jp) {
+                Ok(()) => {}
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                Err(source) => return Err(StoreError::Io { path: jp, source }),
+            }
+        }
+        self.journal_len = 0;
+        Ok(())
+    }
+
+    fn save(&self, path: &Path) -> Result<(), StoreError> {
         let (nodes, edges) = self.dump()?;
         let body = json!({
             "vertices": nodes.iter().map(|n| json!({"id": to_uuid(n.id).to_string(), "t": n.label, "props": n.props})).collect::<Vec<_>>(),
@@ -326,6 +506,58 @@ impl GraphStore {
             source: e.source,
         })
     }
+}
+
+fn changes_to_json(cs: &ChangeSet) -> Value {
+    json!({
+        "nodes": cs.nodes.iter().map(|n| json!({"id": hex(&n.id), "t": n.label, "props": n.props})).collect::<Vec<_>>(),
+        "edges": cs.edges.iter().map(|e| json!({"out": hex(&e.from), "t": e.rel_type, "in": hex(&e.to), "props": e.props})).collect::<Vec<_>>(),
+        "delete_nodes": cs.delete_nodes.iter().map(|i| hex(i)).collect::<Vec<_>>(),
+        "delete_edges": cs.delete_edges.iter().map(|(a, t, b)| json!([hex(a), t, hex(b)])).collect::<Vec<_>>(),
+    })
+}
+
+fn id16(v: &Value) -> Option<[u8; 16]> {
+    let s = v.as_str()?;
+    if s.len() != 32 {
+        return None;
+    }
+    let mut id = [0u8; 16];
+    for (i, b) in id.iter_mut().enumerate() {
+        *b = u8::from_str_radix(&s[2 * i..2 * i + 2], 16).ok()?;
+    }
+    Some(id)
+}
+
+fn changes_from_json(v: &Value) -> Option<ChangeSet> {
+    let mut cs = ChangeSet::default();
+    for n in v["nodes"].as_array()? {
+        cs.nodes.push(Node {
+            id: id16(&n["id"])?,
+            label: n["t"].as_str()?.to_string(),
+            props: n["props"].as_object()?.clone(),
+        });
+    }
+    for e in v["edges"].as_array()? {
+        cs.edges.push(StoredEdge {
+            from: id16(&e["out"])?,
+            to: id16(&e["in"])?,
+            rel_type: e["t"].as_str()?.to_string(),
+            props: e["props"].as_object()?.clone(),
+        });
+    }
+    for d in v["delete_nodes"].as_array()? {
+        cs.delete_nodes.push(id16(d)?);
+    }
+    for d in v["delete_edges"].as_array()? {
+        let d = d.as_array()?;
+        cs.delete_edges.push((
+            id16(d.first()?)?,
+            d.get(1)?.as_str()?.to_string(),
+            id16(d.get(2)?)?,
+        ));
+    }
+    Some(cs)
 }
 
 pub fn hex(bytes: &[u8]) -> String {

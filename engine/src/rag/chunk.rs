@@ -9,7 +9,10 @@ pub fn split(text: &str, size: usize, overlap: usize) -> Vec<String> {
         let mut end = (start + size).min(chars.len());
         if end < chars.len() {
             // Back up to a space, but not by more than a fifth of the chunk.
-            if let Some(sp) = (start + size * 4 / 5..end).rev().find(|&i| chars[i].is_whitespace()) {
+            if let Some(sp) = (start + size * 4 / 5..end)
+                .rev()
+                .find(|&i| chars[i].is_whitespace())
+            {
                 end = sp;
             }
         }

@@ -36,8 +36,14 @@ pub enum RagError {
     Tantivy(#[from] tantivy::TantivyError),
     #[error(transparent)]
     Embed(#[from] crate::embed::EmbedError),
-    #[error("the RAG index was built with embedder {built} ({dim} dimensions) but {given} was given")]
-    Embedder { built: String, dim: usize, given: String },
+    #[error(
+        "the RAG index was built with embedder {built} ({dim} dimensions) but {given} was given"
+    )]
+    Embedder {
+        built: String,
+        dim: usize,
+        given: String,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -124,12 +130,20 @@ impl RagIndex {
         };
         let (meta, vectors) = match std::fs::read(&meta_path) {
             Ok(bytes) => {
-                let meta: Meta = serde_json::from_slice(&bytes).map_err(|e| corrupt(format!("chunks.json: {e}")))?;
+                let meta: Meta = serde_json::from_slice(&bytes)
+                    .map_err(|e| corrupt(format!("chunks.json: {e}")))?;
                 let raw = std::fs::read(&vec_path).map_err(io(&vec_path))?;
                 if raw.len() != meta.chunks.len() * meta.dim * 4 {
-                    return Err(corrupt(format!("vectors.f32 has {} bytes for {} chunks", raw.len(), meta.chunks.len())));
+                    return Err(corrupt(format!(
+                        "vectors.f32 has {} bytes for {} chunks",
+                        raw.len(),
+                        meta.chunks.len()
+                    )));
                 }
-                let v = raw.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
+                let v = raw
+                    .chunks_exact(4)
+                    .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                    .collect();
                 (meta, v)
             }
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => (
@@ -202,11 +216,18 @@ impl RagIndex {
 
     /// Whether this exact session is already indexed.
     pub fn has(&self, doc: &SessionDoc) -> bool {
-        self.meta.chunks.iter().any(|c| c.session == doc.session && c.digest == doc.digest)
+        self.meta
+            .chunks
+            .iter()
+            .any(|c| c.session == doc.session && c.digest == doc.digest)
     }
 
     /// Add a session's summary (replacing an earlier version of the session).
-    pub fn add(&mut self, doc: &SessionDoc, embedder: &mut dyn Embedder) -> Result<usize, RagError> {
+    pub fn add(
+        &mut self,
+        doc: &SessionDoc,
+        embedder: &mut dyn Embedder,
+    ) -> Result<usize, RagError> {
         if self.has(doc) {
             return Ok(0);
         }
@@ -223,7 +244,11 @@ impl RagIndex {
         let mut meta = self.meta.clone();
         let mut vectors = self.vectors.clone();
         // An older version of the same session goes.
-        let keep: Vec<bool> = meta.chunks.iter().map(|c| c.session != doc.session).collect();
+        let keep: Vec<bool> = meta
+            .chunks
+            .iter()
+            .map(|c| c.session != doc.session)
+            .collect();
         let (dim, mut i) = (meta.dim, 0);
         vectors.retain(|_| {
             let k = keep[i / dim];
@@ -250,7 +275,12 @@ impl RagIndex {
     /// Remove every chunk of `user`. Returns how many went.
     pub fn remove_user(&mut self, user: &str) -> Result<usize, RagError> {
         let key = normalise(user);
-        let keep: Vec<bool> = self.meta.chunks.iter().map(|c| normalise(&c.user) != key).collect();
+        let keep: Vec<bool> = self
+            .meta
+            .chunks
+            .iter()
+            .map(|c| normalise(&c.user) != key)
+            .collect();
         let gone = keep.iter().filter(|k| !**k).count();
         if gone == 0 {
             return Ok(0);
@@ -294,7 +324,13 @@ impl RagIndex {
     }
 
     /// The `k` best chunks for `query`, optionally only `user`'s.
-    pub fn search(&self, query: &str, query_vec: &[f32], user: Option<&str>, k: usize) -> Result<Vec<Hit>, RagError> {
+    pub fn search(
+        &self,
+        query: &str,
+        query_vec: &[f32],
+        user: Option<&str>,
+        k: usize,
+    ) -> Result<Vec<Hit>, RagError> {
         let pool = (k * 4).max(20);
         let searcher = self.reader.searcher();
         let parser = QueryParser::for_index(&self.index, vec![self.fields.text]);
@@ -304,7 +340,10 @@ impl RagIndex {
                 (Occur::Should, text_q),
                 (
                     Occur::Must,
-                    Box::new(TermQuery::new(Term::from_field_text(self.fields.user, &normalise(u)), IndexRecordOption::Basic)),
+                    Box::new(TermQuery::new(
+                        Term::from_field_text(self.fields.user, &normalise(u)),
+                        IndexRecordOption::Basic,
+                    )),
                 ),
             ])),
             None => text_q,
@@ -335,7 +374,13 @@ impl RagIndex {
             dense.truncate(top);
             dense.sort_by(|a, b| b.0.total_cmp(&a.0));
         }
-        let pos: std::collections::HashMap<u64, usize> = self.meta.chunks.iter().enumerate().map(|(i, c)| (c.id, i)).collect();
+        let pos: std::collections::HashMap<u64, usize> = self
+            .meta
+            .chunks
+            .iter()
+            .enumerate()
+            .map(|(i, c)| (c.id, i))
+            .collect();
         let mut fused: std::collections::HashMap<usize, Hit> = std::collections::HashMap::new();
         for (rank, id) in bm25.iter().enumerate() {
             if let Some(&i) = pos.get(id) {
@@ -360,7 +405,11 @@ impl RagIndex {
             h.dense_rank = Some(rank + 1);
         }
         let mut hits: Vec<Hit> = fused.into_values().collect();
-        hits.sort_by(|a, b| b.score.total_cmp(&a.score).then(a.chunk.id.cmp(&b.chunk.id)));
+        hits.sort_by(|a, b| {
+            b.score
+                .total_cmp(&a.score)
+                .then(a.chunk.id.cmp(&b.chunk.id))
+        });
         hits.truncate(k);
         Ok(hits)
     }

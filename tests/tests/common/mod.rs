@@ -109,4 +109,3 @@ pub fn last_json(o: &Output) -> Value {
         .unwrap_or_else(|| panic!("no output; stderr: {}", stderr(o)));
     serde_json::from_str(last).unwrap_or_else(|e| panic!("last line is not JSON ({e}): {last}"))
 }
-

@@ -161,34 +161,61 @@ impl Compiler<'_> {
                 .items
                 .iter()
                 .map(|s| {
-                    let desc = matches!(s.direction.as_ref().map(|d| d.kind), Some(SortDirection::Descending));
+                    let desc = matches!(
+                        s.direction.as_ref().map(|d| d.kind),
+                        Some(SortDirection::Descending)
+                    );
                     Ok((self.expr(&s.expression)?, desc))
                 })
                 .collect::<Result<_, CypherError>>()?,
             None => Vec::new(),
         };
         Ok(Projection {
-            distinct: matches!(p.quantifier.as_ref().map(|q| q.kind), Some(SetQuantifier::Distinct)),
+            distinct: matches!(
+                p.quantifier.as_ref().map(|q| q.kind),
+                Some(SetQuantifier::Distinct)
+            ),
             star,
             items,
             order,
-            skip: p.skip.as_ref().or(p.offset.as_ref()).map(|e| self.expr(e)).transpose()?,
+            skip: p
+                .skip
+                .as_ref()
+                .or(p.offset.as_ref())
+                .map(|e| self.expr(e))
+                .transpose()?,
             limit: p.limit.as_ref().map(|e| self.expr(e)).transpose()?,
         })
     }
 
-    fn props(&mut self, e: &Option<Box<ast::Expr>>) -> Result<Vec<(String, Ex, usize)>, CypherError> {
+    fn props(
+        &mut self,
+        e: &Option<Box<ast::Expr>>,
+    ) -> Result<Vec<(String, Ex, usize)>, CypherError> {
         match e.as_deref() {
             None => Ok(Vec::new()),
-            Some(ast::Node { kind: ExprKind::Map(entries), .. }) => entries
+            Some(ast::Node {
+                kind: ExprKind::Map(entries),
+                ..
+            }) => entries
                 .iter()
-                .map(|m| Ok((m.key.kind.text.clone(), self.expr(&m.value)?, m.key.span.start)))
+                .map(|m| {
+                    Ok((
+                        m.key.kind.text.clone(),
+                        self.expr(&m.value)?,
+                        m.key.span.start,
+                    ))
+                })
                 .collect(),
             Some(other) => Err(self.err(other.span.start, "property maps other than {key: value}")),
         }
     }
 
-    fn labels(&self, l: &Option<ast::LabelExpression>, any_ok: bool) -> Result<Vec<(String, usize)>, CypherError> {
+    fn labels(
+        &self,
+        l: &Option<ast::LabelExpression>,
+        any_ok: bool,
+    ) -> Result<Vec<(String, usize)>, CypherError> {
         let Some(l) = l else {
             return Ok(Vec::new());
         };
@@ -197,7 +224,12 @@ impl Compiler<'_> {
         Ok(out)
     }
 
-    fn label_names(&self, l: &ast::LabelExpression, or_ok: bool, out: &mut Vec<(String, usize)>) -> Result<(), CypherError> {
+    fn label_names(
+        &self,
+        l: &ast::LabelExpression,
+        or_ok: bool,
+        out: &mut Vec<(String, usize)>,
+    ) -> Result<(), CypherError> {
         match &l.kind {
             LabelExpressionKind::Name(n) => out.push((n.kind.text.clone(), n.span.start)),
             LabelExpressionKind::And(v) if !or_ok => {
@@ -238,8 +270,7 @@ impl Compiler<'_> {
             _ => return Err(self.err(p.span.start, "a pattern that does not start with a node")),
         };
         let mut steps = Vec::new();
-        loop {
-            let Some(f) = it.next() else { break };
+        while let Some(f) = it.next() {
             let PathFactorKind::Relationship(r) = &f.kind else {
                 return Err(self.err(f.span.start, "this pattern element"));
             };
@@ -250,7 +281,10 @@ impl Compiler<'_> {
                 return Err(self.err(nf.span.start, "this pattern element"));
             };
             if r.where_clause.is_some() || r.graph_quantifier.is_some() {
-                return Err(self.err(f.span.start, "WHERE and quantifiers inside a relationship pattern"));
+                return Err(self.err(
+                    f.span.start,
+                    "WHERE and quantifiers inside a relationship pattern",
+                ));
             }
             let (min, max) = match r.legacy_quantifier.as_ref().map(|q| &q.kind) {
                 None => (1, 1),
@@ -262,13 +296,22 @@ impl Compiler<'_> {
                     (n, n)
                 }
                 Some(QuantifierKind::Range { lower, upper }) => (
-                    lower.as_deref().map(|l| l.parse().unwrap_or(usize::MAX)).unwrap_or(1),
-                    upper.as_deref().map(|u| u.parse().unwrap_or(usize::MAX)).unwrap_or(MAX_HOPS),
+                    lower
+                        .as_deref()
+                        .map(|l| l.parse().unwrap_or(usize::MAX))
+                        .unwrap_or(1),
+                    upper
+                        .as_deref()
+                        .map(|u| u.parse().unwrap_or(usize::MAX))
+                        .unwrap_or(MAX_HOPS),
                 ),
                 Some(_) => return Err(self.err(f.span.start, "this quantifier")),
             };
             if max > MAX_HOPS || min > max {
-                return Err(self.err(f.span.start, &format!("variable-length patterns longer than {MAX_HOPS} hops")));
+                return Err(self.err(
+                    f.span.start,
+                    &format!("variable-length patterns longer than {MAX_HOPS} hops"),
+                ));
             }
             let dir = match r.direction.kind {
                 RelationshipDirection::Right => Dir::Out,
@@ -315,13 +358,19 @@ impl Compiler<'_> {
                     };
                     Val::Int(v.ok_or_else(|| self.err(at, "this integer"))?)
                 }
-                LiteralKind::Float(f) => Val::Float(f.text.parse().map_err(|_| self.err(at, "this number"))?),
+                LiteralKind::Float(f) => {
+                    Val::Float(f.text.parse().map_err(|_| self.err(at, "this number"))?)
+                }
                 LiteralKind::String(s) => Val::Str(s.value.clone()),
                 _ => return Err(self.err(at, "this literal")),
             }),
             ExprKind::Variable(v) => Ex::Var(v.kind.text.clone(), at),
-            ExprKind::Parameter(_) => return Err(self.err(at, "parameters (write the value into the query)")),
-            ExprKind::List(v) => Ex::List(v.iter().map(|x| self.expr(x)).collect::<Result<_, _>>()?),
+            ExprKind::Parameter(_) => {
+                return Err(self.err(at, "parameters (write the value into the query)"))
+            }
+            ExprKind::List(v) => {
+                Ex::List(v.iter().map(|x| self.expr(x)).collect::<Result<_, _>>()?)
+            }
             ExprKind::Map(m) => Ex::Map(
                 m.iter()
                     .map(|x| Ok((x.key.kind.text.clone(), self.expr(&x.value)?)))
@@ -333,35 +382,51 @@ impl Compiler<'_> {
                 UnaryOperator::Not => Ex::Not(self.boxed(operand)?),
                 _ => return Err(self.err(at, "this operator")),
             },
-            ExprKind::Binary { left, operator, right } => {
-                let op = match operator.kind {
-                    BinaryOperator::Or => BinOp::Or,
-                    BinaryOperator::Xor => BinOp::Xor,
-                    BinaryOperator::And => BinOp::And,
-                    BinaryOperator::Equal => BinOp::Eq,
-                    BinaryOperator::NotEqual => BinOp::Ne,
-                    BinaryOperator::Less => BinOp::Lt,
-                    BinaryOperator::LessEqual => BinOp::Le,
-                    BinaryOperator::Greater => BinOp::Gt,
-                    BinaryOperator::GreaterEqual => BinOp::Ge,
-                    BinaryOperator::In => BinOp::In,
-                    BinaryOperator::StartsWith => BinOp::StartsWith,
-                    BinaryOperator::EndsWith => BinOp::EndsWith,
-                    BinaryOperator::Contains => BinOp::Contains,
-                    BinaryOperator::Add | BinaryOperator::Concat => BinOp::Add,
-                    BinaryOperator::Subtract => BinOp::Sub,
-                    BinaryOperator::Multiply => BinOp::Mul,
-                    BinaryOperator::Divide => BinOp::Div,
-                    BinaryOperator::Remainder => BinOp::Mod,
-                    BinaryOperator::Power => BinOp::Pow,
-                    _ => return Err(self.err(operator.span.start, "this operator (regular expressions are not supported; use CONTAINS)")),
-                };
+            ExprKind::Binary {
+                left,
+                operator,
+                right,
+            } => {
+                let op =
+                    match operator.kind {
+                        BinaryOperator::Or => BinOp::Or,
+                        BinaryOperator::Xor => BinOp::Xor,
+                        BinaryOperator::And => BinOp::And,
+                        BinaryOperator::Equal => BinOp::Eq,
+                        BinaryOperator::NotEqual => BinOp::Ne,
+                        BinaryOperator::Less => BinOp::Lt,
+                        BinaryOperator::LessEqual => BinOp::Le,
+                        BinaryOperator::Greater => BinOp::Gt,
+                        BinaryOperator::GreaterEqual => BinOp::Ge,
+                        BinaryOperator::In => BinOp::In,
+                        BinaryOperator::StartsWith => BinOp::StartsWith,
+                        BinaryOperator::EndsWith => BinOp::EndsWith,
+                        BinaryOperator::Contains => BinOp::Contains,
+                        BinaryOperator::Add | BinaryOperator::Concat => BinOp::Add,
+                        BinaryOperator::Subtract => BinOp::Sub,
+                        BinaryOperator::Multiply => BinOp::Mul,
+                        BinaryOperator::Divide => BinOp::Div,
+                        BinaryOperator::Remainder => BinOp::Mod,
+                        BinaryOperator::Power => BinOp::Pow,
+                        _ => return Err(self.err(
+                            operator.span.start,
+                            "this operator (regular expressions are not supported; use CONTAINS)",
+                        )),
+                    };
                 Ex::Bin(op, self.boxed(left)?, self.boxed(right)?)
             }
-            ExprKind::Is { expression, negated, predicate } => match predicate {
+            ExprKind::Is {
+                expression,
+                negated,
+                predicate,
+            } => match predicate {
                 IsPredicate::Null => Ex::IsNull(self.boxed(expression)?, *negated),
                 IsPredicate::Label(l) => {
-                    let names = self.labels(&Some(l.clone()), true)?.into_iter().map(|x| x.0).collect();
+                    let names = self
+                        .labels(&Some(l.clone()), true)?
+                        .into_iter()
+                        .map(|x| x.0)
+                        .collect();
                     let e = Ex::HasLabel(self.boxed(expression)?, names);
                     if *negated {
                         Ex::Not(Box::new(e))
@@ -375,13 +440,27 @@ impl Compiler<'_> {
                 if matches!(key.kind.text.as_str(), "valid" | "ended_in") {
                     self.history = true;
                 }
-                Ex::Prop(self.boxed(expression)?, key.kind.text.clone(), key.span.start)
+                Ex::Prop(
+                    self.boxed(expression)?,
+                    key.kind.text.clone(),
+                    key.span.start,
+                )
             }
-            ExprKind::Index { expression, index } => Ex::Index(self.boxed(expression)?, self.boxed(index)?),
+            ExprKind::Index { expression, index } => {
+                Ex::Index(self.boxed(expression)?, self.boxed(index)?)
+            }
             ExprKind::Function(f) => {
-                let name: Vec<String> = f.name.parts.iter().map(|p| p.kind.text.to_lowercase()).collect();
+                let name: Vec<String> = f
+                    .name
+                    .parts
+                    .iter()
+                    .map(|p| p.kind.text.to_lowercase())
+                    .collect();
                 let name = name.join(".");
-                let distinct = matches!(f.quantifier.as_ref().map(|q| q.kind), Some(SetQuantifier::Distinct));
+                let distinct = matches!(
+                    f.quantifier.as_ref().map(|q| q.kind),
+                    Some(SetQuantifier::Distinct)
+                );
                 let agg = match name.as_str() {
                     "count" => Some(Agg::Count),
                     "collect" => Some(Agg::Collect),
@@ -394,15 +473,33 @@ impl Compiler<'_> {
                 match agg {
                     Some(func) => {
                         let arg = match f.arguments.as_slice() {
-                            [a] if matches!(a.kind, ExprKind::Wildcard) && func == Agg::Count => None,
+                            [a] if matches!(a.kind, ExprKind::Wildcard) && func == Agg::Count => {
+                                None
+                            }
                             [a] => Some(self.boxed(a)?),
-                            _ => return Err(self.err(at, &format!("{name} with other than one argument"))),
+                            _ => {
+                                return Err(
+                                    self.err(at, &format!("{name} with other than one argument"))
+                                )
+                            }
                         };
                         let slot = self.slots;
                         self.slots += 1;
-                        Ex::Agg { func, distinct, arg, slot }
+                        Ex::Agg {
+                            func,
+                            distinct,
+                            arg,
+                            slot,
+                        }
                     }
-                    None => Ex::Func(name, f.arguments.iter().map(|a| self.expr(a)).collect::<Result<_, _>>()?, at),
+                    None => Ex::Func(
+                        name,
+                        f.arguments
+                            .iter()
+                            .map(|a| self.expr(a))
+                            .collect::<Result<_, _>>()?,
+                        at,
+                    ),
                 }
             }
             ExprKind::Case(c) => {
@@ -414,8 +511,16 @@ impl Compiler<'_> {
                         arms.push((self.expr(w)?, then.clone()));
                     }
                 }
-                let default = c.else_expression.as_ref().map(|d| self.boxed(d)).transpose()?;
-                Ex::Case { operand, arms, default }
+                let default = c
+                    .else_expression
+                    .as_ref()
+                    .map(|d| self.boxed(d))
+                    .transpose()?;
+                Ex::Case {
+                    operand,
+                    arms,
+                    default,
+                }
             }
             ExprKind::ListComprehension(l) => Ex::Comprehension {
                 var: l.variable.kind.text.clone(),
@@ -425,7 +530,10 @@ impl Compiler<'_> {
             },
             ExprKind::Parenthesized(inner) => self.expr(inner)?,
             ExprKind::Pattern(_) | ExprKind::Subquery(_) | ExprKind::PatternComprehension(_) => {
-                return Err(self.err(at, "patterns inside expressions (use another MATCH or OPTIONAL MATCH)"))
+                return Err(self.err(
+                    at,
+                    "patterns inside expressions (use another MATCH or OPTIONAL MATCH)",
+                ))
             }
             _ => return Err(self.err(at, "this expression")),
         })

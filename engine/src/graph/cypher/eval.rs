@@ -28,13 +28,31 @@ fn is_name(e: &Ex) -> bool {
     matches!(e, Ex::Prop(_, k, _) if k == "name")
 }
 
+/// Relationships in a graph before property columns pay for building them.
+const COLUMNS_FROM: usize = 20_000;
+
 pub fn prop(g: &Graph, base: &Val, key: &str) -> Result<Val, CypherError> {
     Ok(match base {
-        Val::Node(n) => g.nodes[*n].props.get(key).map(Val::from_json).unwrap_or(Val::Null),
-        Val::Rel(r) => g.rels[*r].props.get(key).map(Val::from_json).unwrap_or(Val::Null),
+        Val::Node(n) => g.nodes[*n]
+            .props
+            .get(key)
+            .map(Val::from_json)
+            .unwrap_or(Val::Null),
+        // Large graphs read relationship properties from columns.
+        Val::Rel(r) if g.rels.len() > COLUMNS_FROM => Val::from_json(&g.rel_column(key)[*r]),
+        Val::Rel(r) => g.rels[*r]
+            .props
+            .get(key)
+            .map(Val::from_json)
+            .unwrap_or(Val::Null),
         Val::Map(m) => m.get(key).cloned().unwrap_or(Val::Null),
         Val::Null => Val::Null,
-        other => return Err(rt(format!("cannot read property {key} of {}", other.display(g)))),
+        other => {
+            return Err(rt(format!(
+                "cannot read property {key} of {}",
+                other.display(g)
+            )))
+        }
     })
 }
 
@@ -96,14 +114,21 @@ pub fn eval(g: &Graph, e: &Ex, s: &Scope) -> Result<Val, CypherError> {
         },
         Ex::Bin(op, a, b) => binary(g, *op, a, b, s)?,
         Ex::Func(name, args, _) => {
-            let vals = args.iter().map(|a| eval(g, a, s)).collect::<Result<Vec<_>, _>>()?;
+            let vals = args
+                .iter()
+                .map(|a| eval(g, a, s))
+                .collect::<Result<Vec<_>, _>>()?;
             super::funcs::call(g, name, &vals)?
         }
         Ex::Agg { slot, .. } => match s.aggs {
             Some(a) => a[*slot].clone(),
             None => return Err(rt("aggregate functions belong in RETURN or WITH")),
         },
-        Ex::Case { operand, arms, default } => {
+        Ex::Case {
+            operand,
+            arms,
+            default,
+        } => {
             let op = operand.as_ref().map(|o| eval(g, o, s)).transpose()?;
             for (w, t) in arms {
                 let wv = eval(g, w, s)?;
@@ -127,9 +152,20 @@ pub fn eval(g: &Graph, e: &Ex, s: &Scope) -> Result<Val, CypherError> {
             }
             (b @ (Val::Map(_) | Val::Node(_) | Val::Rel(_)), Val::Str(k)) => prop(g, &b, &k)?,
             (Val::Null, _) | (_, Val::Null) => Val::Null,
-            (b, i) => return Err(rt(format!("cannot index {} with {}", b.display(g), i.display(g)))),
+            (b, i) => {
+                return Err(rt(format!(
+                    "cannot index {} with {}",
+                    b.display(g),
+                    i.display(g)
+                )))
+            }
         },
-        Ex::Comprehension { var, list, pred, proj } => {
+        Ex::Comprehension {
+            var,
+            list,
+            pred,
+            proj,
+        } => {
             let items = match eval(g, list, s)? {
                 Val::List(l) => l,
                 Val::Null => return Ok(Val::Null),
@@ -231,7 +267,11 @@ fn binary(g: &Graph, op: BinOp, a: &Ex, b: &Ex, s: &Scope) -> Result<Val, Cypher
         },
         BinOp::StartsWith | BinOp::EndsWith | BinOp::Contains => match (&a, &b) {
             (Val::Str(x), Val::Str(y)) => {
-                let (x, y) = if names { (x.to_lowercase(), y.to_lowercase()) } else { (x.clone(), y.clone()) };
+                let (x, y) = if names {
+                    (x.to_lowercase(), y.to_lowercase())
+                } else {
+                    (x.clone(), y.clone())
+                };
                 Val::Bool(match op {
                     BinOp::StartsWith => x.starts_with(&y),
                     BinOp::EndsWith => x.ends_with(&y),
@@ -276,7 +316,11 @@ fn arith(g: &Graph, op: BinOp, a: &Val, b: &Val) -> Result<Val, CypherError> {
         });
     }
     let (Some(x), Some(y)) = (a.as_f64(), b.as_f64()) else {
-        return Err(rt(format!("cannot compute with {} and {}", a.display(g), b.display(g))));
+        return Err(rt(format!(
+            "cannot compute with {} and {}",
+            a.display(g),
+            b.display(g)
+        )));
     };
     Ok(Val::Float(match op {
         BinOp::Add => x + y,

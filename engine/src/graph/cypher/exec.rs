@@ -22,6 +22,9 @@ pub struct Table {
 
 struct Exec<'g> {
     g: &'g Graph,
+    /// The WHERE of the MATCH being matched, tested at each complete match
+    /// so that rejected rows are never stored.
+    leaf: Option<Ex>,
     history: bool,
     limits: &'g Limits,
     ticks: usize,
@@ -30,6 +33,7 @@ struct Exec<'g> {
 pub fn run(g: &Graph, plan: &Plan, history: bool, limits: &Limits) -> Result<Table, CypherError> {
     let mut ex = Exec {
         g,
+        leaf: None,
         history: history || plan.history,
         limits,
         ticks: 0,
@@ -69,13 +73,15 @@ fn row_key(row: &[Val]) -> String {
 
 fn dedupe(rows: Vec<Vec<Val>>) -> Vec<Vec<Val>> {
     let mut seen = std::collections::HashSet::new();
-    rows.into_iter().filter(|r| seen.insert(row_key(r))).collect()
+    rows.into_iter()
+        .filter(|r| seen.insert(row_key(r)))
+        .collect()
 }
 
 impl<'g> Exec<'g> {
     fn tick(&mut self) -> Result<(), CypherError> {
         self.ticks += 1;
-        if self.ticks % 4096 == 0 && Instant::now() > self.limits.deadline {
+        if self.ticks.is_multiple_of(4096) && Instant::now() > self.limits.deadline {
             return Err(CypherError::Timeout(self.limits.time_limit_ms));
         }
         Ok(())
@@ -87,14 +93,27 @@ impl<'g> Exec<'g> {
             rows: vec![Vec::new()],
         };
         for c in clauses {
+            let started = Instant::now();
             t = match c {
-                Clause::Match { optional, patterns, filter } => self.matches(t, *optional, patterns, filter.as_ref())?,
+                Clause::Match {
+                    optional,
+                    patterns,
+                    filter,
+                } => self.matches(t, *optional, patterns, filter.as_ref())?,
                 Clause::Unwind { list, var } => {
                     let mut cols = t.cols.clone();
                     cols.push(var.clone());
                     let mut rows = Vec::new();
                     for r in &t.rows {
-                        let v = eval(self.g, list, &Scope { cols: &t.cols, row: r, aggs: None })?;
+                        let v = eval(
+                            self.g,
+                            list,
+                            &Scope {
+                                cols: &t.cols,
+                                row: r,
+                                aggs: None,
+                            },
+                        )?;
                         let items = match v {
                             Val::List(l) => l,
                             Val::Null => Vec::new(),
@@ -113,13 +132,30 @@ impl<'g> Exec<'g> {
                     if let Some(f) = filter {
                         let cols = t.cols.clone();
                         t.rows.retain(|r| {
-                            matches!(eval(self.g, f, &Scope { cols: &cols, row: r, aggs: None }), Ok(Val::Bool(true)))
+                            matches!(
+                                eval(
+                                    self.g,
+                                    f,
+                                    &Scope {
+                                        cols: &cols,
+                                        row: r,
+                                        aggs: None
+                                    }
+                                ),
+                                Ok(Val::Bool(true))
+                            )
                         });
                     }
                     t
                 }
                 Clause::Return(proj) => self.project(t, proj)?,
             };
+            tracing::trace!(
+                ticks = self.ticks,
+                rows = t.rows.len(),
+                ms = started.elapsed().as_secs_f64() * 1000.0,
+                "clause"
+            );
             if t.rows.len() > self.limits.max_rows {
                 return Err(CypherError::TooManyRows(self.limits.max_rows));
             }
@@ -127,7 +163,13 @@ impl<'g> Exec<'g> {
         Ok(t)
     }
 
-    fn matches(&mut self, t: Table, optional: bool, pats: &[PathPat], filter: Option<&Ex>) -> Result<Table, CypherError> {
+    fn matches(
+        &mut self,
+        t: Table,
+        optional: bool,
+        pats: &[PathPat],
+        filter: Option<&Ex>,
+    ) -> Result<Table, CypherError> {
         let mut cols = t.cols.clone();
         let mut add = |v: &Option<String>| {
             if let Some(v) = v {
@@ -149,7 +191,13 @@ impl<'g> Exec<'g> {
             let mut base = r.clone();
             base.resize(cols.len(), Val::Null);
             let mut found = vec![base.clone()];
-            for p in pats {
+            for (pi, p) in pats.iter().enumerate() {
+                // Every variable is bound once the last pattern matched.
+                self.leaf = if pi + 1 == pats.len() {
+                    filter.cloned()
+                } else {
+                    None
+                };
                 let mut next = Vec::new();
                 for row in found {
                     self.path(p, &cols, row, &mut next)?;
@@ -159,15 +207,7 @@ impl<'g> Exec<'g> {
                 }
                 found = next;
             }
-            if let Some(f) = filter {
-                let mut kept = Vec::new();
-                for row in found {
-                    if eval(self.g, f, &Scope { cols: &cols, row: &row, aggs: None })? == Val::Bool(true) {
-                        kept.push(row);
-                    }
-                }
-                found = kept;
-            }
+            self.leaf = None;
             if found.is_empty() && optional {
                 rows.push(base);
             } else {
@@ -181,19 +221,41 @@ impl<'g> Exec<'g> {
     }
 
     fn slot(cols: &[String], v: &Option<String>) -> Option<usize> {
-        v.as_ref().map(|v| cols.iter().position(|c| c == v).expect("pattern variables have columns"))
+        v.as_ref().map(|v| {
+            cols.iter()
+                .position(|c| c == v)
+                .expect("pattern variables have columns")
+        })
     }
 
-    fn node_ok(&self, n: usize, pat: &NodePat, cols: &[String], row: &[Val]) -> Result<bool, CypherError> {
+    fn node_ok(
+        &self,
+        n: usize,
+        pat: &NodePat,
+        cols: &[String],
+        row: &[Val],
+    ) -> Result<bool, CypherError> {
         let node = &self.g.nodes[n];
         if !pat.labels.iter().all(|(l, _)| *l == node.label) {
             return Ok(false);
         }
         for (k, e, _) in &pat.props {
-            let want = eval(self.g, e, &Scope { cols, row, aggs: None })?;
+            let want = eval(
+                self.g,
+                e,
+                &Scope {
+                    cols,
+                    row,
+                    aggs: None,
+                },
+            )?;
             let have = node.props.get(k).map(Val::from_json).unwrap_or(Val::Null);
             let eq = match (&have, &want) {
-                (Val::Str(a), Val::Str(b)) if k == "name" => loose(a) == loose(b),
+                // A name matches as the store resolves it: case, plurals and
+                // a pose's other names do not matter.
+                (Val::Str(_), Val::Str(b)) if k == "name" => {
+                    resolver().key(&node.label, b) == node.key() || loose(node.name()) == loose(b)
+                }
                 _ => have.equals(&want) == Some(true),
             };
             if !eq {
@@ -203,16 +265,46 @@ impl<'g> Exec<'g> {
         Ok(true)
     }
 
-    fn rel_ok(&self, r: usize, pat: &RelPat, cols: &[String], row: &[Val]) -> Result<bool, CypherError> {
+    fn rel_ok(
+        &self,
+        r: usize,
+        pat: &RelPat,
+        cols: &[String],
+        row: &[Val],
+    ) -> Result<bool, CypherError> {
         let rel = &self.g.rels[r];
         if !self.history && !rel.valid() {
             return Ok(false);
         }
-        if !pat.types.is_empty() && !pat.types.iter().any(|(t, _)| *t == rel.rel_type) {
+        if !pat.types.is_empty()
+            && !pat
+                .types
+                .iter()
+                .any(|(t, _)| self.g.type_id(t) == Some(rel.tid))
+        {
             return Ok(false);
         }
+        self.rel_props_ok(r, pat, cols, row)
+    }
+
+    fn rel_props_ok(
+        &self,
+        r: usize,
+        pat: &RelPat,
+        cols: &[String],
+        row: &[Val],
+    ) -> Result<bool, CypherError> {
+        let rel = &self.g.rels[r];
         for (k, e, _) in &pat.props {
-            let want = eval(self.g, e, &Scope { cols, row, aggs: None })?;
+            let want = eval(
+                self.g,
+                e,
+                &Scope {
+                    cols,
+                    row,
+                    aggs: None,
+                },
+            )?;
             let have = rel.props.get(k).map(Val::from_json).unwrap_or(Val::Null);
             if have.equals(&want) != Some(true) {
                 return Ok(false);
@@ -230,13 +322,66 @@ impl<'g> Exec<'g> {
                 _ => return Vec::new(),
             }
         }
+        if let (Some((l, _)), Some((_, Ex::Lit(Val::Str(name)), _))) = (
+            pat.labels.first(),
+            pat.props.iter().find(|(k, _, _)| k == "name"),
+        ) {
+            return self
+                .g
+                .find(l, &resolver().key(l, name))
+                .into_iter()
+                .collect();
+        }
         match pat.labels.first() {
             Some((l, _)) => self.g.with_label(l).to_vec(),
             None => (0..self.g.nodes.len()).collect(),
         }
     }
 
-    fn path(&mut self, p: &PathPat, cols: &[String], row: Vec<Val>, out: &mut Vec<Vec<Val>>) -> Result<(), CypherError> {
+    /// How many start nodes a node pattern would try (smaller is better).
+    fn cost(&self, pat: &NodePat, cols: &[String], row: &[Val]) -> usize {
+        if let Some(i) = Self::slot(cols, &pat.var) {
+            if row[i] != Val::Null {
+                return 0;
+            }
+        }
+        let named = pat
+            .props
+            .iter()
+            .any(|(k, e, _)| k == "name" && matches!(e, Ex::Lit(Val::Str(_))));
+        match pat.labels.first() {
+            Some(_) if named => 1,
+            Some((l, _)) => self.g.with_label(l).len(),
+            None => self.g.nodes.len(),
+        }
+    }
+
+    fn path(
+        &mut self,
+        p: &PathPat,
+        cols: &[String],
+        row: Vec<Val>,
+        out: &mut Vec<Vec<Val>>,
+    ) -> Result<(), CypherError> {
+        // Start from the cheaper end: `(p:Person)-->(s:Sport {name: 'x'})`
+        // walks back from the one sport instead of from every person.
+        if p.var.is_none() && !p.steps.is_empty() {
+            let end = &p.steps.last().expect("not empty").1;
+            if self.cost(end, cols, &row) < self.cost(&p.start, cols, &row) {
+                let rev = reverse(p);
+                return self.path_from_start(&rev, cols, row, out);
+            }
+        }
+        self.path_from_start(p, cols, row, out)
+    }
+
+    fn path_from_start(
+        &mut self,
+        p: &PathPat,
+        cols: &[String],
+        row: Vec<Val>,
+        out: &mut Vec<Vec<Val>>,
+    ) -> Result<(), CypherError> {
         for n in self.starts(&p.start, cols, &row) {
             self.tick()?;
             if !self.node_ok(n, &p.start, cols, &row)? {
@@ -265,17 +410,41 @@ impl<'g> Exec<'g> {
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn step(&mut self, p: &PathPat, i: usize, at: usize, cols: &[String], row: Vec<Val>, used: &mut Vec<usize>, out: &mut Vec<Vec<Val>>) -> Result<(), CypherError> {
+    fn step(
+        &mut self,
+        p: &PathPat,
+        i: usize,
+        at: usize,
+        cols: &[String],
+        row: Vec<Val>,
+        used: &mut Vec<usize>,
+        out: &mut Vec<Vec<Val>>,
+    ) -> Result<(), CypherError> {
         let Some((rp, np)) = p.steps.get(i) else {
+            let mut row = row;
             if let Some(pi) = Self::slot(cols, &p.var) {
-                let mut row = row;
                 row[pi] = Val::List(used.iter().map(|&r| Val::Rel(r)).collect());
-                out.push(row);
-            } else {
-                out.push(row);
             }
+            if let Some(f) = &self.leaf {
+                if eval(
+                    self.g,
+                    f,
+                    &Scope {
+                        cols,
+                        row: &row,
+                        aggs: None,
+                    },
+                )? != Val::Bool(true)
+                {
+                    return Ok(());
+                }
+            }
+            out.push(row);
             return Ok(());
         };
+        if rp.min == 1 && rp.max == 1 {
+            return self.single_hop(p, i, at, cols, row, used, out);
+        }
         // Walks of rp.min..=rp.max relationships, each distinct in the match.
         let mut frontier: Vec<(usize, Vec<usize>)> = vec![(at, Vec::new())];
         for depth in 0..=rp.max {
@@ -329,7 +498,74 @@ impl<'g> Exec<'g> {
         Ok(())
     }
 
-    fn end_ok(&self, n: usize, np: &NodePat, cols: &[String], row: &[Val]) -> Result<bool, CypherError> {
+    #[allow(clippy::too_many_arguments)]
+    fn single_hop(
+        &mut self,
+        p: &PathPat,
+        i: usize,
+        at: usize,
+        cols: &[String],
+        row: Vec<Val>,
+        used: &mut Vec<usize>,
+        out: &mut Vec<Vec<Val>>,
+    ) -> Result<(), CypherError> {
+        let (rp, np) = &p.steps[i];
+        let g = self.g;
+        let outs = if rp.dir != Dir::In {
+            g.out_adj(at)
+        } else {
+            &[]
+        };
+        let ins = if rp.dir != Dir::Out {
+            g.in_adj(at)
+        } else {
+            &[]
+        };
+        let rv = Self::slot(cols, &rp.var);
+        let nv = Self::slot(cols, &np.var);
+        // Types as numbers once, not a string lookup per relationship.
+        let tids: Vec<u16> = rp.types.iter().filter_map(|(t, _)| g.type_id(t)).collect();
+        if !rp.types.is_empty() && tids.is_empty() {
+            return Ok(());
+        }
+        for a in outs.iter().chain(ins) {
+            self.tick()?;
+            let (r, end) = (a.rel as usize, a.end as usize);
+            if (!tids.is_empty() && !tids.contains(&a.tid)) || (!self.history && !g.rel_valid(r)) {
+                continue;
+            }
+            if used.contains(&r)
+                || (!rp.props.is_empty() && !self.rel_props_ok(r, rp, cols, &row)?)
+                || !self.end_ok(end, np, cols, &row)?
+            {
+                continue;
+            }
+            if let Some(ri) = rv {
+                if row[ri] != Val::Null && row[ri] != Val::Rel(r) {
+                    continue;
+                }
+            }
+            let mut nr = row.clone();
+            if let Some(ri) = rv {
+                nr[ri] = Val::Rel(r);
+            }
+            if let Some(ni) = nv {
+                nr[ni] = Val::Node(end);
+            }
+            used.push(r);
+            self.step(p, i + 1, end, cols, nr, used, out)?;
+            used.pop();
+        }
+        Ok(())
+    }
+
+    fn end_ok(
+        &self,
+        n: usize,
+        np: &NodePat,
+        cols: &[String],
+        row: &[Val],
+    ) -> Result<bool, CypherError> {
         if let Some(i) = Self::slot(cols, &np.var) {
             match &row[i] {
                 Val::Null => {}
@@ -346,7 +582,8 @@ impl<'g> Exec<'g> {
             items.extend(t.cols.iter().map(|c| (Ex::Var(c.clone(), 0), c.clone())));
         }
         items.extend(proj.items.iter().cloned());
-        let aggregating = items.iter().any(|(e, _)| e.has_agg()) || proj.order.iter().any(|(e, _)| e.has_agg());
+        let aggregating =
+            items.iter().any(|(e, _)| e.has_agg()) || proj.order.iter().any(|(e, _)| e.has_agg());
         let names: Vec<String> = items.iter().map(|(_, n)| n.clone()).collect();
         // Each output row with the row it came from, for ORDER BY on
         // variables that are not projected.
@@ -354,14 +591,27 @@ impl<'g> Exec<'g> {
         if !aggregating {
             for r in &t.rows {
                 self.tick()?;
-                let s = Scope { cols: &t.cols, row: r, aggs: None };
-                let vals = items.iter().map(|(e, _)| eval(self.g, e, &s)).collect::<Result<Vec<_>, _>>()?;
+                let s = Scope {
+                    cols: &t.cols,
+                    row: r,
+                    aggs: None,
+                };
+                let vals = items
+                    .iter()
+                    .map(|(e, _)| eval(self.g, e, &s))
+                    .collect::<Result<Vec<_>, _>>()?;
                 out.push((vals, r.clone(), Vec::new()));
             }
         } else {
             let mut aggs: Vec<(Agg, bool, Option<Ex>, usize)> = Vec::new();
             let mut collect = |e: &Ex| {
-                if let Ex::Agg { func, distinct, arg, slot } = e {
+                if let Ex::Agg {
+                    func,
+                    distinct,
+                    arg,
+                    slot,
+                } = e
+                {
                     if !aggs.iter().any(|a| a.3 == *slot) {
                         aggs.push((*func, *distinct, arg.as_deref().cloned(), *slot));
                     }
@@ -374,18 +624,32 @@ impl<'g> Exec<'g> {
                 e.walk(&mut collect);
             }
             let n_slots = aggs.iter().map(|a| a.3 + 1).max().unwrap_or(0);
-            let keys: Vec<usize> = (0..items.len()).filter(|&i| !items[i].0.has_agg()).collect();
+            let keys: Vec<usize> = (0..items.len())
+                .filter(|&i| !items[i].0.has_agg())
+                .collect();
             let mut groups: Vec<(Vec<usize>, Vec<Val>)> = Vec::new();
             let mut index: HashMap<String, usize> = HashMap::new();
+            let mut key = String::new();
             for (ri, r) in t.rows.iter().enumerate() {
                 self.tick()?;
-                let s = Scope { cols: &t.cols, row: r, aggs: None };
-                let kv = keys.iter().map(|&i| eval(self.g, &items[i].0, &s)).collect::<Result<Vec<_>, _>>()?;
-                let k = row_key(&kv);
-                match index.get(&k) {
+                let s = Scope {
+                    cols: &t.cols,
+                    row: r,
+                    aggs: None,
+                };
+                let kv = keys
+                    .iter()
+                    .map(|&i| eval(self.g, &items[i].0, &s))
+                    .collect::<Result<Vec<_>, _>>()?;
+                key.clear();
+                for v in &kv {
+                    v.group_key(&mut key);
+                    key.push('|');
+                }
+                match index.get(key.as_str()) {
                     Some(&gi) => groups[gi].0.push(ri),
                     None => {
-                        index.insert(k, groups.len());
+                        index.insert(key.clone(), groups.len());
                         groups.push((vec![ri], kv));
                     }
                 }
@@ -400,7 +664,11 @@ impl<'g> Exec<'g> {
                 for (func, distinct, arg, slot) in &aggs {
                     let mut vals = Vec::new();
                     for &m in &members {
-                        let s = Scope { cols: &t.cols, row: &t.rows[m], aggs: None };
+                        let s = Scope {
+                            cols: &t.cols,
+                            row: &t.rows[m],
+                            aggs: None,
+                        };
                         let v = match arg {
                             Some(a) => eval(self.g, a, &s)?,
                             None => Val::Bool(true),
@@ -419,9 +687,19 @@ impl<'g> Exec<'g> {
                     }
                     slots[*slot] = aggregate(*func, vals)?;
                 }
-                let first = members.first().map(|&m| t.rows[m].clone()).unwrap_or_else(|| empty.clone());
-                let s = Scope { cols: &t.cols, row: &first, aggs: Some(&slots) };
-                let vals = items.iter().map(|(e, _)| eval(self.g, e, &s)).collect::<Result<Vec<_>, _>>()?;
+                let first = members
+                    .first()
+                    .map(|&m| t.rows[m].clone())
+                    .unwrap_or_else(|| empty.clone());
+                let s = Scope {
+                    cols: &t.cols,
+                    row: &first,
+                    aggs: Some(&slots),
+                };
+                let vals = items
+                    .iter()
+                    .map(|(e, _)| eval(self.g, e, &s))
+                    .collect::<Result<Vec<_>, _>>()?;
                 out.push((vals, first, slots));
             }
         }
@@ -441,7 +719,15 @@ impl<'g> Exec<'g> {
                     // An ORDER BY expression that is a projected item is its column.
                     let v = match items.iter().position(|(ie, _)| ie == e) {
                         Some(i) => vals[i].clone(),
-                        None => eval(self.g, e, &Scope { cols: &cols, row: &row, aggs: Some(&slots) })?,
+                        None => eval(
+                            self.g,
+                            e,
+                            &Scope {
+                                cols: &cols,
+                                row: &row,
+                                aggs: Some(&slots),
+                            },
+                        )?,
                     };
                     k.push(v);
                 }
@@ -457,21 +743,75 @@ impl<'g> Exec<'g> {
                 }
                 std::cmp::Ordering::Equal
             });
-            out = keyed.into_iter().map(|(_, v)| (v, Vec::new(), Vec::new())).collect();
+            out = keyed
+                .into_iter()
+                .map(|(_, v)| (v, Vec::new(), Vec::new()))
+                .collect();
         }
         let count = |e: &Option<Ex>| -> Result<Option<usize>, CypherError> {
             match e {
                 None => Ok(None),
-                Some(e) => match eval(self.g, e, &Scope { cols: &[], row: &[], aggs: None })? {
+                Some(e) => match eval(
+                    self.g,
+                    e,
+                    &Scope {
+                        cols: &[],
+                        row: &[],
+                        aggs: None,
+                    },
+                )? {
                     Val::Int(i) if i >= 0 => Ok(Some(i as usize)),
-                    other => Err(CypherError::Runtime(format!("SKIP and LIMIT need a whole number, not {}", other.display(self.g)))),
+                    other => Err(CypherError::Runtime(format!(
+                        "SKIP and LIMIT need a whole number, not {}",
+                        other.display(self.g)
+                    ))),
                 },
             }
         };
         let skip = count(&proj.skip)?.unwrap_or(0);
         let limit = count(&proj.limit)?.unwrap_or(usize::MAX);
-        let rows = out.into_iter().skip(skip).take(limit).map(|(v, _, _)| v).collect();
+        let rows = out
+            .into_iter()
+            .skip(skip)
+            .take(limit)
+            .map(|(v, _, _)| v)
+            .collect();
         Ok(Table { cols: names, rows })
+    }
+}
+
+fn resolver() -> &'static crate::graph::resolve::Resolver {
+    static R: std::sync::OnceLock<crate::graph::resolve::Resolver> = std::sync::OnceLock::new();
+    R.get_or_init(|| crate::graph::resolve::Resolver::new(&crate::trainer::PoseLibrary::embedded()))
+}
+
+/// The same path read from its other end.
+fn reverse(p: &PathPat) -> PathPat {
+    let mut nodes: Vec<NodePat> = vec![p.start.clone()];
+    let mut rels: Vec<RelPat> = Vec::new();
+    for (r, n) in &p.steps {
+        rels.push(r.clone());
+        nodes.push(n.clone());
+    }
+    nodes.reverse();
+    rels.reverse();
+    let start = nodes.remove(0);
+    let steps = rels
+        .into_iter()
+        .map(|mut r| {
+            r.dir = match r.dir {
+                Dir::Out => Dir::In,
+                Dir::In => Dir::Out,
+                Dir::Either => Dir::Either,
+            };
+            r
+        })
+        .zip(nodes)
+        .collect();
+    PathPat {
+        var: None,
+        start,
+        steps,
     }
 }
 
@@ -481,11 +821,17 @@ fn aggregate(func: Agg, vals: Vec<Val>) -> Result<Val, CypherError> {
         Agg::Collect => Val::List(vals),
         Agg::Sum => {
             if vals.iter().all(|v| matches!(v, Val::Int(_))) {
-                Val::Int(vals.iter().map(|v| if let Val::Int(i) = v { *i } else { 0 }).sum())
+                Val::Int(
+                    vals.iter()
+                        .map(|v| if let Val::Int(i) = v { *i } else { 0 })
+                        .sum(),
+                )
             } else {
                 let mut s = 0.0;
                 for v in &vals {
-                    s += v.as_f64().ok_or_else(|| CypherError::Runtime("sum of a value that is not a number".into()))?;
+                    s += v.as_f64().ok_or_else(|| {
+                        CypherError::Runtime("sum of a value that is not a number".into())
+                    })?;
                 }
                 Val::Float(s)
             }
@@ -496,12 +842,20 @@ fn aggregate(func: Agg, vals: Vec<Val>) -> Result<Val, CypherError> {
             } else {
                 let mut s = 0.0;
                 for v in &vals {
-                    s += v.as_f64().ok_or_else(|| CypherError::Runtime("avg of a value that is not a number".into()))?;
+                    s += v.as_f64().ok_or_else(|| {
+                        CypherError::Runtime("avg of a value that is not a number".into())
+                    })?;
                 }
                 Val::Float(s / vals.len() as f64)
             }
         }
-        Agg::Min => vals.into_iter().min_by(|a, b| a.order(b)).unwrap_or(Val::Null),
-        Agg::Max => vals.into_iter().max_by(|a, b| a.order(b)).unwrap_or(Val::Null),
+        Agg::Min => vals
+            .into_iter()
+            .min_by(|a, b| a.order(b))
+            .unwrap_or(Val::Null),
+        Agg::Max => vals
+            .into_iter()
+            .max_by(|a, b| a.order(b))
+            .unwrap_or(Val::Null),
     })
 }

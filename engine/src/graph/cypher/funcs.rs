@@ -9,10 +9,40 @@ fn rt(msg: impl Into<String>) -> CypherError {
 }
 
 pub const NAMES: [&str; 34] = [
-    "tolower", "toupper", "lower", "upper", "trim", "ltrim", "rtrim", "size", "length", "coalesce",
-    "tostring", "tointeger", "toint", "tofloat", "round", "abs", "ceil", "floor", "sqrt", "keys",
-    "labels", "type", "id", "head", "last", "tail", "properties", "split", "replace", "substring",
-    "left", "right", "reverse", "range",
+    "tolower",
+    "toupper",
+    "lower",
+    "upper",
+    "trim",
+    "ltrim",
+    "rtrim",
+    "size",
+    "length",
+    "coalesce",
+    "tostring",
+    "tointeger",
+    "toint",
+    "tofloat",
+    "round",
+    "abs",
+    "ceil",
+    "floor",
+    "sqrt",
+    "keys",
+    "labels",
+    "type",
+    "id",
+    "head",
+    "last",
+    "tail",
+    "properties",
+    "split",
+    "replace",
+    "substring",
+    "left",
+    "right",
+    "reverse",
+    "range",
 ];
 
 pub fn call(g: &Graph, name: &str, a: &[Val]) -> Result<Val, CypherError> {
@@ -33,18 +63,25 @@ pub fn call(g: &Graph, name: &str, a: &[Val]) -> Result<Val, CypherError> {
     let s = |v: Val| -> Result<String, CypherError> {
         match v {
             Val::Str(s) => Ok(s),
-            other => Err(rt(format!("{name} needs a string, not {}", other.display(g)))),
+            other => Err(rt(format!(
+                "{name} needs a string, not {}",
+                other.display(g)
+            ))),
         }
     };
     let int = |v: Val| -> Result<i64, CypherError> {
         match v {
             Val::Int(i) => Ok(i),
             Val::Float(f) => Ok(f as i64),
-            other => Err(rt(format!("{name} needs an integer, not {}", other.display(g)))),
+            other => Err(rt(format!(
+                "{name} needs an integer, not {}",
+                other.display(g)
+            ))),
         }
     };
     let num = |v: Val| -> Result<f64, CypherError> {
-        v.as_f64().ok_or_else(|| rt(format!("{name} needs a number")))
+        v.as_f64()
+            .ok_or_else(|| rt(format!("{name} needs a number")))
     };
     Ok(match name {
         "tolower" | "lower" => {
@@ -64,10 +101,18 @@ pub fn call(g: &Graph, name: &str, a: &[Val]) -> Result<Val, CypherError> {
             Val::Map(m) => Val::Int(m.len() as i64),
             other => return Err(rt(format!("{name} of {}", other.display(g)))),
         },
-        "coalesce" => a.iter().find(|v| **v != Val::Null).cloned().unwrap_or(Val::Null),
+        "coalesce" => a
+            .iter()
+            .find(|v| **v != Val::Null)
+            .cloned()
+            .unwrap_or(Val::Null),
         "tostring" => Val::Str(arg(0).display(g)),
         "tointeger" | "toint" => match arg(0) {
-            Val::Str(x) => x.trim().parse::<f64>().map(|f| Val::Int(f as i64)).unwrap_or(Val::Null),
+            Val::Str(x) => x
+                .trim()
+                .parse::<f64>()
+                .map(|f| Val::Int(f as i64))
+                .unwrap_or(Val::Null),
             Val::Bool(b) => Val::Int(b as i64),
             v => Val::Int(int(v)?),
         },
@@ -94,8 +139,16 @@ pub fn call(g: &Graph, name: &str, a: &[Val]) -> Result<Val, CypherError> {
         "sqrt" => Val::Float(num(arg(0))?.sqrt()),
         "keys" | "properties" => {
             let m = match arg(0) {
-                Val::Node(n) => g.nodes[n].props.iter().map(|(k, v)| (k.clone(), Val::from_json(v))).collect(),
-                Val::Rel(r) => g.rels[r].props.iter().map(|(k, v)| (k.clone(), Val::from_json(v))).collect(),
+                Val::Node(n) => g.nodes[n]
+                    .props
+                    .iter()
+                    .map(|(k, v)| (k.clone(), Val::from_json(v)))
+                    .collect(),
+                Val::Rel(r) => g.rels[r]
+                    .props
+                    .iter()
+                    .map(|(k, v)| (k.clone(), Val::from_json(v)))
+                    .collect(),
                 Val::Map(m) => m,
                 other => return Err(rt(format!("{name} of {}", other.display(g)))),
             };
@@ -131,7 +184,12 @@ pub fn call(g: &Graph, name: &str, a: &[Val]) -> Result<Val, CypherError> {
         "split" => {
             want(2)?;
             let sep = s(arg(1))?;
-            Val::List(s(arg(0))?.split(sep.as_str()).map(|p| Val::Str(p.to_string())).collect())
+            Val::List(
+                s(arg(0))?
+                    .split(sep.as_str())
+                    .map(|p| Val::Str(p.to_string()))
+                    .collect(),
+            )
         }
         "replace" => {
             want(3)?;
@@ -151,7 +209,11 @@ pub fn call(g: &Graph, name: &str, a: &[Val]) -> Result<Val, CypherError> {
             want(2)?;
             let x: Vec<char> = s(arg(0))?.chars().collect();
             let n = (int(arg(1))?.max(0) as usize).min(x.len());
-            Val::Str(if name == "left" { x[..n].iter().collect() } else { x[x.len() - n..].iter().collect() })
+            Val::Str(if name == "left" {
+                x[..n].iter().collect()
+            } else {
+                x[x.len() - n..].iter().collect()
+            })
         }
         "range" => {
             want(2)?;
@@ -168,6 +230,11 @@ pub fn call(g: &Graph, name: &str, a: &[Val]) -> Result<Val, CypherError> {
             }
             Val::List(out)
         }
-        other => return Err(rt(format!("unknown function {other}; functions: {}, and count, collect, sum, avg, min, max", NAMES.join(", ")))),
+        other => {
+            return Err(rt(format!(
+                "unknown function {other}; functions: {}, and count, collect, sum, avg, min, max",
+                NAMES.join(", ")
+            )))
+        }
     })
 }

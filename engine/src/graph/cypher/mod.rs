@@ -27,9 +27,17 @@ pub enum CypherError {
         report: String,
     },
     #[error("{clause} at {line}:{col} is refused: queries are read-only (the graph changes only through `tutor memory ingest` and `tutor forget`)")]
-    Write { clause: String, line: usize, col: usize },
+    Write {
+        clause: String,
+        line: usize,
+        col: usize,
+    },
     #[error("{what} at {line}:{col} is not supported")]
-    Unsupported { what: String, line: usize, col: usize },
+    Unsupported {
+        what: String,
+        line: usize,
+        col: usize,
+    },
     #[error("unknown {kind} {name:?} at {line}:{col}; known: {known}")]
     Unknown {
         kind: String,
@@ -50,7 +58,12 @@ pub enum CypherError {
 pub fn line_col(src: &str, offset: usize) -> (usize, usize) {
     let before = &src[..offset.min(src.len())];
     let line = before.matches('\n').count() + 1;
-    let col = before.rsplit('\n').next().map(|l| l.chars().count()).unwrap_or(0) + 1;
+    let col = before
+        .rsplit('\n')
+        .next()
+        .map(|l| l.chars().count())
+        .unwrap_or(0)
+        + 1;
     (line, col)
 }
 
@@ -111,7 +124,11 @@ impl QueryResult {
                 other => other.to_string(),
             }
         }
-        let cells: Vec<Vec<String>> = self.rows.iter().map(|r| r.iter().map(cell).collect()).collect();
+        let cells: Vec<Vec<String>> = self
+            .rows
+            .iter()
+            .map(|r| r.iter().map(cell).collect())
+            .collect();
         let mut w: Vec<usize> = self.columns.iter().map(|c| c.chars().count()).collect();
         for r in &cells {
             for (i, c) in r.iter().enumerate() {
@@ -132,20 +149,37 @@ impl QueryResult {
         };
         let mut s = line(&self.columns);
         s.push('\n');
-        s.push_str(&w.iter().map(|n| "-".repeat(*n)).collect::<Vec<_>>().join("-+-"));
+        s.push_str(
+            &w.iter()
+                .map(|n| "-".repeat(*n))
+                .collect::<Vec<_>>()
+                .join("-+-"),
+        );
         s.push('\n');
         for r in &cells {
             s.push_str(&line(r));
             s.push('\n');
         }
-        s.push_str(&format!("({} row{}{})\n", self.rows.len(), if self.rows.len() == 1 { "" } else { "s" }, if self.truncated { ", cut at the row limit" } else { "" }));
+        s.push_str(&format!(
+            "({} row{}{})\n",
+            self.rows.len(),
+            if self.rows.len() == 1 { "" } else { "s" },
+            if self.truncated {
+                ", cut at the row limit"
+            } else {
+                ""
+            }
+        ));
         s
     }
 }
 
 /// Labels in the graph that the schema does not define.
 pub fn custom_labels(g: &Graph, schema: &Schema) -> BTreeSet<String> {
-    g.labels().filter(|l| schema.label(l).is_none()).cloned().collect()
+    g.labels()
+        .filter(|l| schema.label(l).is_none())
+        .cloned()
+        .collect()
 }
 
 /// Parse, validate and compile `src` without running it.

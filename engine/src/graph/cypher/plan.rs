@@ -142,7 +142,9 @@ impl Ex {
     pub fn walk(&self, f: &mut dyn FnMut(&Ex)) {
         f(self);
         match self {
-            Ex::Prop(e, ..) | Ex::Not(e) | Ex::Neg(e) | Ex::IsNull(e, _) | Ex::HasLabel(e, _) => e.walk(f),
+            Ex::Prop(e, ..) | Ex::Not(e) | Ex::Neg(e) | Ex::IsNull(e, _) | Ex::HasLabel(e, _) => {
+                e.walk(f)
+            }
             Ex::List(v) | Ex::Func(_, v, _) => v.iter().for_each(|e| e.walk(f)),
             Ex::Map(v) => v.iter().for_each(|(_, e)| e.walk(f)),
             Ex::Bin(_, a, b) | Ex::Index(a, b) => {
@@ -150,7 +152,11 @@ impl Ex {
                 b.walk(f);
             }
             Ex::Agg { arg: Some(a), .. } => a.walk(f),
-            Ex::Case { operand, arms, default } => {
+            Ex::Case {
+                operand,
+                arms,
+                default,
+            } => {
                 if let Some(o) = operand {
                     o.walk(f);
                 }
@@ -162,7 +168,9 @@ impl Ex {
                     d.walk(f);
                 }
             }
-            Ex::Comprehension { list, pred, proj, .. } => {
+            Ex::Comprehension {
+                list, pred, proj, ..
+            } => {
                 list.walk(f);
                 if let Some(p) = pred {
                     p.walk(f);

@@ -35,7 +35,10 @@ impl Validator<'_> {
     }
 
     fn node_props(&self, labels: &[String]) -> Option<BTreeSet<String>> {
-        let mut s: BTreeSet<String> = ["name", "key", "custom"].iter().map(|x| x.to_string()).collect();
+        let mut s: BTreeSet<String> = ["name", "key", "custom"]
+            .iter()
+            .map(|x| x.to_string())
+            .collect();
         let defs: Vec<_> = if labels.is_empty() {
             self.schema.labels.iter().collect()
         } else {
@@ -60,7 +63,10 @@ impl Validator<'_> {
         let defs: Vec<_> = if types.is_empty() {
             self.schema.relations.iter().collect()
         } else {
-            types.iter().filter_map(|t| self.schema.relation(t)).collect()
+            types
+                .iter()
+                .filter_map(|t| self.schema.relation(t))
+                .collect()
         };
         for d in defs {
             s.extend(d.properties.keys().cloned());
@@ -79,7 +85,9 @@ impl Validator<'_> {
         let mut scope: Vec<(String, Kind)> = Vec::new();
         for c in clauses {
             match c {
-                Clause::Match { patterns, filter, .. } => {
+                Clause::Match {
+                    patterns, filter, ..
+                } => {
                     for p in patterns {
                         self.path(p, &mut scope)?;
                     }
@@ -105,12 +113,21 @@ impl Validator<'_> {
         Ok(())
     }
 
-    fn projection(&self, proj: &Projection, scope: Vec<(String, Kind)>) -> Result<Vec<(String, Kind)>, CypherError> {
+    fn projection(
+        &self,
+        proj: &Projection,
+        scope: Vec<(String, Kind)>,
+    ) -> Result<Vec<(String, Kind)>, CypherError> {
         let mut next = if proj.star { scope.clone() } else { Vec::new() };
         for (e, name) in &proj.items {
             self.expr(e, &scope)?;
             let kind = match e {
-                Ex::Var(v, _) => scope.iter().rev().find(|(n, _)| n == v).map(|(_, k)| k.clone()).unwrap_or(Kind::Other),
+                Ex::Var(v, _) => scope
+                    .iter()
+                    .rev()
+                    .find(|(n, _)| n == v)
+                    .map(|(_, k)| k.clone())
+                    .unwrap_or(Kind::Other),
                 _ => Kind::Other,
             };
             next.push((name.clone(), kind));
@@ -127,7 +144,8 @@ impl Validator<'_> {
     fn labels(&self, labels: &[(String, usize)]) -> Result<Vec<String>, CypherError> {
         for (l, at) in labels {
             if self.schema.label(l).is_none() && !self.custom.contains(l) {
-                let mut known: Vec<String> = self.schema.labels.iter().map(|d| d.name.clone()).collect();
+                let mut known: Vec<String> =
+                    self.schema.labels.iter().map(|d| d.name.clone()).collect();
                 known.extend(self.custom.iter().cloned());
                 return Err(self.unknown("label", l, *at, known));
             }
@@ -146,14 +164,24 @@ impl Validator<'_> {
     fn node(&self, n: &NodePat, scope: &mut Vec<(String, Kind)>) -> Result<(), CypherError> {
         let mut labels = self.labels(&n.labels)?;
         if labels.is_empty() {
-            if let Some(Kind::Node(l)) = n.var.as_ref().and_then(|v| scope.iter().find(|(x, _)| x == v)).map(|(_, k)| k) {
+            if let Some(Kind::Node(l)) = n
+                .var
+                .as_ref()
+                .and_then(|v| scope.iter().find(|(x, _)| x == v))
+                .map(|(_, k)| k)
+            {
                 labels = l.clone();
             }
         }
         if let Some(allowed) = self.node_props(&labels) {
             for (k, _, at) in &n.props {
                 if !allowed.contains(k) {
-                    return Err(self.unknown("property", k, *at, allowed.iter().cloned().collect()));
+                    return Err(self.unknown(
+                        "property",
+                        k,
+                        *at,
+                        allowed.iter().cloned().collect(),
+                    ));
                 }
             }
         }
@@ -169,7 +197,12 @@ impl Validator<'_> {
         for (r, n) in &p.steps {
             for (t, at) in &r.types {
                 if self.schema.relation(t).is_none() {
-                    let known = self.schema.relations.iter().map(|d| d.rel_type.clone()).collect();
+                    let known = self
+                        .schema
+                        .relations
+                        .iter()
+                        .map(|d| d.rel_type.clone())
+                        .collect();
                     return Err(self.unknown("relationship type", t, *at, known));
                 }
             }
@@ -177,11 +210,20 @@ impl Validator<'_> {
             let allowed = self.rel_props(&types);
             for (k, e, at) in &r.props {
                 if !allowed.contains(k) {
-                    return Err(self.unknown("property", k, *at, allowed.iter().cloned().collect()));
+                    return Err(self.unknown(
+                        "property",
+                        k,
+                        *at,
+                        allowed.iter().cloned().collect(),
+                    ));
                 }
                 self.expr(e, scope)?;
             }
-            let kind = if r.min == 1 && r.max == 1 { Kind::Rel(types) } else { Kind::Other };
+            let kind = if r.min == 1 && r.max == 1 {
+                Kind::Rel(types)
+            } else {
+                Kind::Other
+            };
             self.bind(scope, &r.var, kind);
             self.node(n, scope)?;
         }
@@ -215,7 +257,12 @@ impl Validator<'_> {
                         Some(Kind::Node(labels)) => {
                             if let Some(allowed) = self.node_props(labels) {
                                 if !allowed.contains(key) {
-                                    *err = Some(self.unknown("property", key, *at, allowed.into_iter().collect()));
+                                    *err = Some(self.unknown(
+                                        "property",
+                                        key,
+                                        *at,
+                                        allowed.into_iter().collect(),
+                                    ));
                                     return;
                                 }
                             }
@@ -223,7 +270,12 @@ impl Validator<'_> {
                         Some(Kind::Rel(types)) => {
                             let allowed = self.rel_props(types);
                             if !allowed.contains(key) {
-                                *err = Some(self.unknown("property", key, *at, allowed.into_iter().collect()));
+                                *err = Some(self.unknown(
+                                    "property",
+                                    key,
+                                    *at,
+                                    allowed.into_iter().collect(),
+                                ));
                                 return;
                             }
                         }
@@ -244,14 +296,22 @@ impl Validator<'_> {
             }
             Ex::HasLabel(x, labels) => {
                 for l in labels {
-                    if self.schema.label(l).is_none() && self.schema.relation(l).is_none() && !self.custom.contains(l) {
+                    if self.schema.label(l).is_none()
+                        && self.schema.relation(l).is_none()
+                        && !self.custom.contains(l)
+                    {
                         *err = Some(self.unknown("label", l, 0, Vec::new()));
                         return;
                     }
                 }
                 self.walk(x, scope, err);
             }
-            Ex::Comprehension { var, list, pred, proj } => {
+            Ex::Comprehension {
+                var,
+                list,
+                pred,
+                proj,
+            } => {
                 self.walk(list, scope, err);
                 let mut inner = scope.to_vec();
                 inner.push((var.clone(), Kind::Other));
@@ -275,7 +335,11 @@ impl Validator<'_> {
                     self.walk(a, scope, err);
                 }
             }
-            Ex::Case { operand, arms, default } => {
+            Ex::Case {
+                operand,
+                arms,
+                default,
+            } => {
                 if let Some(o) = operand {
                     self.walk(o, scope, err);
                 }

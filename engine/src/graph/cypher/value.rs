@@ -4,6 +4,7 @@ use crate::graph::model::Graph;
 use serde_json::{json, Value};
 use std::cmp::Ordering;
 use std::collections::BTreeMap;
+use std::fmt::Write;
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum Val {
@@ -29,7 +30,11 @@ impl Val {
             },
             Value::String(s) => Val::Str(s.clone()),
             Value::Array(a) => Val::List(a.iter().map(Val::from_json).collect()),
-            Value::Object(o) => Val::Map(o.iter().map(|(k, v)| (k.clone(), Val::from_json(v))).collect()),
+            Value::Object(o) => Val::Map(
+                o.iter()
+                    .map(|(k, v)| (k.clone(), Val::from_json(v)))
+                    .collect(),
+            ),
         }
     }
 
@@ -49,7 +54,9 @@ impl Val {
             }
             Val::Str(s) => json!(s),
             Val::List(l) => Value::Array(l.iter().map(|v| v.to_json(g)).collect()),
-            Val::Map(m) => Value::Object(m.iter().map(|(k, v)| (k.clone(), v.to_json(g))).collect()),
+            Val::Map(m) => {
+                Value::Object(m.iter().map(|(k, v)| (k.clone(), v.to_json(g))).collect())
+            }
             Val::Node(n) => {
                 let node = &g.nodes[*n];
                 let mut o = node.props.clone();
@@ -75,7 +82,13 @@ impl Val {
             Val::Str(s) => s.clone(),
             Val::Node(n) => format!("({}:{})", g.nodes[*n].name(), g.nodes[*n].label),
             Val::Rel(r) => format!("[:{}]", g.rels[*r].rel_type),
-            Val::List(l) => format!("[{}]", l.iter().map(|v| v.display(g)).collect::<Vec<_>>().join(", ")),
+            Val::List(l) => format!(
+                "[{}]",
+                l.iter()
+                    .map(|v| v.display(g))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
             other => other.to_json(g).to_string(),
         }
     }
@@ -135,8 +148,16 @@ impl Val {
         match self {
             Val::Null => out.push('N'),
             Val::Bool(b) => out.push(if *b { 'T' } else { 'F' }),
-            Val::Int(i) => out.push_str(&format!("n{}", *i as f64)),
-            Val::Float(f) => out.push_str(&format!("n{f}")),
+            // 1 and 1.0 are the same group.
+            Val::Int(i) => {
+                let _ = write!(out, "n{i}");
+            }
+            Val::Float(f) if f.fract() == 0.0 && f.abs() < 9e15 => {
+                let _ = write!(out, "n{}", *f as i64);
+            }
+            Val::Float(f) => {
+                let _ = write!(out, "n{f}");
+            }
             Val::Str(s) => {
                 out.push('s');
                 out.push_str(&s.len().to_string());
@@ -161,8 +182,12 @@ impl Val {
                 }
                 out.push('}');
             }
-            Val::Node(n) => out.push_str(&format!("v{n}")),
-            Val::Rel(r) => out.push_str(&format!("e{r}")),
+            Val::Node(n) => {
+                let _ = write!(out, "v{n}");
+            }
+            Val::Rel(r) => {
+                let _ = write!(out, "e{r}");
+            }
         }
     }
 
@@ -170,7 +195,9 @@ impl Val {
     pub fn equals(&self, other: &Val) -> Option<bool> {
         match (self, other) {
             (Val::Null, _) | (_, Val::Null) => None,
-            (a, b) if a.as_f64().is_some() && b.as_f64().is_some() => Some(a.as_f64() == b.as_f64()),
+            (a, b) if a.as_f64().is_some() && b.as_f64().is_some() => {
+                Some(a.as_f64() == b.as_f64())
+            }
             (Val::List(a), Val::List(b)) => {
                 if a.len() != b.len() {
                     return Some(false);
