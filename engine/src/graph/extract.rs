@@ -224,12 +224,29 @@ impl Extractor for LlmExtractor<'_> {
         ];
         self.llm.start(&messages)?;
         let mut facts = Vec::new();
+        let lines = super::sources::summary_fields(&doc.summary);
+        let structured = lines.contains_key("current sports") && lines.contains_key("hobbies");
         for (i, def) in schema.extract.iter().enumerate() {
             let lead = if i == 0 { "{" } else { "," };
+            // The summary says "none" for this field: nothing to find. (With
+            // the bias against empty lists the model would otherwise invent.)
+            let said_none = def
+                .heading
+                .as_ref()
+                .and_then(|h| lines.get(&h.to_lowercase()))
+                .is_some_and(|v| v.split(',').all(is_none));
+            if said_none {
+                self.llm.push(&format!("{lead}\"{}\":[]", def.field))?;
+                continue;
+            }
             self.llm.push(&format!("{lead}\"{}\":[", def.field))?;
             let mut opts = SampleOpts::greedy(16 * def.max_items as u32);
             opts.prefer.push(("none".to_string(), -2.0));
-            opts.prefer.push(("]".to_string(), EMPTY_BIAS));
+            // In a summary of tutor's own layout, a field with no line of its
+            // own (interests, job) is mostly absent: no push to fill it.
+            if !(structured && def.heading.is_none()) {
+                opts.prefer.push(("]".to_string(), EMPTY_BIAS));
+            }
             let raw = self.llm.sample(&field_grammar(def), &opts, &mut |_| {})?;
             tracing::debug!(field = %def.field, raw = %raw, "extracted");
             let items: Vec<Value> =

@@ -425,6 +425,13 @@ pub fn plan(
         p.attempt(person, pose, v);
     }
     for f in facts {
+        // A pose of the library is a yoga pose, never a sport, hobby or job:
+        // small models copy pose names into every field.
+        if matches!(f.label.as_str(), "Sport" | "Hobby" | "Interest" | "Job")
+            && resolver.pose(&f.name).is_some()
+        {
+            continue;
+        }
         let (label, rel, custom) = if f.custom {
             (f.label.as_str(), RELATED_TO, true)
         } else {

@@ -75,6 +75,8 @@ pub struct ExtractDef {
     pub max_items: usize,
     #[serde(default)]
     pub split: bool,
+    #[serde(default)]
+    pub heading: Option<String>,
 }
 
 fn default_items() -> usize {
