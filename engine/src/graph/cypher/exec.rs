@@ -79,6 +79,18 @@ fn dedupe(rows: Vec<Vec<Val>>) -> Vec<Vec<Val>> {
 }
 
 impl<'g> Exec<'g> {
+    fn ev(&self, e: &Ex, cols: &[String], row: &[Val]) -> Result<Val, CypherError> {
+        eval(
+            self.g,
+            e,
+            &Scope {
+                cols,
+                row,
+                aggs: None,
+            },
+        )
+    }
+
     fn tick(&mut self) -> Result<(), CypherError> {
         self.ticks += 1;
         if self.ticks.is_multiple_of(4096) && Instant::now() > self.limits.deadline {
@@ -105,15 +117,7 @@ impl<'g> Exec<'g> {
                     cols.push(var.clone());
                     let mut rows = Vec::new();
                     for r in &t.rows {
-                        let v = eval(
-                            self.g,
-                            list,
-                            &Scope {
-                                cols: &t.cols,
-                                row: r,
-                                aggs: None,
-                            },
-                        )?;
+                        let v = self.ev(list, &t.cols, r)?;
                         let items = match v {
                             Val::List(l) => l,
                             Val::Null => Vec::new(),
@@ -131,20 +135,8 @@ impl<'g> Exec<'g> {
                     let mut t = self.project(t, proj)?;
                     if let Some(f) = filter {
                         let cols = t.cols.clone();
-                        t.rows.retain(|r| {
-                            matches!(
-                                eval(
-                                    self.g,
-                                    f,
-                                    &Scope {
-                                        cols: &cols,
-                                        row: r,
-                                        aggs: None
-                                    }
-                                ),
-                                Ok(Val::Bool(true))
-                            )
-                        });
+                        t.rows
+                            .retain(|r| matches!(self.ev(f, &cols, r), Ok(Val::Bool(true))));
                     }
                     t
                 }
@@ -240,15 +232,7 @@ impl<'g> Exec<'g> {
             return Ok(false);
         }
         for (k, e, _) in &pat.props {
-            let want = eval(
-                self.g,
-                e,
-                &Scope {
-                    cols,
-                    row,
-                    aggs: None,
-                },
-            )?;
+            let want = self.ev(e, cols, row)?;
             let have = node.props.get(k).map(Val::from_json).unwrap_or(Val::Null);
             let eq = match (&have, &want) {
                 // A name matches as the store resolves it: case, plurals and
@@ -296,15 +280,7 @@ impl<'g> Exec<'g> {
     ) -> Result<bool, CypherError> {
         let rel = &self.g.rels[r];
         for (k, e, _) in &pat.props {
-            let want = eval(
-                self.g,
-                e,
-                &Scope {
-                    cols,
-                    row,
-                    aggs: None,
-                },
-            )?;
+            let want = self.ev(e, cols, row)?;
             let have = rel.props.get(k).map(Val::from_json).unwrap_or(Val::Null);
             if have.equals(&want) != Some(true) {
                 return Ok(false);
@@ -426,16 +402,7 @@ impl<'g> Exec<'g> {
                 row[pi] = Val::List(used.iter().map(|&r| Val::Rel(r)).collect());
             }
             if let Some(f) = &self.leaf {
-                if eval(
-                    self.g,
-                    f,
-                    &Scope {
-                        cols,
-                        row: &row,
-                        aggs: None,
-                    },
-                )? != Val::Bool(true)
-                {
+                if self.ev(f, cols, &row)? != Val::Bool(true) {
                     return Ok(());
                 }
             }
