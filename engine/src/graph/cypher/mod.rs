@@ -7,6 +7,7 @@ pub mod eval;
 pub mod exec;
 pub mod funcs;
 pub mod plan;
+mod project;
 pub mod validate;
 pub mod value;
 
