@@ -392,11 +392,12 @@ impl Manager {
             },
             Tool::Plan => {
                 llm.push(",\"level\":")?;
-                let l = llm.sample(
-                    &Grammar::one_of(&["1", "2", "3"], ","),
-                    &SampleOpts::greedy(4),
-                    &mut |_| {},
-                )?;
+                // A returning user's plan starts from the level memory holds.
+                let mut opts = SampleOpts::greedy(4);
+                if let Some(l) = self.recollection.as_ref().and_then(|r| r.level) {
+                    opts.prefer.push((l.to_string(), 2.0));
+                }
+                let l = llm.sample(&Grammar::one_of(&["1", "2", "3"], ","), &opts, &mut |_| {})?;
                 llm.push("\"say\":\"")?;
                 ToolCall::Plan {
                     level: l.trim_end_matches(',').parse().unwrap_or(0),

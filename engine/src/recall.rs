@@ -10,6 +10,8 @@ pub struct Recollection {
     pub sessions: usize,
     /// Compact text for the prompt.
     pub facts: String,
+    /// The training level last known: the plan starts from it.
+    pub level: Option<u8>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -96,10 +98,15 @@ impl MemoryRecall for SummaryRecall {
             source,
         })?;
         let facts: String = compact(&text).chars().take(self.max_chars).collect();
+        let level = crate::graph::sources::summary_fields(&text)
+            .get("training level")
+            .and_then(|l| l.trim().parse().ok())
+            .filter(|l| (1..=3).contains(l));
         Ok(Some(Recollection {
             user: user.to_string(),
             sessions: with_summary.len(),
             facts,
+            level,
         }))
     }
 }
@@ -123,7 +130,7 @@ mod tests {
         let _ = std::fs::remove_dir_all(&tmp);
         for (s, text) in [
             ("20260101-100000", "# A\nold"),
-            ("20260201-100000", "# A\nplays tennis"),
+            ("20260201-100000", "# A\nplays tennis\nTraining level: 2"),
         ] {
             let d = tmp.join("marco").join(s);
             std::fs::create_dir_all(&d).unwrap();
@@ -131,7 +138,8 @@ mod tests {
         }
         let r = SummaryRecall::new(&tmp).recall("Marco").unwrap().unwrap();
         assert_eq!(r.sessions, 2);
-        assert_eq!(r.facts, "plays tennis");
+        assert_eq!(r.facts, "plays tennis\nTraining level: 2");
+        assert_eq!(r.level, Some(2));
         assert!(SummaryRecall::new(&tmp).recall("Nobody").unwrap().is_none());
         std::fs::remove_dir_all(&tmp).unwrap();
     }

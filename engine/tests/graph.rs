@@ -502,3 +502,36 @@ fn exports_parse_in_their_formats() {
     let js: Value = serde_json::from_str(&export(g, Format::Json)).unwrap();
     assert_eq!(js["nodes"].as_array().unwrap().len(), g.nodes.len());
 }
+
+#[test]
+fn recall_by_identity_renders_the_two_hop_subgraph_and_the_current_level() {
+    use tutor_engine::graph::recall::GraphRecall;
+    use tutor_engine::recall::MemoryRecall;
+    let (home, _m) = build("recall");
+    let r = GraphRecall::new(graph_path(&home))
+        .recall("giulia")
+        .unwrap()
+        .unwrap();
+    assert_eq!(r.user, "Giulia");
+    assert_eq!(r.sessions, 2);
+    assert_eq!(r.level, Some(2), "the later session's level");
+    assert!(
+        r.facts.contains("pottery") && r.facts.contains("cycling"),
+        "{}",
+        r.facts
+    );
+    assert!(
+        !r.facts.contains("sports now: swimming"),
+        "stopped swimming is not current: {}",
+        r.facts
+    );
+    assert!(
+        r.facts.contains("enjoys painting: also Marco"),
+        "{}",
+        r.facts
+    );
+    assert!(GraphRecall::new(graph_path(&home))
+        .recall("nobody")
+        .unwrap()
+        .is_none());
+}

@@ -36,10 +36,23 @@ impl MemoryRecall for GraphRecall {
             .count();
         let text = render::subgraph(g, p, 4);
         let facts: String = text.chars().take(self.max_chars).collect();
+        let level = g
+            .outgoing(p)
+            .iter()
+            .map(|&r| &g.rels[r])
+            .find(|r| r.rel_type == "HAS_LEVEL" && r.valid())
+            .and_then(|r| {
+                g.nodes[r.to]
+                    .props
+                    .get("level")
+                    .and_then(serde_json::Value::as_u64)
+            })
+            .map(|l| l as u8);
         Ok(Some(Recollection {
             user: g.nodes[p].name().to_string(),
             sessions,
             facts,
+            level,
         }))
     }
 }
