@@ -3,6 +3,10 @@
 mod ask_cmd;
 mod bench;
 mod bench_memory;
+mod charts;
+mod eval_cmd;
+mod eval_qa;
+mod eval_study;
 mod graph_cmd;
 mod home;
 mod memory_cmd;
@@ -51,6 +55,11 @@ enum Command {
     },
     /// Remove a person's facts, sessions and index entries everywhere
     Forget(memory_cmd::ForgetArgs),
+    /// The virtual study: synthetic users, simulated sessions, retrieval evaluation
+    Eval {
+        #[command(subcommand)]
+        command: eval_cmd::EvalCommand,
+    },
     /// Benchmarks that print figures
     Bench {
         #[command(subcommand)]
@@ -75,6 +84,7 @@ fn main() -> std::process::ExitCode {
         Command::Ask(args) => ask_cmd::run(&home, args),
         Command::Graph { command } => graph_cmd::run(&home, command),
         Command::Forget(args) => memory_cmd::forget(&home, args),
+        Command::Eval { command } => eval_cmd::run(&home, command),
         Command::Bench { command } => bench::run(&home, command),
     };
     match result {

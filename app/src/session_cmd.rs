@@ -133,6 +133,46 @@ pub fn load_llm(home: &Home, args: &EngineArgs) -> Result<Box<dyn LanguageModel>
     Ok(Box::new(LlamaLm::load(&path, cfg)?))
 }
 
+/// The interaction manager over the memory under `root` (graph recall, then
+/// summaries on disk).
+pub fn build_manager(
+    args: &EngineArgs,
+    root: &Path,
+    llm: Box<dyn LanguageModel>,
+    lang: Option<Lang>,
+) -> Result<Manager> {
+    let prompts = match &args.prompts {
+        Some(d) => Prompts::load(d)?,
+        None => Prompts::embedded(),
+    };
+    let poses = match &args.poses {
+        Some(d) => PoseLibrary::load(d)?,
+        None => PoseLibrary::embedded(),
+    };
+    let cfg = ManagerConfig {
+        history: args.history,
+        temperature: args.temperature,
+        lang: args.lang.or(lang),
+        ..Default::default()
+    };
+    // The graph knows what was ingested; summaries on disk cover sessions
+    // that were not (seeded memories, an ingest that failed).
+    let recall = Box::new(FirstOf(vec![
+        Box::new(GraphRecall::new(graph_path(root))),
+        Box::new(SummaryRecall::new(&root.join("memories"))),
+    ]));
+    Ok(Manager::new(llm, prompts, poses, recall, cfg))
+}
+
+pub fn trainer_config(args: &EngineArgs) -> TrainerConfig {
+    TrainerConfig {
+        tolerance_deg: args.tolerance,
+        hold_s: args.hold,
+        time_limit_s: args.time_limit,
+        ..Default::default()
+    }
+}
+
 pub fn run_script(
     home: &Home,
     args: &EngineArgs,
@@ -142,14 +182,6 @@ pub fn run_script(
     emit: &mut dyn FnMut(&serde_json::Value),
 ) -> Result<SessionReport> {
     let script = Script::load(script_path)?;
-    let prompts = match &args.prompts {
-        Some(d) => Prompts::load(d)?,
-        None => Prompts::embedded(),
-    };
-    let poses = match &args.poses {
-        Some(d) => PoseLibrary::load(d)?,
-        None => PoseLibrary::embedded(),
-    };
     let memories = home.memories();
     std::fs::create_dir_all(&memories)
         .with_context(|| format!("creating {}", memories.display()))?;
@@ -161,25 +193,8 @@ pub fn run_script(
             );
         }
     }
-    let cfg = ManagerConfig {
-        history: args.history,
-        temperature: args.temperature,
-        lang: args.lang.or(script.meta.lang),
-        ..Default::default()
-    };
-    // The graph knows what was ingested; summaries on disk cover sessions
-    // that were not (seeded memories, an ingest that failed).
-    let recall = Box::new(FirstOf(vec![
-        Box::new(GraphRecall::new(graph_path(&home.root))),
-        Box::new(SummaryRecall::new(&memories)),
-    ]));
-    let manager = Manager::new(llm, prompts, poses, recall, cfg);
-    let trainer = TrainerConfig {
-        tolerance_deg: args.tolerance,
-        hold_s: args.hold,
-        time_limit_s: args.time_limit,
-        ..Default::default()
-    };
+    let manager = build_manager(args, &home.root, llm, script.meta.lang)?;
+    let trainer = trainer_config(args);
     let runner = Runner::new(
         manager,
         SessionConfig {

@@ -58,3 +58,25 @@ pub fn normalise(v: &mut [f32]) {
         v.iter_mut().for_each(|x| *x /= n);
     }
 }
+
+/// One loaded embedder for several owners in turn (see `llm::Shared`).
+#[derive(Clone)]
+pub struct Shared(pub std::rc::Rc<std::cell::RefCell<Box<dyn Embedder>>>);
+
+impl Shared {
+    pub fn new(e: Box<dyn Embedder>) -> Self {
+        Shared(std::rc::Rc::new(std::cell::RefCell::new(e)))
+    }
+}
+
+impl Embedder for Shared {
+    fn name(&self) -> String {
+        self.0.borrow().name()
+    }
+    fn dim(&self) -> usize {
+        self.0.borrow().dim()
+    }
+    fn embed(&mut self, texts: &[String]) -> Result<Vec<Vec<f32>>, EmbedError> {
+        self.0.borrow_mut().embed(texts)
+    }
+}

@@ -85,6 +85,13 @@ impl LanguageModel for ScriptedLlm {
             self.current = Some(next);
         }
         let reply = self.current.as_ref().expect("just set");
+        // A bare string answers whatever span comes next (a free-text turn).
+        if let Value::String(s) = reply {
+            let out = format!("{s}{}", grammar.end);
+            sink(s);
+            self.forced.push_str(&out);
+            return Ok(out);
+        }
         let key = self.current_key().ok_or_else(|| {
             LlmError::Backend(format!(
                 "scripted fake cannot tell which field follows {:?}",

@@ -4,6 +4,7 @@
 
 pub mod dataset;
 pub mod embed;
+pub mod eval;
 pub mod fake_llm;
 pub mod graph;
 pub mod lang;

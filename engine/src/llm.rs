@@ -188,3 +188,37 @@ impl fmt::Debug for dyn LanguageModel {
         write!(f, "LanguageModel({})", self.info().name)
     }
 }
+
+/// One loaded model used by several owners in turn (the study's sessions,
+/// each of which takes a `Box<dyn LanguageModel>`), without loading it again.
+#[derive(Clone)]
+pub struct Shared(pub std::rc::Rc<std::cell::RefCell<Box<dyn LanguageModel>>>);
+
+impl Shared {
+    pub fn new(llm: Box<dyn LanguageModel>) -> Self {
+        Shared(std::rc::Rc::new(std::cell::RefCell::new(llm)))
+    }
+}
+
+impl LanguageModel for Shared {
+    fn info(&self) -> ModelInfo {
+        self.0.borrow().info()
+    }
+    fn start(&mut self, messages: &[Message]) -> Result<PromptStats, LlmError> {
+        self.0.borrow_mut().start(messages)
+    }
+    fn prefill(&mut self, messages: &[Message]) -> Result<PromptStats, LlmError> {
+        self.0.borrow_mut().prefill(messages)
+    }
+    fn push(&mut self, text: &str) -> Result<(), LlmError> {
+        self.0.borrow_mut().push(text)
+    }
+    fn sample(
+        &mut self,
+        grammar: &Grammar,
+        opts: &SampleOpts,
+        sink: &mut dyn FnMut(&str),
+    ) -> Result<String, LlmError> {
+        self.0.borrow_mut().sample(grammar, opts, sink)
+    }
+}

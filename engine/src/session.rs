@@ -3,8 +3,9 @@
 
 use crate::dataset::{Dataset, DatasetError};
 use crate::manager::{Effect, Manager, ManagerError};
-use crate::script::{load_frames_file, Event, FrameSource, Script, ScriptError};
+use crate::script::{load_frames_file, Event, FrameSource, Script, ScriptError, ScriptLine};
 use crate::summary;
+use crate::tools::Tool;
 use crate::trainer::{synth, Coach, CoachEvent, Frame, PoseSpec, TrainerConfig};
 use crate::working_memory::Status;
 use serde_json::{json, Value};
@@ -75,6 +76,9 @@ pub struct SessionReport {
     pub annotated: usize,
     pub matched: usize,
     pub interaction_success: f64,
+    /// Turns the stage oracle judged, and those where the tutor's stage was right.
+    pub oracle_judged: usize,
+    pub oracle_matched: usize,
     pub latency_ms: Percentiles,
     pub first_sentence_ms: Percentiles,
     pub prompt_tokens_evaluated: f64,
@@ -84,6 +88,9 @@ pub struct SessionReport {
     pub summary_written: bool,
     pub summary_error: Option<String>,
     pub session_dir: String,
+    /// The name the tutor identified, and the level it planned.
+    pub user: Option<String>,
+    pub level: Option<u8>,
     /// The ingest event, when the session was ingested.
     pub ingest: Option<Value>,
 }
@@ -187,6 +194,26 @@ pub struct Runner<'a> {
     clock: f64,
     pose: Option<ActivePose>,
     poses: Vec<Value>,
+    tally: Tally,
+    said: Vec<String>,
+    oracle: bool,
+    source: String,
+    last_stage: Option<Tool>,
+}
+
+/// Per-turn figures gathered while the session runs.
+#[derive(Default)]
+struct Tally {
+    turns: usize,
+    annotated: usize,
+    matched: usize,
+    judged: usize,
+    judged_right: usize,
+    refusals: usize,
+    lat: Vec<f64>,
+    first: Vec<f64>,
+    evaluated: Vec<f64>,
+    total: Vec<f64>,
 }
 
 impl<'a> Runner<'a> {
@@ -207,6 +234,11 @@ impl<'a> Runner<'a> {
             clock: 0.0,
             pose: None,
             poses: Vec::new(),
+            tally: Tally::default(),
+            said: Vec::new(),
+            oracle: false,
+            source: String::new(),
+            last_stage: None,
         })
     }
 
@@ -256,74 +288,144 @@ impl<'a> Runner<'a> {
         Ok(())
     }
 
+    /// Run a whole script: `begin`, every event, `finish`.
     pub fn run(mut self, script: &Script) -> Result<SessionReport, SessionError> {
+        let path = script.path.display().to_string();
+        self.begin(&path, script.meta.title.as_deref())?;
+        for sl in &script.events {
+            self.handle(sl, &script.path)?;
+        }
+        self.finish()
+    }
+
+    /// Announce the session and warm the model's cache. An interactive driver
+    /// (the user simulator) calls this, then `handle` per event, then `finish`.
+    pub fn begin(&mut self, source: &str, title: Option<&str>) -> Result<(), SessionError> {
         let info = self.manager.llm().info();
         let lang = self.manager.wm.language;
-        self.out(json!({"event": "session_start", "session_id": self.session_id, "script": script.path.display().to_string(),
-            "title": script.meta.title, "model": info.name, "threads": info.threads, "lang": lang}))?;
+        self.source = source.to_string();
+        self.out(
+            json!({"event": "session_start", "session_id": self.session_id, "script": source,
+            "title": title, "model": info.name, "threads": info.threads, "lang": lang}),
+        )?;
         let warm = std::time::Instant::now();
         let stats = self.manager.warm()?;
-        self.out(json!({"event": "warm", "prompt_tokens": stats.total, "ms": warm.elapsed().as_secs_f64() * 1000.0}))?;
+        self.out(json!({"event": "warm", "prompt_tokens": stats.total, "ms": warm.elapsed().as_secs_f64() * 1000.0}))
+    }
 
-        let (mut turns, mut annotated, mut matched, mut refusals) =
-            (0usize, 0usize, 0usize, 0usize);
-        let (mut lat, mut first, mut evald, mut total) =
-            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for sl in &script.events {
-            if self.manager.wm.status == Status::Closed {
-                self.out(
-                    json!({"event": "ignored", "line": sl.line, "reason": "the session is closed"}),
-                )?;
-                continue;
-            }
-            match &sl.event {
-                Event::Face { name } => {
-                    let known = match name {
-                        Some(n) => self.manager.face_seen(n)?,
-                        None => false,
-                    };
-                    if let Some(n) = name {
-                        self.dataset.assign_user(n)?;
-                    }
-                    let recalled = self.manager.recollection().map(|r| r.facts.clone());
-                    self.out(json!({"event": "face", "line": sl.line, "name": name, "known": known, "recalled": recalled}))?;
-                }
-                Event::Wait { seconds } => {
-                    self.clock += seconds;
-                }
-                Event::Frames(src) => self.frames(src, sl.line, &script.path)?,
-                Event::Say { text, expect } => {
-                    self.dataset.chat(self.clock, "user", text)?;
-                    self.out(json!({"event": "thinking", "line": sl.line}))?;
-                    let r = self.manager.user_turn(text, &mut |_| {})?;
-                    turns += 1;
-                    self.clock += r.latency_ms / 1000.0;
-                    let stage = r.reply.call.tool();
-                    let hit = expect.map(|e| e == stage);
-                    if let Some(h) = hit {
-                        annotated += 1;
-                        matched += h as usize;
-                    }
-                    refusals += r.refusals.len();
-                    lat.push(r.latency_ms);
-                    first.push(r.first_sentence_ms.unwrap_or(r.latency_ms));
-                    evald.push(r.prompt.evaluated as f64);
-                    total.push(r.prompt.total as f64);
-                    self.dataset.chat(self.clock, "tutor", &r.reply.say)?;
-                    let wm = serde_json::to_value(&self.manager.wm).expect("serialises");
-                    self.out(json!({"event": "turn", "turn": turns, "line": sl.line, "user": text,
-                        "stage": stage, "tool": r.reply.call, "expected": expect, "match": hit,
-                        "utterance": r.reply.say, "refusals": r.refusals, "latency_ms": r.latency_ms,
-                        "first_sentence_ms": r.first_sentence_ms, "prompt_tokens": r.prompt.total,
-                        "prompt_tokens_evaluated": r.prompt.evaluated, "working_memory": wm}))?;
-                    match r.effect {
-                        Effect::Identified(name) => self.dataset.assign_user(&name)?,
-                        Effect::StartPose(spec) => self.start_pose(*spec)?,
-                        Effect::Closed | Effect::None => {}
-                    }
-                }
-            }
+    /// What the tutor said since the last call: replies, pose instructions,
+    /// corrections and pose results, in order.
+    pub fn take_said(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.said)
+    }
+
+    /// The pose being trained now, if any.
+    pub fn active_pose(&self) -> Option<&PoseSpec> {
+        self.pose.as_ref().map(|p| &p.spec)
+    }
+
+    /// The stage of the tutor's last turn.
+    pub fn last_stage(&self) -> Option<Tool> {
+        self.last_stage
+    }
+
+    pub fn closed(&self) -> bool {
+        self.manager.wm.status == Status::Closed
+    }
+
+    pub fn session_dir(&self) -> &Path {
+        self.dataset.dir()
+    }
+
+    /// Judge every turn with the stage oracle, not only annotated ones.
+    pub fn with_oracle(mut self) -> Self {
+        self.oracle = true;
+        self
+    }
+
+    fn tutor_said(&mut self, text: &str) -> Result<(), SessionError> {
+        self.said.push(text.to_string());
+        self.dataset.chat(self.clock, "tutor", text)?;
+        Ok(())
+    }
+
+    /// One event, as a script line.
+    pub fn handle(&mut self, sl: &ScriptLine, path: &Path) -> Result<(), SessionError> {
+        if self.manager.wm.status == Status::Closed {
+            return self.out(
+                json!({"event": "ignored", "line": sl.line, "reason": "the session is closed"}),
+            );
         }
+        match &sl.event {
+            Event::Face { name } => {
+                let known = match name {
+                    Some(n) => self.manager.face_seen(n)?,
+                    None => false,
+                };
+                if let Some(n) = name {
+                    self.dataset.assign_user(n)?;
+                }
+                let recalled = self.manager.recollection().map(|r| r.facts.clone());
+                self.out(json!({"event": "face", "line": sl.line, "name": name, "known": known, "recalled": recalled}))?;
+            }
+            Event::Wait { seconds } => {
+                self.clock += seconds;
+            }
+            Event::Frames(src) => self.frames(src, sl.line, path)?,
+            Event::Say { text, expect } => self.say(sl.line, text, *expect)?,
+        }
+        Ok(())
+    }
+
+    fn say(&mut self, line: usize, text: &str, expect: Option<Tool>) -> Result<(), SessionError> {
+        self.dataset.chat(self.clock, "user", text)?;
+        self.out(json!({"event": "thinking", "line": line}))?;
+        let oracle = self
+            .oracle
+            .then(|| crate::eval::oracle::expected(&self.manager.wm, text));
+        let r = self.manager.user_turn(text, &mut |_| {})?;
+        let t = &mut self.tally;
+        t.turns += 1;
+        self.clock += r.latency_ms / 1000.0;
+        let stage = r.reply.call.tool();
+        self.last_stage = Some(stage);
+        let hit = expect.map(|e| e == stage);
+        if let Some(h) = hit {
+            t.annotated += 1;
+            t.matched += h as usize;
+        }
+        let oracle_hit = oracle.as_ref().map(|o| o.contains(&stage));
+        if let Some(h) = oracle_hit {
+            t.judged += 1;
+            t.judged_right += h as usize;
+        }
+        t.refusals += r.refusals.len();
+        t.lat.push(r.latency_ms);
+        t.first.push(r.first_sentence_ms.unwrap_or(r.latency_ms));
+        t.evaluated.push(r.prompt.evaluated as f64);
+        t.total.push(r.prompt.total as f64);
+        let turns = t.turns;
+        self.tutor_said(&r.reply.say)?;
+        let wm = serde_json::to_value(&self.manager.wm).expect("serialises");
+        self.out(
+            json!({"event": "turn", "turn": turns, "line": line, "user": text,
+            "stage": stage, "tool": r.reply.call, "expected": expect, "match": hit,
+            "oracle": oracle, "oracle_match": oracle_hit,
+            "utterance": r.reply.say, "refusals": r.refusals, "latency_ms": r.latency_ms,
+            "first_sentence_ms": r.first_sentence_ms, "prompt_tokens": r.prompt.total,
+            "prompt_tokens_evaluated": r.prompt.evaluated, "working_memory": wm}),
+        )?;
+        match r.effect {
+            Effect::Identified(name) => self.dataset.assign_user(&name)?,
+            Effect::StartPose(spec) => self.start_pose(*spec)?,
+            Effect::Closed | Effect::None => {}
+        }
+        Ok(())
+    }
+
+    /// End the session: close a pose cut short, write the summary, ingest.
+    pub fn finish(mut self) -> Result<SessionReport, SessionError> {
+        let info = self.manager.llm().info();
         if let Some(active) = self.pose.take() {
             self.end_pose(active, false, None)?;
         }
@@ -341,26 +443,28 @@ impl<'a> Runner<'a> {
                 v.iter().sum::<f64>() / v.len() as f64
             }
         };
+        let ratio = |a: usize, b: usize| if b == 0 { 0.0 } else { a as f64 / b as f64 };
+        let t = std::mem::take(&mut self.tally);
         Ok(SessionReport {
-            script: script.path.display().to_string(),
+            script: self.source.clone(),
             model: info.name,
-            turns,
-            annotated,
-            matched,
-            interaction_success: if annotated == 0 {
-                0.0
-            } else {
-                matched as f64 / annotated as f64
-            },
-            latency_ms: Percentiles::of(&lat),
-            first_sentence_ms: Percentiles::of(&first),
-            prompt_tokens_evaluated: mean(&evald),
-            prompt_tokens_total: mean(&total),
-            refusals,
+            turns: t.turns,
+            annotated: t.annotated,
+            matched: t.matched,
+            interaction_success: ratio(t.matched, t.annotated),
+            oracle_judged: t.judged,
+            oracle_matched: t.judged_right,
+            latency_ms: Percentiles::of(&t.lat),
+            first_sentence_ms: Percentiles::of(&t.first),
+            prompt_tokens_evaluated: mean(&t.evaluated),
+            prompt_tokens_total: mean(&t.total),
+            refusals: t.refusals,
             poses: std::mem::take(&mut self.poses),
             summary_written,
             summary_error,
             session_dir: self.dataset.dir().display().to_string(),
+            user: self.manager.wm.user_name.clone(),
+            level: self.manager.wm.training_level,
             ingest,
         })
     }
@@ -368,7 +472,7 @@ impl<'a> Runner<'a> {
     fn start_pose(&mut self, spec: PoseSpec) -> Result<(), SessionError> {
         let lang = self.manager.wm.language;
         let instruction = spec.instruction.get(lang).to_string();
-        self.dataset.chat(self.clock, "tutor", &instruction)?;
+        self.tutor_said(&instruction)?;
         self.out(json!({"event": "pose_start", "pose": spec.name, "level": spec.level, "utterance": instruction}))?;
         let coach = Coach::new(spec.clone(), self.cfg.trainer.clone(), lang);
         self.pose = Some(ActivePose { coach, spec });
@@ -433,11 +537,11 @@ impl<'a> Runner<'a> {
                         error_deg,
                         text,
                     } => {
-                        self.dataset.chat(self.clock, "tutor", &text)?;
+                        self.tutor_said(&text)?;
                         self.out(json!({"event": "correction", "pose": name, "joint": joint, "error_deg": (error_deg * 10.0).round() / 10.0, "utterance": text}))?;
                     }
                     CoachEvent::CantSee { text } => {
-                        self.dataset.chat(self.clock, "tutor", &text)?;
+                        self.tutor_said(&text)?;
                         self.out(json!({"event": "cant_see", "pose": name, "utterance": text}))?;
                     }
                     CoachEvent::Done {
@@ -480,7 +584,7 @@ impl<'a> Runner<'a> {
             &p.pose_failed
         };
         let text = crate::prompts::fill(template, &[("pose", &display)]);
-        self.dataset.chat(self.clock, "tutor", &text)?;
+        self.tutor_said(&text)?;
         let v = json!({"event": "pose_end", "pose": outcome.pose, "success": success,
             "time_to_success_s": outcome.time_to_success_s, "held_s": outcome.held_s, "utterance": text});
         self.poses.push(json!({"pose": outcome.pose, "success": success, "time_to_success_s": outcome.time_to_success_s}));

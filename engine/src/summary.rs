@@ -41,13 +41,34 @@ pub fn write_fields(
         let mut opts = SampleOpts::greedy(20);
         opts.prefer.push(("none".to_string(), -1.5));
         let raw = llm.sample(&Grammar::text(80, "\""), &opts, &mut |_| {})?;
-        out.push((
-            key.to_string(),
-            raw.trim_end_matches('"').trim().to_string(),
-        ));
+        out.push((key.to_string(), tidy(raw.trim_end_matches('"'))));
     }
     llm.push("}")?;
     Ok(out)
+}
+
+/// A small model loops within a short span ("none, none, none," or the same
+/// clause three times): keep each comma-separated item once, drop empty ones
+/// and a "none" beside real items.
+pub fn tidy(raw: &str) -> String {
+    let mut items: Vec<String> = Vec::new();
+    for part in raw.split(',') {
+        let p = part.trim().trim_end_matches('.').trim();
+        if p.is_empty() || items.iter().any(|i| i.eq_ignore_ascii_case(p)) {
+            continue;
+        }
+        items.push(p.to_string());
+    }
+    let real: Vec<String> = items
+        .iter()
+        .filter(|i| !crate::graph::sources::is_none(i))
+        .cloned()
+        .collect();
+    if real.is_empty() {
+        "none".to_string()
+    } else {
+        real.join(", ")
+    }
 }
 
 /// The whole summary text.
@@ -103,4 +124,20 @@ pub fn render(wm: &WorkingMemory, session_id: &str, fields: &[(String, String)])
         s.push_str(&format!("{h}: {}\n", field(k)));
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tidy_drops_loops_and_stray_nones() {
+        assert_eq!(tidy("none, none, none,"), "none");
+        assert_eq!(
+            tidy("a little, years ago, a little, years ago"),
+            "a little, years ago"
+        );
+        assert_eq!(tidy("swimming, none"), "swimming");
+        assert_eq!(tidy(" painting and pottery "), "painting and pottery");
+    }
 }

@@ -1,0 +1,295 @@
+//! `tutor eval study`: every synthetic user talks to the tutor through the
+//! user simulator; their memory datasets are written and ingested into the
+//! study's own home (`OUT/home`), and `OUT/study.json` records what happened.
+
+use crate::home::Home;
+use crate::memory_cmd::{load_embedder, EmbedArgs};
+use crate::session_cmd::{build_manager, load_llm, trainer_config, EngineArgs};
+use anyhow::{Context, Result};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::{json, Value};
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use tutor_engine::eval::bio::{load_dir, Bio};
+use tutor_engine::eval::simulator::UserSimulator;
+use tutor_engine::eval::study::{drive, SimOpts};
+use tutor_engine::session::{IngestTarget, Percentiles, Runner, SessionConfig};
+
+#[derive(Args)]
+pub struct StudyArgs {
+    /// Folder of bios (TOML)
+    #[arg(long, default_value = "data/users")]
+    pub users: PathBuf,
+    /// Seeds the pose outcomes and the models' sampling
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Output folder [default: $TUTOR_HOME/eval/study]
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Few users (2), for CI and a first look
+    #[arg(long)]
+    pub quick: bool,
+    /// Only the first N users
+    #[arg(long)]
+    pub limit: Option<usize>,
+    /// User turns per session at most
+    #[arg(long, default_value_t = 16)]
+    pub max_turns: usize,
+    /// The simulator's GGUF model [default: the tutor's model, loaded a second time]
+    #[arg(long)]
+    pub sim_model: Option<PathBuf>,
+    /// The simulator's model by manifest id
+    #[arg(long, conflicts_with = "sim_model")]
+    pub sim_model_id: Option<String>,
+    #[command(flatten)]
+    pub embed: EmbedArgs,
+    #[command(flatten)]
+    pub engine: EngineArgs,
+}
+
+pub fn default_out(home: &Home) -> PathBuf {
+    home.root.join("eval/study")
+}
+
+/// Start from nothing: the study's home, logs and record from an earlier run go.
+fn fresh(out: &Path) -> Result<()> {
+    for sub in ["home", "sessions"] {
+        let p = out.join(sub);
+        if p.exists() {
+            std::fs::remove_dir_all(&p).with_context(|| format!("removing {}", p.display()))?;
+        }
+    }
+    for f in ["study.json", "study.md"] {
+        let _ = std::fs::remove_file(out.join(f));
+    }
+    std::fs::create_dir_all(out.join("sessions"))
+        .with_context(|| format!("creating {}", out.display()))?;
+    Ok(())
+}
+
+/// Module failures of one session, as the paper's architecture success counts them.
+fn failures(
+    bio: &Bio,
+    report: &tutor_engine::session::SessionReport,
+    closed: bool,
+    sim_errors: usize,
+) -> Vec<String> {
+    let mut f = Vec::new();
+    let heard = report.user.as_deref().unwrap_or("");
+    if !heard.eq_ignore_ascii_case(bio.first_name()) && !heard.eq_ignore_ascii_case(&bio.name) {
+        f.push(format!("identify: the tutor took the name {heard:?}"));
+    }
+    if !closed {
+        f.push("goodbye: the session did not close within the turn budget".into());
+    }
+    if !report.summary_written {
+        f.push(format!(
+            "summary: {}",
+            report.summary_error.clone().unwrap_or_default()
+        ));
+    }
+    match &report.ingest {
+        None if report.summary_written => f.push("ingest: not run".into()),
+        Some(v) if v["event"] == "ingest_error" => f.push(format!("ingest: {}", v["error"])),
+        Some(v) => {
+            let failed = v["outcomes"]
+                .as_array()
+                .map(|o| o.iter().filter(|x| x["outcome"] == "failed").count())
+                .unwrap_or(0);
+            if failed > 0 {
+                f.push(format!("ingest: {failed} session(s) failed"));
+            }
+        }
+        None => {}
+    }
+    if sim_errors > 0 {
+        f.push(format!("simulator: {sim_errors} failed replies"));
+    }
+    f
+}
+
+pub fn run(home: &Home, args: StudyArgs) -> Result<()> {
+    let started = Instant::now();
+    let out = args.out.clone().unwrap_or_else(|| default_out(home));
+    let mut bios = load_dir(&args.users)?;
+    let limit = args.limit.or(args.quick.then_some(2));
+    if let Some(n) = limit {
+        bios.truncate(n);
+    }
+    fresh(&out)?;
+    let study_home = out.join("home");
+    let memories = study_home.join("memories");
+    std::fs::create_dir_all(&memories)?;
+
+    let load_t = Instant::now();
+    let tutor_llm = tutor_engine::llm::Shared::new(crate::eval_cmd::load_llm_seeded(
+        home,
+        &args.engine,
+        args.seed,
+    )?);
+    let mut sim_args = args.engine.clone();
+    if args.sim_model.is_some() || args.sim_model_id.is_some() {
+        sim_args.model = args.sim_model.clone();
+        sim_args.model_id = args.sim_model_id.clone();
+    }
+    let mut sim_llm = if sim_args.fake_llm.is_some() {
+        load_llm(home, &sim_args)?
+    } else {
+        crate::eval_cmd::load_llm_seeded(home, &sim_args, args.seed.wrapping_add(1))?
+    };
+    let embedder = tutor_engine::embed::Shared::new(load_embedder(home, &args.embed)?);
+    let load_s = load_t.elapsed().as_secs_f64();
+    let tutor_model = tutor_llm.0.borrow().info().name;
+    let sim_model = sim_llm.info().name;
+
+    let bar = ProgressBar::new(bios.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} users  {msg}")
+            .expect("a valid template")
+            .progress_chars("=> "),
+    );
+    let opts = SimOpts {
+        max_turns: args.max_turns,
+        trainer: trainer_config(&args.engine),
+    };
+    let mut users: Vec<Value> = Vec::new();
+    let mut all_latency = Vec::new();
+    let (mut judged, mut right) = (0usize, 0usize);
+    let mut failure_kinds: BTreeMap<String, usize> = BTreeMap::new();
+    let (mut completed, mut architecture_ok) = (0usize, 0usize);
+    for bio in &bios {
+        let t = Instant::now();
+        bar.set_message(bio.name.clone());
+        let log_path = out
+            .join("sessions")
+            .join(bio.file_name().replace(".toml", ".jsonl"));
+        let mut log = std::io::BufWriter::new(std::fs::File::create(&log_path)?);
+        let mut turn = 0usize;
+        let name = bio.name.clone();
+        let bar2 = bar.clone();
+        let mut emit = |v: &Value| {
+            let _ = writeln!(log, "{v}");
+            if v["event"] == "turn" {
+                turn += 1;
+                bar2.set_message(format!(
+                    "{name}: turn {turn}, {}",
+                    v["stage"].as_str().unwrap_or("")
+                ));
+            }
+        };
+        let manager = build_manager(
+            &args.engine,
+            &study_home,
+            Box::new(tutor_llm.clone()),
+            Some(bio.language),
+        )?;
+        let runner = Runner::new(
+            manager,
+            SessionConfig {
+                memories: memories.clone(),
+                trainer: opts.trainer.clone(),
+                summary_attempts: 3,
+            },
+            &mut emit,
+        )?
+        .with_oracle()
+        .ingest_into(IngestTarget {
+            home: study_home.clone(),
+            embedder: Some(Box::new(embedder.clone())),
+        });
+        let mut runner = runner;
+        let mut sim = UserSimulator::new(sim_llm.as_mut(), bio.clone(), args.seed);
+        let outcome =
+            drive(&mut runner, &mut sim, &opts).and_then(|log| Ok((log, runner.finish()?)));
+        let draws = sim.draws.clone();
+        let forced_facts = sim.forced_facts;
+        let entry = match outcome {
+            Ok((simlog, report)) => {
+                let f = failures(bio, &report, simlog.closed, simlog.simulator_errors.len());
+                for x in &f {
+                    *failure_kinds
+                        .entry(x.split(':').next().unwrap_or("").to_string())
+                        .or_default() += 1;
+                }
+                architecture_ok += f.is_empty() as usize;
+                completed += (simlog.closed && report.summary_written) as usize;
+                judged += report.oracle_judged;
+                right += report.oracle_matched;
+                if let Ok(text) =
+                    std::fs::read_to_string(Path::new(&report.session_dir).join("session.log"))
+                {
+                    for l in text.lines().filter(|l| l.contains("\"event\":\"turn\"")) {
+                        if let Ok(v) = serde_json::from_str::<Value>(l) {
+                            all_latency.extend(v["latency_ms"].as_f64());
+                        }
+                    }
+                }
+                json!({"bio": bio, "recorded_name": report.user, "session_dir": report.session_dir,
+                    "closed": simlog.closed, "user_turns": simlog.user_turns, "failures": f,
+                    "draws": draws, "simulator_ms": Percentiles::of(&simlog.simulator_ms),
+                    "simulator_forced_facts": forced_facts,
+                    "report": report, "wall_s": t.elapsed().as_secs_f64()})
+            }
+            Err(e) => {
+                *failure_kinds.entry("session".into()).or_default() += 1;
+                json!({"bio": bio, "failures": [format!("session: {e}")], "draws": draws,
+                    "wall_s": t.elapsed().as_secs_f64()})
+            }
+        };
+        users.push(entry);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let n = bios.len();
+    let lat = Percentiles::of(&all_latency);
+    let summary = json!({
+        "users": n, "sessions_completed": completed,
+        "interaction_success": if judged == 0 { 0.0 } else { right as f64 / judged as f64 },
+        "turns_judged": judged, "turns_right": right,
+        "architecture_success": architecture_ok as f64 / n.max(1) as f64,
+        "module_failures": failure_kinds, "turn_latency_ms": lat,
+        "wall_s": started.elapsed().as_secs_f64(), "model_load_s": load_s,
+    });
+    let study = json!({"seed": args.seed, "users_dir": args.users.display().to_string(),
+        "tutor_model": tutor_model, "simulator_model": sim_model, "threads": args.engine.threads,
+        "max_turns": args.max_turns, "summary": summary, "users": users});
+    tutor_engine::dataset::write_atomic(
+        &out.join("study.json"),
+        serde_json::to_string_pretty(&study)?.as_bytes(),
+    )?;
+    tutor_engine::dataset::write_atomic(&out.join("study.md"), study_markdown(&study).as_bytes())?;
+    println!(
+        "{}",
+        serde_json::to_string(&json!({"out": out.display().to_string(), "summary": summary}))?
+    );
+    Ok(())
+}
+
+/// The study section of the report.
+pub fn study_markdown(study: &Value) -> String {
+    let s = &study["summary"];
+    let pct = |v: &Value| format!("{:.0}%", v.as_f64().unwrap_or(0.0) * 100.0);
+    let mut md = String::from("## The study run\n\n");
+    md.push_str(&format!(
+        "- users: {}, sessions completed (closed and summarised): {}\n- interaction success (stage oracle, every tutor turn): {} ({} of {} turns); the paper: 100% over 10 real users\n- architecture success (sessions with no module failure): {}; the paper: 60%\n- tutor turn latency: median {:.0} ms, p95 {:.0} ms (paper: 1.1 ± 0.26 s on cloud GPT-3.5)\n- tutor model: {}, simulator model: {}, threads: {}, seed: {}\n- study wall time: {:.0} s ({:.1} min)\n",
+        s["users"], s["sessions_completed"], pct(&s["interaction_success"]), s["turns_right"], s["turns_judged"],
+        pct(&s["architecture_success"]), s["turn_latency_ms"]["median"].as_f64().unwrap_or(0.0),
+        s["turn_latency_ms"]["p95"].as_f64().unwrap_or(0.0), study["tutor_model"].as_str().unwrap_or(""),
+        study["simulator_model"].as_str().unwrap_or(""), study["threads"], study["seed"],
+        s["wall_s"].as_f64().unwrap_or(0.0), s["wall_s"].as_f64().unwrap_or(0.0) / 60.0
+    ));
+    if let Some(m) = s["module_failures"].as_object().filter(|m| !m.is_empty()) {
+        md.push_str("- module failures: ");
+        md.push_str(
+            &m.iter()
+                .map(|(k, v)| format!("{k} {v}"))
+                .collect::<Vec<_>>()
+                .join(", "),
+        );
+        md.push('\n');
+    }
+    md
+}

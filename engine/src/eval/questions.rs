@@ -1,0 +1,765 @@
+//! The study's questions: the paper's six per-user templates and population
+//! questions (counts with lists, co-occurrence, comparisons, per-level success
+//! and failure, hardest pose, best performer), each with computed ground truth;
+//! and external question files.
+
+use super::rng::Rng;
+use super::truth::{Record, Truth};
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Scope {
+    User,
+    Population,
+}
+
+impl Scope {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Scope::User => "user",
+            Scope::Population => "population",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Question {
+    pub id: String,
+    pub scope: Scope,
+    /// The template it came from (`sports`, `count_sport`, ...) or the file's category.
+    pub category: String,
+    #[serde(default)]
+    pub user: Option<String>,
+    pub question: String,
+    pub truth: Truth,
+    /// The context the paper's scoring used: the user's summary for user
+    /// questions, the ground truth for population ones.
+    pub reference: String,
+}
+
+fn list(items: impl IntoIterator<Item = String>, vocabulary: &BTreeSet<String>) -> Truth {
+    let items: Vec<String> = items.into_iter().collect();
+    Truth::List {
+        items,
+        vocabulary: vocabulary.iter().cloned().collect(),
+    }
+}
+
+/// The six user questions for every participant.
+pub fn user_questions(records: &[Record]) -> Vec<Question> {
+    let poses: BTreeSet<String> = records
+        .iter()
+        .flat_map(|r| r.attempts.iter().map(|a| a.pose.clone()))
+        .chain(
+            [
+                "mountain",
+                "chair",
+                "tree",
+                "warrior",
+                "triangle",
+                "goddess",
+                "dancer",
+                "half_moon",
+                "side_angle",
+            ]
+            .map(String::from),
+        )
+        .collect();
+    let sports: BTreeSet<String> = records
+        .iter()
+        .flat_map(|r| r.bio.sports.iter().map(|s| s.name.clone()))
+        .collect();
+    let interests: BTreeSet<String> = records
+        .iter()
+        .flat_map(|r| r.bio.interests.iter().cloned())
+        .collect();
+    let mut out = Vec::new();
+    for r in records {
+        let n = &r.name;
+        let reference = r.summary.clone().unwrap_or_default();
+        let mut q = |category: &str, question: String, truth: Truth| {
+            let reference = if reference.is_empty() {
+                truth.render()
+            } else {
+                reference.clone()
+            };
+            out.push(Question {
+                id: format!("user:{}:{category}", n.to_lowercase()),
+                scope: Scope::User,
+                category: category.into(),
+                user: Some(n.clone()),
+                question,
+                truth,
+                reference,
+            });
+        };
+        q(
+            "sports",
+            format!("Which sports does {n} practise?"),
+            list(r.bio.sports.iter().map(|s| s.name.clone()), &sports),
+        );
+        q(
+            "interests",
+            format!("What are {n}'s interests?"),
+            list(r.bio.interests.iter().cloned(), &interests),
+        );
+        let how_often = if r.bio.sports.is_empty() {
+            format!("{n} does not practise any sport.")
+        } else {
+            r.bio
+                .sports
+                .iter()
+                .map(|s| format!("{n} practises {} {}.", s.name, s.frequency))
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        q(
+            "sport_frequency",
+            format!("How often does {n} practise sport?"),
+            Truth::Text { text: how_often },
+        );
+        if let Some(l) = r.level {
+            q(
+                "training_level",
+                format!("What is {n}'s training level?"),
+                Truth::Number {
+                    value: l as f64,
+                    tolerance: 0.0,
+                },
+            );
+        }
+        q(
+            "poses_completed",
+            format!("Which poses did {n} complete?"),
+            list(r.completed(), &poses),
+        );
+        if let Some(f) = &r.feedback {
+            q(
+                "feedback",
+                format!("What feedback did {n} give about the training?"),
+                Truth::Text {
+                    text: format!("{n} said: {f}"),
+                },
+            );
+        }
+    }
+    out
+}
+
+/// Items shared by at least two people, most shared first, then by name.
+fn shared(by_person: &BTreeMap<String, BTreeSet<String>>) -> Vec<(String, Vec<String>)> {
+    let mut who: BTreeMap<String, Vec<String>> = BTreeMap::new();
+    for (p, items) in by_person {
+        for i in items {
+            who.entry(i.clone()).or_default().push(p.clone());
+        }
+    }
+    let mut v: Vec<(String, Vec<String>)> = who.into_iter().filter(|(_, p)| p.len() >= 2).collect();
+    v.sort_by(|a, b| b.1.len().cmp(&a.1.len()).then(a.0.cmp(&b.0)));
+    v
+}
+
+/// Population questions, at least 30 for the shipped users; `seed` picks the
+/// pairs for co-occurrence and comparison questions.
+pub fn population_questions(records: &[Record], seed: u64) -> Vec<Question> {
+    let mut out: Vec<Question> = Vec::new();
+    let mut q = |category: &str, question: String, truth: Truth| {
+        let id = format!(
+            "population:{category}:{}",
+            out.iter().filter(|x| x.category == category).count() + 1
+        );
+        out.push(Question {
+            id,
+            scope: Scope::Population,
+            category: category.into(),
+            user: None,
+            question,
+            reference: truth.render(),
+            truth,
+        });
+    };
+    let names: BTreeSet<String> = records.iter().map(|r| r.name.clone()).collect();
+    let sports: BTreeMap<String, BTreeSet<String>> = records
+        .iter()
+        .map(|r| {
+            (
+                r.name.clone(),
+                r.bio.sports.iter().map(|s| s.name.clone()).collect(),
+            )
+        })
+        .collect();
+    let interests: BTreeMap<String, BTreeSet<String>> = records
+        .iter()
+        .map(|r| (r.name.clone(), r.bio.interests.iter().cloned().collect()))
+        .collect();
+    let count = |names: Vec<String>| Truth::Count {
+        n: names.len(),
+        names,
+    };
+    let shared_sports = shared(&sports);
+    for (s, who) in shared_sports.iter().take(6) {
+        q(
+            "count_sport",
+            format!("How many people practise {s}? List them."),
+            count(who.clone()),
+        );
+    }
+    let shared_interests = shared(&interests);
+    for (i, who) in shared_interests.iter().take(6) {
+        q(
+            "count_interest",
+            format!("How many people are interested in {i}? List them."),
+            count(who.clone()),
+        );
+    }
+    for l in 1..=3u8 {
+        let who: Vec<String> = records
+            .iter()
+            .filter(|r| r.level == Some(l))
+            .map(|r| r.name.clone())
+            .collect();
+        q(
+            "count_level",
+            format!("How many people trained at level {l}? List them."),
+            count(who),
+        );
+    }
+    let tried: Vec<&Record> = records.iter().filter(|r| !r.attempts.is_empty()).collect();
+    q(
+        "count_all_completed",
+        "How many people completed every pose they tried? List them.".into(),
+        count(
+            tried
+                .iter()
+                .filter(|r| r.failed().is_empty())
+                .map(|r| r.name.clone())
+                .collect(),
+        ),
+    );
+    q(
+        "count_three_completed",
+        "How many people successfully completed three poses? List them.".into(),
+        count(
+            records
+                .iter()
+                .filter(|r| r.completed().len() >= 3)
+                .map(|r| r.name.clone())
+                .collect(),
+        ),
+    );
+    q(
+        "count_none_completed",
+        "How many people failed every pose they tried? List them.".into(),
+        count(
+            tried
+                .iter()
+                .filter(|r| r.completed().is_empty())
+                .map(|r| r.name.clone())
+                .collect(),
+        ),
+    );
+    q(
+        "count_no_sport",
+        "How many people do not practise any sport? List them.".into(),
+        count(
+            records
+                .iter()
+                .filter(|r| r.bio.sports.is_empty())
+                .map(|r| r.name.clone())
+                .collect(),
+        ),
+    );
+    q(
+        "count_several_sports",
+        "How many people practise more than one sport? List them.".into(),
+        count(
+            records
+                .iter()
+                .filter(|r| r.bio.sports.len() > 1)
+                .map(|r| r.name.clone())
+                .collect(),
+        ),
+    );
+    // Poses failed by several people.
+    let mut failed_by: BTreeMap<String, Vec<String>> = BTreeMap::new();
+    for r in records {
+        for p in r.failed() {
+            failed_by.entry(p).or_default().push(r.name.clone());
+        }
+    }
+    let mut fb: Vec<_> = failed_by
+        .into_iter()
+        .filter(|(_, w)| w.len() >= 2)
+        .collect();
+    fb.sort_by(|a, b| b.1.len().cmp(&a.1.len()).then(a.0.cmp(&b.0)));
+    for (p, who) in fb.iter().take(4) {
+        q(
+            "count_failed_pose",
+            format!(
+                "How many people failed the {} pose? List them.",
+                p.replace('_', " ")
+            ),
+            count(who.clone()),
+        );
+    }
+    let mut jobs: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for r in records {
+        jobs.entry(r.name.clone())
+            .or_default()
+            .insert(r.bio.job.clone());
+    }
+    for (j, who) in shared(&jobs).iter().take(3) {
+        q(
+            "count_job",
+            format!("How many people work as {j}? List them."),
+            count(who.clone()),
+        );
+    }
+    // Co-occurrence: some pairs that overlap and some that do not.
+    let mut rng = Rng::derive(seed, "population");
+    let top: Vec<&(String, Vec<String>)> = shared_interests.iter().take(10).collect();
+    let (mut yes, mut no) = (Vec::new(), Vec::new());
+    for (a, i) in top.iter().enumerate() {
+        for j in top.iter().skip(a + 1) {
+            let both = i.1.iter().any(|p| j.1.contains(p));
+            if both {
+                yes.push((i.0.clone(), j.0.clone()))
+            } else {
+                no.push((i.0.clone(), j.0.clone()))
+            }
+        }
+    }
+    for (pairs, want) in [(&mut yes, 3usize), (&mut no, 3usize)] {
+        for _ in 0..want.min(pairs.len()) {
+            let (x, y) = pairs.remove(rng.range(0, pairs.len()));
+            let overlap = interests.values().any(|s| s.contains(&x) && s.contains(&y));
+            q(
+                "co_interest",
+                format!("Is anyone who is interested in {x} also interested in {y}?"),
+                Truth::YesNo { yes: overlap },
+            );
+        }
+    }
+    for (s, who) in shared_sports.iter().take(2) {
+        let (i, _) = &shared_interests[rng.range(0, shared_interests.len().min(6))];
+        let yes = who.iter().any(|p| interests[p].contains(i));
+        q(
+            "co_sport_interest",
+            format!("Does anyone who practises {s} also enjoy {i}?"),
+            Truth::YesNo { yes },
+        );
+    }
+    // Comparisons between two people who differ.
+    let by_name: BTreeMap<&str, &Record> = records.iter().map(|r| (r.name.as_str(), r)).collect();
+    let people: Vec<&str> = by_name.keys().copied().collect();
+    let mut made = 0;
+    for _ in 0..50 {
+        if made == 3 || people.len() < 2 {
+            break;
+        }
+        let a = people[rng.range(0, people.len())];
+        let b = people[rng.range(0, people.len())];
+        let (ca, cb) = (by_name[a].completed().len(), by_name[b].completed().len());
+        if a == b || ca == cb {
+            continue;
+        }
+        let winner = if ca > cb { a } else { b };
+        q(
+            "compare_completed",
+            format!("Who completed more poses, {a} or {b}?"),
+            Truth::List {
+                items: vec![winner.to_string()],
+                vocabulary: vec![a.to_string(), b.to_string()],
+            },
+        );
+        made += 1;
+    }
+    // Per level: success rate, poses failed most, hardest pose.
+    let all_poses: BTreeSet<String> = records
+        .iter()
+        .flat_map(|r| r.attempts.iter().map(|a| a.pose.clone()))
+        .collect();
+    let mut best_level: Option<(f64, u8)> = None;
+    for l in 1..=3u8 {
+        let at: Vec<_> = records
+            .iter()
+            .filter(|r| r.level == Some(l))
+            .flat_map(|r| r.attempts.iter())
+            .collect();
+        if at.is_empty() {
+            continue;
+        }
+        let rate = 100.0 * at.iter().filter(|a| a.success).count() as f64 / at.len() as f64;
+        if best_level.is_none_or(|(r, _)| rate > r) {
+            best_level = Some((rate, l));
+        }
+        q(
+            "level_success_rate",
+            format!("What percentage of the poses tried at level {l} were completed?"),
+            Truth::Number {
+                value: rate,
+                tolerance: 5.0,
+            },
+        );
+        let mut per: BTreeMap<String, (usize, usize)> = BTreeMap::new();
+        for a in &at {
+            let e = per.entry(a.pose.clone()).or_default();
+            e.0 += 1;
+            e.1 += (!a.success) as usize;
+        }
+        let most = per.values().map(|v| v.1).max().unwrap_or(0);
+        let question = if l == 1 {
+            "Which poses do beginners (level 1) fail most?".to_string()
+        } else {
+            format!("Which poses are failed most at level {l}?")
+        };
+        if most > 0 {
+            q(
+                "level_most_failed",
+                question,
+                list(
+                    per.iter()
+                        .filter(|(_, v)| v.1 == most)
+                        .map(|(p, _)| p.clone()),
+                    &all_poses,
+                ),
+            );
+        }
+        let worst = per
+            .values()
+            .map(|v| v.1 as f64 / v.0 as f64)
+            .fold(0.0, f64::max);
+        if worst > 0.0 {
+            q(
+                "level_hardest",
+                format!(
+                    "What is the hardest pose at level {l}, the one with the lowest success rate?"
+                ),
+                list(
+                    per.iter()
+                        .filter(|(_, v)| (v.1 as f64 / v.0 as f64 - worst).abs() < 1e-9)
+                        .map(|(p, _)| p.clone()),
+                    &all_poses,
+                ),
+            );
+        }
+    }
+    if let Some((_, l)) = best_level {
+        q(
+            "best_level",
+            "Which training level has the highest pose success rate?".into(),
+            Truth::Number {
+                value: l as f64,
+                tolerance: 0.0,
+            },
+        );
+    }
+    // Best performer: most poses completed at the highest level, then fastest.
+    let score = |r: &Record| {
+        let done = r.completed().len();
+        let t: f64 = r
+            .attempts
+            .iter()
+            .filter_map(|a| a.time_to_success_s)
+            .sum::<f64>()
+            / done.max(1) as f64;
+        (r.level.unwrap_or(0) as usize * 10 + done, -t)
+    };
+    if let Some(best) = records
+        .iter()
+        .filter(|r| !r.completed().is_empty())
+        .max_by(|a, b| {
+            score(a)
+                .partial_cmp(&score(b))
+                .unwrap_or(std::cmp::Ordering::Equal)
+        })
+    {
+        q(
+            "best_performer",
+            "Who is the best performer: the most poses completed at the highest level?".into(),
+            list([best.name.clone()], &names),
+        );
+    }
+    let mut sport_count: Vec<(String, usize)> = shared_sports
+        .iter()
+        .map(|(s, w)| (s.clone(), w.len()))
+        .collect();
+    if let Some(max) = sport_count.iter().map(|x| x.1).max() {
+        sport_count.retain(|x| x.1 == max);
+        let vocab: BTreeSet<String> = sports.values().flatten().cloned().collect();
+        q(
+            "most_common_sport",
+            "What is the most common sport?".into(),
+            list(sport_count.into_iter().map(|x| x.0), &vocab),
+        );
+    }
+    out
+}
+
+/// An external question: `{"question", "ground_truth", "category", "user"?, "type"?}`.
+#[derive(Debug, Deserialize)]
+struct External {
+    question: String,
+    ground_truth: serde_json::Value,
+    #[serde(default)]
+    category: Option<String>,
+    #[serde(default)]
+    user: Option<String>,
+    #[serde(default, rename = "type")]
+    kind: Option<String>,
+}
+
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: {message}")]
+pub struct QuestionsError {
+    pub path: std::path::PathBuf,
+    pub message: String,
+}
+
+/// A JSON list of external questions. `type` is text (default), count,
+/// number, yes_no or list; a user question names its `user`.
+pub fn load_external(path: &Path) -> Result<Vec<Question>, QuestionsError> {
+    let err = |message: String| QuestionsError {
+        path: path.into(),
+        message,
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| err(e.to_string()))?;
+    let items: Vec<External> = serde_json::from_str(&text).map_err(|e| {
+        err(format!(
+            "expected a JSON list of {{question, ground_truth, category}}: {e}"
+        ))
+    })?;
+    let mut out = Vec::new();
+    for (i, x) in items.into_iter().enumerate() {
+        let at = |m: String| err(format!("item {}: {m}", i + 1));
+        let gt = &x.ground_truth;
+        let truth = match x.kind.as_deref().unwrap_or("text") {
+            "text" => Truth::Text {
+                text: gt
+                    .as_str()
+                    .map(String::from)
+                    .unwrap_or_else(|| gt.to_string()),
+            },
+            "count" => Truth::Count {
+                n: gt
+                    .as_u64()
+                    .ok_or_else(|| at("count needs a whole number".into()))?
+                    as usize,
+                names: Vec::new(),
+            },
+            "number" => Truth::Number {
+                value: gt
+                    .as_f64()
+                    .ok_or_else(|| at("number needs a number".into()))?,
+                tolerance: 0.0,
+            },
+            "yes_no" => Truth::YesNo {
+                yes: match gt {
+                    serde_json::Value::Bool(b) => *b,
+                    serde_json::Value::String(s) if s.eq_ignore_ascii_case("yes") => true,
+                    serde_json::Value::String(s) if s.eq_ignore_ascii_case("no") => false,
+                    _ => return Err(at("yes_no needs true/false or \"yes\"/\"no\"".into())),
+                },
+            },
+            "list" => {
+                let items: Vec<String> = gt
+                    .as_array()
+                    .ok_or_else(|| at("list needs an array".into()))?
+                    .iter()
+                    .map(|v| {
+                        v.as_str()
+                            .map(String::from)
+                            .unwrap_or_else(|| v.to_string())
+                    })
+                    .collect();
+                Truth::List {
+                    vocabulary: items.clone(),
+                    items,
+                }
+            }
+            other => {
+                return Err(at(format!(
+                    "unknown type {other:?}; types: text, count, number, yes_no, list"
+                )))
+            }
+        };
+        let scope = if x.user.is_some() {
+            Scope::User
+        } else {
+            Scope::Population
+        };
+        out.push(Question {
+            id: format!("external:{}", i + 1),
+            scope,
+            category: x.category.unwrap_or_else(|| "external".into()),
+            user: x.user,
+            question: x.question,
+            reference: truth.render(),
+            truth,
+        });
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::eval::bio::load_dir;
+    use crate::graph::sources::PoseAttempt;
+
+    fn attempt(pose: &str, success: bool) -> PoseAttempt {
+        PoseAttempt {
+            pose: pose.into(),
+            success,
+            mean_errors: BTreeMap::new(),
+            time_to_success_s: success.then_some(5.0),
+            time_held_s: None,
+            frames: None,
+        }
+    }
+
+    /// The shipped bios, each with a level and attempts made up from its index.
+    fn records() -> Vec<Record> {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/users");
+        load_dir(&dir)
+            .unwrap()
+            .into_iter()
+            .enumerate()
+            .map(|(i, bio)| {
+                let level = (i % 3) as u8 + 1;
+                let poses = [
+                    ["mountain", "chair", "tree"],
+                    ["warrior", "triangle", "goddess"],
+                    ["dancer", "half_moon", "side_angle"],
+                ][level as usize - 1];
+                Record {
+                    name: bio.first_name().to_string(),
+                    level: Some(level),
+                    attempts: poses
+                        .iter()
+                        .enumerate()
+                        .map(|(k, p)| attempt(p, (i + k) % 4 != 0))
+                        .collect(),
+                    feedback: Some("it was fun".into()),
+                    summary: Some(format!("Name: {}", bio.first_name())),
+                    session_dir: "x".into(),
+                    bio,
+                }
+            })
+            .collect()
+    }
+
+    fn find<'a>(qs: &'a [Question], text: &str) -> &'a Question {
+        qs.iter()
+            .find(|q| q.question == text)
+            .unwrap_or_else(|| panic!("no question {text:?}"))
+    }
+
+    #[test]
+    fn the_shipped_users_give_every_template_and_thirty_population_questions() {
+        let recs = records();
+        assert!(recs.len() >= 28);
+        let u = user_questions(&recs);
+        assert_eq!(u.len(), recs.len() * 6);
+        let p = population_questions(&recs, 1);
+        assert!(p.len() >= 30, "{} population questions", p.len());
+        let ids: BTreeSet<&str> = p.iter().map(|q| q.id.as_str()).collect();
+        assert_eq!(ids.len(), p.len(), "ids are unique");
+        // Same seed, same questions.
+        let again: Vec<String> = population_questions(&recs, 1)
+            .into_iter()
+            .map(|q| q.question)
+            .collect();
+        assert_eq!(
+            again,
+            p.iter().map(|q| q.question.clone()).collect::<Vec<_>>()
+        );
+    }
+
+    #[test]
+    fn ground_truth_is_computed_from_bios_and_records() {
+        let recs = records();
+        let p = population_questions(&recs, 1);
+        // Swimmers in data/users: Giulia, Hana, Chiara, Nora, Clara.
+        let q = find(&p, "How many people practise swimming? List them.");
+        let Truth::Count { n, names } = &q.truth else {
+            panic!()
+        };
+        assert_eq!(*n, 5);
+        for who in ["Giulia", "Hana", "Chiara", "Nora", "Clara"] {
+            assert!(names.contains(&who.to_string()), "{names:?}");
+        }
+        let q = find(&p, "How many people do not practise any sport? List them.");
+        assert_eq!(
+            q.truth,
+            Truth::Count {
+                n: 3,
+                names: vec!["Elena".into(), "Fatima".into(), "Tom".into()]
+            }
+        );
+        for q in p.iter().filter(|q| q.category == "co_interest") {
+            let words: Vec<&str> = q
+                .question
+                .trim_end_matches('?')
+                .split(" interested in ")
+                .collect();
+            let x = words[1].trim_end_matches(" also");
+            let y = words[2];
+            let both = recs.iter().any(|r| {
+                r.bio.interests.iter().any(|i| i == x) && r.bio.interests.iter().any(|i| i == y)
+            });
+            assert_eq!(q.truth, Truth::YesNo { yes: both }, "{}", q.question);
+        }
+        let u = user_questions(&recs);
+        let giulia = u
+            .iter()
+            .find(|q| q.id == "user:giulia:poses_completed")
+            .unwrap();
+        let rec = recs.iter().find(|r| r.name == "Giulia").unwrap();
+        let Truth::List { items, vocabulary } = &giulia.truth else {
+            panic!()
+        };
+        assert_eq!(items, &rec.completed());
+        assert!(vocabulary.len() >= 9);
+        let level = u
+            .iter()
+            .find(|q| q.id == "user:giulia:training_level")
+            .unwrap();
+        assert_eq!(
+            level.truth,
+            Truth::Number {
+                value: rec.level.unwrap() as f64,
+                tolerance: 0.0
+            }
+        );
+    }
+
+    #[test]
+    fn external_files_are_read_with_types_and_errors_say_where() {
+        let dir = std::env::temp_dir().join(format!("tutor-q-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("q.json");
+        std::fs::write(&f, r#"[{"question": "How many swim?", "ground_truth": 3, "category": "count", "type": "count"},
+            {"question": "What does Ada like?", "ground_truth": "Ada likes chess.", "category": "user", "user": "Ada"}]"#).unwrap();
+        let qs = load_external(&f).unwrap();
+        assert_eq!(
+            qs[0].truth,
+            Truth::Count {
+                n: 3,
+                names: vec![]
+            }
+        );
+        assert_eq!(qs[1].scope, Scope::User);
+        std::fs::write(
+            &f,
+            r#"[{"question": "x", "ground_truth": "y", "type": "graph"}]"#,
+        )
+        .unwrap();
+        let e = load_external(&f).unwrap_err().to_string();
+        assert!(e.contains("item 1: unknown type \"graph\""), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
