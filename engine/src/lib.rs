@@ -19,6 +19,7 @@ pub mod script;
 pub mod session;
 pub mod stage;
 pub mod summary;
+pub mod timing;
 pub mod tools;
 pub mod trainer;
 pub mod working_memory;

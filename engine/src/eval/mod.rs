@@ -7,6 +7,7 @@ pub mod faithfulness;
 pub mod generate;
 pub mod harness;
 pub mod oracle;
+pub mod population;
 pub mod questions;
 pub mod report;
 pub mod rng;
