@@ -62,7 +62,7 @@ fn fresh(out: &Path) -> Result<()> {
             std::fs::remove_dir_all(&p).with_context(|| format!("removing {}", p.display()))?;
         }
     }
-    for f in ["study.json", "study.md"] {
+    for f in ["study.json", "study.md", "study.partial.json"] {
         let _ = std::fs::remove_file(out.join(f));
     }
     std::fs::create_dir_all(out.join("sessions"))
@@ -240,6 +240,12 @@ pub fn run(home: &Home, args: StudyArgs) -> Result<()> {
             }
         };
         users.push(entry);
+        // What is done survives an interrupted study.
+        let partial = json!({"seed": args.seed, "partial": true, "users": users});
+        tutor_engine::dataset::write_atomic(
+            &out.join("study.partial.json"),
+            serde_json::to_string_pretty(&partial)?.as_bytes(),
+        )?;
         bar.inc(1);
     }
     bar.finish_and_clear();
@@ -261,6 +267,7 @@ pub fn run(home: &Home, args: StudyArgs) -> Result<()> {
         serde_json::to_string_pretty(&study)?.as_bytes(),
     )?;
     tutor_engine::dataset::write_atomic(&out.join("study.md"), study_markdown(&study).as_bytes())?;
+    let _ = std::fs::remove_file(out.join("study.partial.json"));
     println!(
         "{}",
         serde_json::to_string(&json!({"out": out.display().to_string(), "summary": summary}))?
