@@ -1,5 +1,6 @@
 //! Adapters for local models behind the engine's traits, and the model fetcher.
 
+pub mod convert;
 pub mod fetch;
 pub mod llama;
 pub mod manifest;

@@ -24,6 +24,7 @@ pub enum Kind {
     Embedding,
     Voice,
     Runtime,
+    Photo,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -56,6 +57,22 @@ pub struct Source {
     /// PyPI: fetch the source distribution instead of a wheel.
     #[serde(default)]
     pub sdist: bool,
+    /// SHA-256 of the extracted member. Required where the assembled file is
+    /// not reproducible (a converter whose output differs run to run), so
+    /// that what went in is still checked.
+    #[serde(default)]
+    pub sha256: Option<String>,
+}
+
+impl Source {
+    /// The member path and, for a member inside an archive inside the
+    /// package (`outer.zip!inner/file`), the inner path.
+    pub fn member_parts(&self) -> (&str, Option<&str>) {
+        match self.member.split_once('!') {
+            Some((outer, inner)) => (outer, Some(inner)),
+            None => (&self.member, None),
+        }
+    }
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -72,6 +89,15 @@ pub struct ModelEntry {
     #[serde(default)]
     pub converter: Option<String>,
     pub sources: Vec<Source>,
+    /// False for converted files whose bytes differ from run to run: then
+    /// `size` and `sha256` are not checked; each source's `sha256` is, and
+    /// the hash of the file as converted is recorded on this machine.
+    #[serde(default = "yes")]
+    pub reproducible: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -117,8 +143,20 @@ impl Manifest {
             if !ids.insert(&m.id) {
                 return Err(format!("model id {:?} appears twice", m.id));
             }
-            if m.sha256.len() != 64 || !m.sha256.chars().all(|c| c.is_ascii_hexdigit()) {
+            let hex64 = |h: &str| h.len() == 64 && h.chars().all(|c| c.is_ascii_hexdigit());
+            if m.reproducible && !hex64(&m.sha256) {
                 return Err(format!("{}: sha256 must be 64 hex digits", m.id));
+            }
+            if !m.reproducible {
+                if m.assemble != Assemble::Convert {
+                    return Err(format!("{}: only converted files may be unreproducible", m.id));
+                }
+                if let Some(s) = m.sources.iter().find(|s| !s.sha256.as_deref().is_some_and(hex64)) {
+                    return Err(format!(
+                        "{}: source {} needs a sha256 (64 hex digits), since the converted file is not reproducible",
+                        m.id, s.member
+                    ));
+                }
             }
             if m.sources.is_empty() {
                 return Err(format!("{}: no sources", m.id));

@@ -1,0 +1,112 @@
+//! Audio in: WAV files and microphones, as 16 kHz mono f32.
+
+use std::path::Path;
+
+pub const RATE: u32 = 16_000;
+
+#[derive(Debug, thiserror::Error)]
+pub enum AudioError {
+    #[error("{path}: {message}")]
+    Wav { path: String, message: String },
+    #[error("{0}")]
+    NoDevice(String),
+    #[error("audio device: {0}")]
+    Device(String),
+}
+
+/// Read a WAV file (PCM 8/16/24/32-bit or float, any rate, any channels).
+pub fn read_wav(path: &Path) -> Result<Vec<f32>, AudioError> {
+    let err = |message: String| AudioError::Wav {
+        path: path.display().to_string(),
+        message,
+    };
+    let mut r = hound::WavReader::open(path).map_err(|e| err(e.to_string()))?;
+    let spec = r.spec();
+    if spec.channels == 0 {
+        return Err(err("no channels".into()));
+    }
+    let samples: Vec<f32> = match spec.sample_format {
+        hound::SampleFormat::Float => r
+            .samples::<f32>()
+            .collect::<Result<_, _>>()
+            .map_err(|e| err(e.to_string()))?,
+        hound::SampleFormat::Int => {
+            let scale = 1.0 / (1u64 << (spec.bits_per_sample - 1)) as f32;
+            r.samples::<i32>()
+                .map(|s| s.map(|v| v as f32 * scale))
+                .collect::<Result<_, _>>()
+                .map_err(|e| err(e.to_string()))?
+        }
+    };
+    let mono = downmix(&samples, spec.channels as usize);
+    Ok(resample(&mono, spec.sample_rate, RATE))
+}
+
+pub fn downmix(samples: &[f32], channels: usize) -> Vec<f32> {
+    if channels == 1 {
+        return samples.to_vec();
+    }
+    samples
+        .chunks(channels)
+        .map(|c| c.iter().sum::<f32>() / channels as f32)
+        .collect()
+}
+
+/// Linear resampling, after a box filter as wide as the decimation ratio when
+/// going down so that the higher frequencies do not fold into speech.
+pub fn resample(x: &[f32], from: u32, to: u32) -> Vec<f32> {
+    if from == to || x.is_empty() {
+        return x.to_vec();
+    }
+    let ratio = from as f64 / to as f64;
+    let smoothed: Vec<f32>;
+    let src = if ratio > 1.0 {
+        let w = ratio.round().max(1.0) as usize;
+        let mut acc = 0.0f32;
+        let mut out = Vec::with_capacity(x.len());
+        for i in 0..x.len() {
+            acc += x[i];
+            if i >= w {
+                acc -= x[i - w];
+            }
+            out.push(acc / (i + 1).min(w) as f32);
+        }
+        smoothed = out;
+        &smoothed[..]
+    } else {
+        x
+    };
+    let n = ((x.len() as f64) / ratio).floor() as usize;
+    (0..n)
+        .map(|i| {
+            let p = i as f64 * ratio;
+            let j = p.floor() as usize;
+            let f = (p - j as f64) as f32;
+            let a = src[j.min(src.len() - 1)];
+            let b = src[(j + 1).min(src.len() - 1)];
+            a + (b - a) * f
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resampling_keeps_duration_and_a_low_tone() {
+        let from = 48_000;
+        let x: Vec<f32> = (0..from)
+            .map(|i| (i as f32 / from as f32 * 440.0 * std::f32::consts::TAU).sin())
+            .collect();
+        let y = resample(&x, from, RATE);
+        assert_eq!(y.len(), RATE as usize);
+        let rms = (y.iter().map(|v| v * v).sum::<f32>() / y.len() as f32).sqrt();
+        assert!((rms - 0.707).abs() < 0.05, "rms {rms}");
+    }
+
+    #[test]
+    fn downmix_averages_channels() {
+        assert_eq!(downmix(&[1.0, 0.0, 0.5, 0.5], 2), vec![0.5, 0.5]);
+    }
+}

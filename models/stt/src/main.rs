@@ -1,0 +1,1 @@
+fn main() { let _ = whisper_rs::WhisperContextParameters::default(); }
