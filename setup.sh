@@ -12,16 +12,30 @@ command -v clang >/dev/null 2>&1 || need+=(clang)
 ls /usr/lib/llvm-*/lib/libclang.so >/dev/null 2>&1 || need+=(libclang-dev)
 command -v g++ >/dev/null 2>&1 || need+=(g++)
 python3 -m pip --version >/dev/null 2>&1 || need+=(python3-pip)
-if [ ${#need[@]} -gt 0 ]; then
-  sudo=""
-  [ "$(id -u)" -ne 0 ] && sudo="sudo"
-  echo "setup: installing ${need[*]}" >&2
+# Perception: ALSA headers for cpal (the microphone), espeak-ng and sox to
+# make the test speech offline, ffmpeg to read video files and V4L2 cameras.
+[ -e /usr/include/alsa/asoundlib.h ] || need+=(libasound2-dev)
+command -v espeak-ng >/dev/null 2>&1 || need+=(espeak-ng)
+command -v sox >/dev/null 2>&1 || need+=(sox)
+command -v ffmpeg >/dev/null 2>&1 || need+=(ffmpeg)
+command -v pkg-config >/dev/null 2>&1 || need+=(pkg-config)
+sudo=""
+[ "$(id -u)" -ne 0 ] && sudo="sudo"
+# `apt-get download` (the test photos come from a Debian package) needs the
+# package lists even when nothing is to be installed.
+if [ ${#need[@]} -gt 0 ] || [ -z "$(ls /var/lib/apt/lists 2>/dev/null | grep -v -e '^lock$' -e '^partial$' -e '^auxfiles$')" ]; then
   $sudo apt-get update -qq
+fi
+if [ ${#need[@]} -gt 0 ]; then
+  echo "setup: installing ${need[*]}" >&2
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq "${need[@]}" >/dev/null
 fi
 
 echo "setup: building the workspace" >&2
 cargo build --workspace --all-targets --quiet
 
-# The default model for sessions, and the tiny one the tests use.
-cargo run --quiet -p tutor-app -- models fetch --with tiny
+# The default models for sessions (LLM, speech, pose, faces), the tiny LLM
+# the tests use, and the test photos.
+# The binary just built, run directly: `cargo run -p tutor-app` would resolve
+# features for that one package and build llama.cpp a second time.
+"${CARGO_TARGET_DIR:-target}/debug/tutor" models fetch --with tiny --with photos

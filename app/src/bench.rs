@@ -34,6 +34,15 @@ pub enum BenchCommand {
         #[arg(long)]
         query: Option<String>,
     },
+    /// Speech to text (real-time factor, end-of-speech latency), pose frames
+    /// a second and face identification per frame, on the real models
+    Perception {
+        /// Frames to time for pose and faces
+        #[arg(long, default_value_t = 30)]
+        frames: usize,
+        #[command(flatten)]
+        senses: crate::senses::SenseArgs,
+    },
 }
 
 pub fn run(home: &Home, cmd: BenchCommand) -> Result<()> {
@@ -49,6 +58,9 @@ pub fn run(home: &Home, cmd: BenchCommand) -> Result<()> {
                 .map_err(|e| eprintln!("note: no MiniLM query embedding timing: {e}"))
                 .ok();
             return crate::bench_memory::run(users, seed, query.as_deref(), minilm);
+        }
+        BenchCommand::Perception { frames, senses } => {
+            return crate::bench_perception::run(home, &senses, frames);
         }
     };
     let llm = load_llm(home, &engine)?;
@@ -80,7 +92,7 @@ pub fn run(home: &Home, cmd: BenchCommand) -> Result<()> {
             turns.push(t);
         }
     };
-    let report = run_script(&run_home, &engine, &script, llm, None, &mut emit)?;
+    let report = run_script(&run_home, &engine, &script, llm, None, None, &mut emit)?;
     if !keep {
         let _ = std::fs::remove_dir_all(&tmp);
     }

@@ -3,14 +3,19 @@
 mod ask_cmd;
 mod bench;
 mod bench_memory;
+mod bench_perception;
 mod charts;
 mod eval_cmd;
 mod eval_qa;
 mod eval_study;
+mod face_cmd;
 mod graph_cmd;
 mod home;
+mod interactive;
 mod memory_cmd;
 mod models_cmd;
+mod perceive_cmd;
+mod senses;
 mod session_cmd;
 
 use clap::{Parser, Subcommand};
@@ -60,6 +65,15 @@ enum Command {
         #[command(subcommand)]
         command: eval_cmd::EvalCommand,
     },
+    /// Transcribe a WAV file (or one utterance from the microphone) with whisper
+    Listen(perceive_cmd::ListenArgs),
+    /// Keypoints and segment angles from an image, a directory, a video or a camera
+    Pose(perceive_cmd::PoseArgs),
+    /// The face database: enroll, identify, list
+    Face {
+        #[command(subcommand)]
+        command: face_cmd::FaceCommand,
+    },
     /// Benchmarks that print figures
     Bench {
         #[command(subcommand)]
@@ -86,6 +100,9 @@ fn main() -> std::process::ExitCode {
         Command::Forget(args) => memory_cmd::forget(&home, args),
         Command::Eval { command } => eval_cmd::run(&home, command),
         Command::Bench { command } => bench::run(&home, command),
+        Command::Listen(args) => perceive_cmd::listen(&home, args),
+        Command::Pose(args) => perceive_cmd::pose(&home, args),
+        Command::Face { command } => face_cmd::run(&home, command),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

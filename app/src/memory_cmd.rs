@@ -138,9 +138,15 @@ pub struct ForgetArgs {
 pub fn forget(home: &Home, args: ForgetArgs) -> Result<()> {
     let mut mem = Memory::open(&home.root, None, &PoseLibrary::embedded())?;
     let r = mem.forget(&args.name, &home.memories())?;
+    // The face too: an embedding is biometric data. No face models are
+    // needed to delete one, only the database's files.
+    let face = tutor_engine::perception::faces::FaceDb::remove(&crate::senses::faces_dir(home), &args.name)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
     if args.json {
-        println!("{}", serde_json::to_string(&r)?);
-    } else if !r.found() {
+        let mut v = serde_json::to_value(&r)?;
+        v["face"] = serde_json::json!(face);
+        println!("{v}");
+    } else if !r.found() && !face {
         println!("nothing is known about {:?}: nothing removed", args.name);
     } else {
         println!(
@@ -153,6 +159,9 @@ pub fn forget(home: &Home, args: ForgetArgs) -> Result<()> {
             r.dataset_sessions,
             r.dataset_dir.as_deref().map(|d| format!(" in {d}")).unwrap_or_default()
         );
+        if face {
+            println!("forgot {}'s face", args.name);
+        }
     }
     Ok(())
 }

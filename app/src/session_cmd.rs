@@ -65,8 +65,20 @@ pub struct EngineArgs {
 #[derive(Args)]
 pub struct SessionArgs {
     /// The script to run (JSON lines; see data/scripts/)
-    #[arg(long)]
-    pub script: PathBuf,
+    #[arg(long, required_unless_present = "interactive")]
+    pub script: Option<PathBuf>,
+    /// Talk to the tutor yourself: through the microphone with --mic, else
+    /// by typing (also when there is no microphone)
+    #[arg(long, conflicts_with = "script")]
+    pub interactive: bool,
+    /// With --interactive: speak instead of typing
+    #[arg(long, requires = "interactive")]
+    pub mic: bool,
+    /// Input device (a part of its name) for --mic
+    #[arg(long, requires = "mic")]
+    pub device: Option<String>,
+    #[command(flatten)]
+    pub senses: crate::senses::SenseArgs,
     /// Print only the final report line
     #[arg(long)]
     pub quiet: bool,
@@ -179,13 +191,31 @@ pub fn run_script(
     script_path: &Path,
     llm: Box<dyn LanguageModel>,
     ingest: Option<IngestTarget>,
+    senses: Option<&crate::senses::SenseArgs>,
     emit: &mut dyn FnMut(&serde_json::Value),
 ) -> Result<SessionReport> {
     let script = Script::load(script_path)?;
+    let senses = match senses {
+        Some(a) => crate::senses::for_script(home, a, &script, args.lang)?,
+        None => Default::default(),
+    };
+    let runner = new_runner(home, args, llm, ingest, script.meta.lang, script.meta.memories.as_deref(), emit)?;
+    Ok(runner.with_senses(senses).run(&script)?)
+}
+
+fn new_runner<'a>(
+    home: &Home,
+    args: &EngineArgs,
+    llm: Box<dyn LanguageModel>,
+    ingest: Option<IngestTarget>,
+    lang: Option<Lang>,
+    seed: Option<&Path>,
+    emit: &'a mut dyn FnMut(&serde_json::Value),
+) -> Result<Runner<'a>> {
     let memories = home.memories();
     std::fs::create_dir_all(&memories)
         .with_context(|| format!("creating {}", memories.display()))?;
-    if let Some(seed) = &script.meta.memories {
+    if let Some(seed) = seed {
         for user in seed_memories(seed, &memories)? {
             eprintln!(
                 "note: seeded earlier sessions of {user} from {}",
@@ -193,7 +223,7 @@ pub fn run_script(
             );
         }
     }
-    let manager = build_manager(args, &home.root, llm, script.meta.lang)?;
+    let manager = build_manager(args, &home.root, llm, lang)?;
     let trainer = trainer_config(args);
     let runner = Runner::new(
         manager,
@@ -204,19 +234,22 @@ pub fn run_script(
         },
         emit,
     )?;
-    let runner = match ingest {
+    Ok(match ingest {
         Some(t) => runner.ingest_into(t),
         None => runner,
-    };
-    Ok(runner.run(&script)?)
+    })
 }
 
 pub fn run(home: &Home, args: SessionArgs) -> Result<()> {
     let llm = load_llm(home, &args.engine)?;
     let stdout = std::io::stdout();
     let quiet = args.quiet;
+    let interactive = args.interactive;
     let mut emit = |v: &serde_json::Value| {
-        if !quiet {
+        if interactive {
+            // People read this one: what the tutor says, and that it heard.
+            crate::interactive::show(v);
+        } else if !quiet {
             let mut out = stdout.lock();
             let _ = writeln!(out, "{v}");
             let _ = out.flush();
@@ -237,7 +270,13 @@ pub fn run(home: &Home, args: SessionArgs) -> Result<()> {
             embedder,
         })
     };
-    let report = run_script(home, &args.engine, &args.script, llm, ingest, &mut emit)?;
+    let report = match &args.script {
+        Some(script) => run_script(home, &args.engine, script, llm, ingest, Some(&args.senses), &mut emit)?,
+        None => {
+            let runner = new_runner(home, &args.engine, llm, ingest, args.engine.lang, None, &mut emit)?;
+            crate::interactive::run(home, &args, runner)?
+        }
+    };
     println!("{}", serde_json::to_string(&report)?);
     Ok(())
 }

@@ -11,6 +11,7 @@ pub mod lang;
 pub mod llm;
 pub mod manager;
 pub mod memory;
+pub mod perception;
 pub mod prompts;
 pub mod qa;
 pub mod rag;

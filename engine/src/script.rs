@@ -7,10 +7,16 @@
 //! {"say": "Hi, I'm Marco", "expect": "identify"}
 //! {"frames": {"synth": {"seconds": 14, "errors": {"left_knee": 50}, "fix_after_s": 4}}}
 //! {"frames": {"file": "frames.jsonl"}}   // one Frame object per line
+//! {"hear": "hello.wav", "expect": "identify"}   // speech, through the ear
+//! {"frames": {"images": "shots/", "fps": 2}}    // photos through the pose model
+//! {"frames": {"video": "clip.mp4", "fps": 10}}  // a video, through the pose model
+//! {"frames": {"camera": "/dev/video0", "seconds": 20}}
+//! {"face": {"image": "me.jpg"}}          // a face to identify (and enrol)
 //! {"wait": 5}
 //! ```
 
 use crate::lang::Lang;
+use crate::perception::VisualSource;
 use crate::tools::Tool;
 use crate::trainer::synth::SynthSpec;
 use crate::trainer::Frame;
@@ -31,12 +37,22 @@ pub enum FrameSource {
     Inline(Vec<Frame>),
     File(PathBuf),
     Synth(SynthSpec),
+    /// Real pixels, through the pose model.
+    Visual(VisualSource),
 }
 
 #[derive(Debug, Clone)]
 pub enum Event {
     Say { text: String, expect: Option<Tool> },
     Face { name: Option<String> },
+    /// A photo to find, identify and perhaps enrol a face from.
+    FaceImage { path: PathBuf },
+    /// A WAV file to transcribe into a user turn.
+    Hear {
+        wav: PathBuf,
+        expect: Option<Tool>,
+        stream: bool,
+    },
     Frames(FrameSource),
     Wait { seconds: f64 },
 }
@@ -100,17 +116,18 @@ impl Script {
             let obj = v
                 .as_object()
                 .ok_or_else(|| err("line", "expected a JSON object".into()))?;
-            let kind = ["meta", "say", "face", "frames", "wait"]
+            let kind = ["meta", "say", "hear", "face", "frames", "wait"]
                 .into_iter()
                 .find(|k| obj.contains_key(*k))
                 .ok_or_else(|| {
                     err(
                         "line",
-                        "expected one of meta, say, face, frames, wait".into(),
+                        "expected one of meta, say, hear, face, frames, wait".into(),
                     )
                 })?;
             let allowed: &[&str] = match kind {
                 "say" => &["say", "expect"],
+                "hear" => &["hear", "expect", "stream"],
                 _ => &[kind],
             };
             if let Some(extra) = obj.keys().find(|k| !allowed.contains(&k.as_str())) {
@@ -151,19 +168,26 @@ impl Script {
                     if text.trim().is_empty() {
                         return Err(err("say", "empty utterance".into()));
                     }
-                    let expect = match obj.get("expect") {
-                        None | Some(Value::Null) => None,
-                        Some(Value::String(s)) => Some(Tool::from_name(s).ok_or_else(|| {
-                            err(
-                                "expect",
-                                format!("unknown stage {s:?}; stages: {}", stage_list()),
-                            )
-                        })?),
-                        Some(_) => return Err(err("expect", "expected a stage name".into())),
-                    };
+                    let expect = parse_expect(obj).map_err(|m| err("expect", m))?;
                     Event::Say {
                         text: text.to_string(),
                         expect,
+                    }
+                }
+                "hear" => {
+                    let wav = val
+                        .as_str()
+                        .filter(|s| !s.trim().is_empty())
+                        .ok_or_else(|| err("hear", "expected the path of a WAV file".into()))?;
+                    let stream = match obj.get("stream") {
+                        None => false,
+                        Some(Value::Bool(b)) => *b,
+                        Some(_) => return Err(err("stream", "expected true or false".into())),
+                    };
+                    Event::Hear {
+                        wav: base.join(wav),
+                        expect: parse_expect(obj).map_err(|m| err("expect", m))?,
+                        stream,
                     }
                 }
                 "face" => match val {
@@ -171,7 +195,11 @@ impl Script {
                     Value::String(s) => Event::Face {
                         name: Some(s.clone()),
                     },
-                    _ => return Err(err("face", "expected a name or null".into())),
+                    Value::Object(o) => match (o.get("image").and_then(|v| v.as_str()), o.len()) {
+                        (Some(p), 1) => Event::FaceImage { path: base.join(p) },
+                        _ => return Err(err("face", "expected {\"image\": PATH}".into())),
+                    },
+                    _ => return Err(err("face", "expected a name, null or {\"image\": PATH}".into())),
                 },
                 "wait" => {
                     let s = val.as_f64().filter(|s| *s >= 0.0);
@@ -200,6 +228,9 @@ impl Script {
                     Event::Say {
                         expect: Some(_),
                         ..
+                    } | Event::Hear {
+                        expect: Some(_),
+                        ..
                     }
                 )
             })
@@ -207,10 +238,56 @@ impl Script {
     }
 }
 
+fn parse_expect(obj: &serde_json::Map<String, Value>) -> Result<Option<Tool>, String> {
+    match obj.get("expect") {
+        None | Some(Value::Null) => Ok(None),
+        Some(Value::String(s)) => Tool::from_name(s)
+            .map(Some)
+            .ok_or_else(|| format!("unknown stage {s:?}; stages: {}", stage_list())),
+        Some(_) => Err("expected a stage name".into()),
+    }
+}
+
 fn parse_frames(val: &Value, base: &Path) -> Result<FrameSource, (String, String)> {
     let o = val
         .as_object()
         .ok_or(("frames".to_string(), "expected an object".to_string()))?;
+    let num = |k: &str, default: Option<f64>| -> Result<Option<f64>, (String, String)> {
+        match o.get(k) {
+            None => Ok(default),
+            Some(v) => v
+                .as_f64()
+                .filter(|x| *x > 0.0)
+                .map(Some)
+                .ok_or((format!("frames.{k}"), "expected a number > 0".to_string())),
+        }
+    };
+    let path = |k: &str| -> Result<Option<PathBuf>, (String, String)> {
+        match o.get(k) {
+            None => Ok(None),
+            Some(v) => v
+                .as_str()
+                .map(|p| Some(base.join(p)))
+                .ok_or((format!("frames.{k}"), "expected a path".to_string())),
+        }
+    };
+    if let Some(p) = path("images")? {
+        let fps = num("fps", Some(1.0))?.unwrap_or(1.0);
+        return Ok(FrameSource::Visual(VisualSource::Images { path: p, fps }));
+    }
+    if let Some(p) = path("video")? {
+        return Ok(FrameSource::Visual(VisualSource::Video { path: p, fps: num("fps", None)? }));
+    }
+    if let Some(v) = o.get("camera") {
+        let device = v
+            .as_str()
+            .ok_or(("frames.camera".to_string(), "expected a device such as /dev/video0".to_string()))?;
+        return Ok(FrameSource::Visual(VisualSource::Camera {
+            device: device.into(),
+            seconds: num("seconds", Some(10.0))?.unwrap_or(10.0),
+            fps: num("fps", Some(15.0))?.unwrap_or(15.0),
+        }));
+    }
     if let Some(v) = o.get("synth") {
         let spec: SynthSpec = serde_json::from_value(v.clone())
             .map_err(|e| ("frames.synth".to_string(), e.to_string()))?;
@@ -227,7 +304,10 @@ fn parse_frames(val: &Value, base: &Path) -> Result<FrameSource, (String, String
             .map_err(|e| ("frames.inline".to_string(), e.to_string()))?;
         return Ok(FrameSource::Inline(frames));
     }
-    Err(("frames".into(), "expected synth, file or inline".into()))
+    Err((
+        "frames".into(),
+        "expected synth, file, inline, images, video or camera".into(),
+    ))
 }
 
 /// Frames from a JSON-lines file of `Frame` objects, with line-numbered errors.
@@ -281,6 +361,20 @@ mod tests {
     }
 
     #[test]
+    fn parses_perception_events_relative_to_the_script() {
+        let s = Script::parse(
+            Path::new("dir/s.jsonl"),
+            "{\"hear\":\"a.wav\",\"expect\":\"chat\",\"stream\":true}\n{\"face\":{\"image\":\"f.jpg\"}}\n{\"frames\":{\"images\":\"shots\",\"fps\":2}}\n{\"frames\":{\"video\":\"v.mp4\"}}\n",
+        )
+        .unwrap();
+        assert!(matches!(&s.events[0].event, Event::Hear { wav, expect: Some(Tool::Chat), stream: true } if wav == Path::new("dir/a.wav")));
+        assert!(matches!(&s.events[1].event, Event::FaceImage { path } if path == Path::new("dir/f.jpg")));
+        assert!(matches!(&s.events[2].event, Event::Frames(FrameSource::Visual(VisualSource::Images { fps, .. })) if *fps == 2.0));
+        assert!(matches!(&s.events[3].event, Event::Frames(FrameSource::Visual(VisualSource::Video { fps: None, .. }))));
+        assert_eq!(s.annotated(), 1);
+    }
+
+    #[test]
     fn errors_name_line_and_field() {
         let e = parse("{\"say\":\"hi\"}\n{\"say\":\"x\",\"expect\":\"shwo_pose\"}").unwrap_err();
         let m = e.to_string();
@@ -294,6 +388,10 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("frames.synth") && e.contains("secs"), "{e}");
+        let e = parse("{\"hear\":\"\"}").unwrap_err().to_string();
+        assert!(e.contains(":1: hear:"), "{e}");
+        let e = parse("{\"frames\":{\"video\":\"v.mp4\",\"fps\":0}}").unwrap_err().to_string();
+        assert!(e.contains("frames.fps"), "{e}");
         let e = parse("not json").unwrap_err().to_string();
         assert!(e.contains(":1: line: not JSON"), "{e}");
     }

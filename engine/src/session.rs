@@ -12,6 +12,8 @@ use crate::working_memory::Status;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 
+mod senses;
+
 #[derive(Debug, thiserror::Error)]
 pub enum SessionError {
     #[error(transparent)]
@@ -140,6 +142,8 @@ pub struct Runner<'a> {
     oracle: bool,
     source: String,
     last_stage: Option<Tool>,
+    senses: crate::perception::Senses,
+    sight: senses::Sight,
 }
 
 /// Per-turn figures gathered while the session runs.
@@ -180,6 +184,8 @@ impl<'a> Runner<'a> {
             oracle: false,
             source: String::new(),
             last_stage: None,
+            senses: Default::default(),
+            sight: Default::default(),
         })
     }
 
@@ -312,13 +318,20 @@ impl<'a> Runner<'a> {
             Event::Wait { seconds } => {
                 self.clock += seconds;
             }
+            Event::Frames(FrameSource::Visual(src)) => self.see(src, sl.line, path)?,
             Event::Frames(src) => self.frames(src, sl.line, path)?,
             Event::Say { text, expect } => self.say(sl.line, text, *expect)?,
+            Event::Hear {
+                wav,
+                expect,
+                stream,
+            } => self.hear(sl.line, wav, *expect, *stream, path)?,
+            Event::FaceImage { path: image } => self.face_image(sl.line, image, path)?,
         }
         Ok(())
     }
 
-    fn say(&mut self, line: usize, text: &str, expect: Option<Tool>) -> Result<(), SessionError> {
+    pub(crate) fn say(&mut self, line: usize, text: &str, expect: Option<Tool>) -> Result<(), SessionError> {
         self.dataset.chat(self.clock, "user", text)?;
         self.out(json!({"event": "thinking", "line": line}))?;
         let oracle = self
@@ -370,6 +383,7 @@ impl<'a> Runner<'a> {
         if let Some(active) = self.pose.take() {
             self.end_pose(active, false, None)?;
         }
+        self.enroll_face()?;
         self.dataset.finish_anonymous()?;
         let (summary_written, summary_error) = self.summarise()?;
         let ingest = if summary_written {
@@ -431,6 +445,7 @@ impl<'a> Runner<'a> {
         };
         let mut frames: Vec<Frame> = match src {
             FrameSource::Inline(f) => f.clone(),
+            FrameSource::Visual(_) => unreachable!("handled by see()"),
             FrameSource::File(p) => load_frames_file(p)?,
             FrameSource::Synth(spec) => {
                 let pose = match &spec.pose {
@@ -451,56 +466,66 @@ impl<'a> Runner<'a> {
             f.t = self.clock + (f.t - base);
         }
         for f in frames {
-            self.clock = f.t;
-            let Some(active) = self.pose.as_mut() else {
+            if !self.observe_frame(f)? {
                 break;
-            };
-            let score = active.coach.observe(&f);
-            let name = active.spec.name.clone();
-            self.dataset.frame(&name, &score)?;
-            let errors: serde_json::Map<String, Value> = crate::trainer::Joint::ALL
-                .iter()
-                .zip(score.errors)
-                .map(|(j, e)| {
-                    (
-                        j.name().to_string(),
-                        e.map(|v| json!((v * 10.0).round() / 10.0))
-                            .unwrap_or(Value::Null),
-                    )
-                })
-                .collect();
-            self.out(json!({"event": "frame", "t": (f.t * 100.0).round() / 100.0, "pose": name, "errors": errors,
-                "worst_joint": score.worst, "within": score.within}))?;
-            for ev in score.events {
-                match ev {
-                    CoachEvent::Correction {
-                        joint,
-                        error_deg,
-                        text,
-                    } => {
-                        self.tutor_said(&text)?;
-                        self.out(json!({"event": "correction", "pose": name, "joint": joint, "error_deg": (error_deg * 10.0).round() / 10.0, "utterance": text}))?;
-                    }
-                    CoachEvent::CantSee { text } => {
-                        self.tutor_said(&text)?;
-                        self.out(json!({"event": "cant_see", "pose": name, "utterance": text}))?;
-                    }
-                    CoachEvent::Done {
-                        time_to_success_s, ..
-                    } => {
-                        let active = self.pose.take().expect("active");
-                        self.end_pose(active, true, Some(time_to_success_s))?;
-                    }
-                    CoachEvent::Failed { .. } => {
-                        let active = self.pose.take().expect("active");
-                        self.end_pose(active, false, None)?;
-                    }
-                }
             }
         }
         self.dataset.flush_frames()?;
         Ok(())
     }
+
+    /// Score one frame of keypoints against the pose in progress. False when
+    /// no pose is in progress (it ended on an earlier frame).
+    pub(crate) fn observe_frame(&mut self, f: Frame) -> Result<bool, SessionError> {
+        self.clock = f.t;
+        let Some(active) = self.pose.as_mut() else {
+            return Ok(false);
+        };
+        let score = active.coach.observe(&f);
+        let name = active.spec.name.clone();
+        self.dataset.frame(&name, &score)?;
+        let errors: serde_json::Map<String, Value> = crate::trainer::Joint::ALL
+            .iter()
+            .zip(score.errors)
+            .map(|(j, e)| {
+                (
+                    j.name().to_string(),
+                    e.map(|v| json!((v * 10.0).round() / 10.0))
+                        .unwrap_or(Value::Null),
+                )
+            })
+            .collect();
+        self.out(json!({"event": "frame", "t": (f.t * 100.0).round() / 100.0, "pose": name, "errors": errors,
+            "worst_joint": score.worst, "within": score.within}))?;
+        for ev in score.events {
+            match ev {
+                CoachEvent::Correction {
+                    joint,
+                    error_deg,
+                    text,
+                } => {
+                    self.tutor_said(&text)?;
+                    self.out(json!({"event": "correction", "pose": name, "joint": joint, "error_deg": (error_deg * 10.0).round() / 10.0, "utterance": text}))?;
+                }
+                CoachEvent::CantSee { text } => {
+                    self.tutor_said(&text)?;
+                    self.out(json!({"event": "cant_see", "pose": name, "utterance": text}))?;
+                }
+                CoachEvent::Done {
+                    time_to_success_s, ..
+                } => {
+                    let active = self.pose.take().expect("active");
+                    self.end_pose(active, true, Some(time_to_success_s))?;
+                }
+                CoachEvent::Failed { .. } => {
+                    let active = self.pose.take().expect("active");
+                    self.end_pose(active, false, None)?;
+                }
+            }
+        }
+        Ok(true)
+    }
+
 
     fn end_pose(
         &mut self,

@@ -5,3 +5,4 @@ pub mod fetch;
 pub mod llama;
 pub mod manifest;
 pub mod minilm;
+pub mod vision;

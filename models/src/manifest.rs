@@ -234,13 +234,20 @@ mod tests {
                 "smollm2-135m-instruct",
                 "all-minilm-l6-v2",
                 "all-minilm-l6-v2-tokenizer",
-                "all-minilm-l6-v2-config"
+                "all-minilm-l6-v2-config",
+                "whisper-tiny.en",
+                "whisper-base",
+                "silero-vad",
+                "onnxruntime",
+                "movenet-multipose",
+                "blazeface-back",
+                "face-descriptor"
             ]
         );
         assert!(m
             .selected(&["nope".into()])
             .unwrap_err()
-            .contains("sets: default, quality, tiny"));
+            .contains("sets: default, photos, quality, tiny"));
     }
 
     #[test]

@@ -25,6 +25,10 @@ fn every_command_explains_itself() {
         vec!["graph", "export", "--help"],
         vec!["graph", "schema", "--help"],
         vec!["forget", "--help"],
+        vec!["listen", "--help"],
+        vec!["pose", "--help"],
+        vec!["face", "enroll", "--help"],
+        vec!["face", "identify", "--help"],
     ] {
         let o = run(&args, &home);
         assert!(o.status.success(), "{args:?}: {}", stderr(&o));

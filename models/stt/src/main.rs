@@ -1,1 +1,249 @@
-fn main() { let _ = whisper_rs::WhisperContextParameters::default(); }
+//! `tutor-stt`: the tutor's ear, in a process of its own (whisper.cpp's ggml
+//! and llama.cpp's cannot share one). Reads requests as JSON lines on stdin,
+//! writes events as JSON lines on stdout; see `protocol.rs` and README.
+//!
+//! Usage: tutor-stt --model GGML.bin [--vad silero_vad.onnx --ort libonnxruntime.so] [--threads N]
+
+mod audio;
+mod mic;
+mod protocol;
+mod stream;
+mod vad;
+mod whisper;
+
+use protocol::{Event, Request};
+use std::io::{BufRead, Write};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+struct Args {
+    model: PathBuf,
+    vad: Option<PathBuf>,
+    ort: Option<PathBuf>,
+    threads: i32,
+}
+
+fn parse_args() -> Result<Args, String> {
+    let mut a = std::env::args().skip(1);
+    let (mut model, mut vad, mut ort, mut threads) = (None, None, None, 2);
+    while let Some(k) = a.next() {
+        let mut v = || a.next().ok_or_else(|| format!("{k} needs a value"));
+        match k.as_str() {
+            "--model" => model = Some(PathBuf::from(v()?)),
+            "--vad" => vad = Some(PathBuf::from(v()?)),
+            "--ort" => ort = Some(PathBuf::from(v()?)),
+            "--threads" => threads = v()?.parse().map_err(|_| "--threads needs a number".to_string())?,
+            "-h" | "--help" => {
+                return Err("usage: tutor-stt --model GGML.bin [--vad silero_vad.onnx --ort libonnxruntime.so] [--threads N]".into())
+            }
+            other => return Err(format!("unknown argument {other:?} (try --help)")),
+        }
+    }
+    let model = model.ok_or("--model GGML.bin is required")?;
+    if vad.is_some() != ort.is_some() {
+        return Err("--vad and --ort go together".into());
+    }
+    Ok(Args { model, vad, ort, threads })
+}
+
+fn emit(ev: Event) {
+    let mut out = std::io::stdout().lock();
+    let _ = serde_json::to_writer(&mut out, &ev);
+    let _ = out.write_all(b"\n");
+    let _ = out.flush();
+}
+
+fn error(id: Option<u64>, code: &str, message: impl Into<String>) {
+    emit(Event::Error {
+        id,
+        code: code.into(),
+        message: message.into(),
+    });
+}
+
+fn main() {
+    let args = match parse_args() {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("tutor-stt: {e}");
+            std::process::exit(2);
+        }
+    };
+    let mut whisper = match whisper::Whisper::load(&args.model, args.threads) {
+        Ok(w) => w,
+        Err(e) => {
+            error(None, "model", &e);
+            eprintln!("tutor-stt: {e}");
+            std::process::exit(1);
+        }
+    };
+    let _ort_env;
+    let mut vad = match (&args.vad, &args.ort) {
+        (Some(v), Some(lib)) => {
+            let loaded = ort::init_from(lib)
+                .map_err(|e| format!("{}: cannot load ONNX Runtime: {e}", lib.display()))
+                .and_then(|b| b.with_name("tutor-stt").build().map_err(|e| e.to_string()))
+                .and_then(|env| vad::Vad::load(&env, v).map(|vad| (env, vad)));
+            match loaded {
+                Ok((env, vad)) => {
+                    _ort_env = env;
+                    Some(vad)
+                }
+                Err(e) => {
+                    error(None, "model", &e);
+                    eprintln!("tutor-stt: {e}");
+                    std::process::exit(1);
+                }
+            }
+        }
+        _ => None,
+    };
+    let name = args
+        .model
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    emit(Event::Ready {
+        model: name,
+        multilingual: whisper.multilingual,
+        vad: vad.is_some(),
+    });
+
+    for line in std::io::stdin().lock().lines() {
+        let Ok(line) = line else { break };
+        if line.trim().is_empty() {
+            continue;
+        }
+        let req: Request = match serde_json::from_str(&line) {
+            Ok(r) => r,
+            Err(e) => {
+                error(None, "bad_request", format!("{e}: {line}"));
+                continue;
+            }
+        };
+        crash_hook(&req);
+        match req {
+            Request::Quit => break,
+            Request::Devices { id } => emit(Event::Devices {
+                id,
+                devices: mic::devices(),
+            }),
+            Request::Transcribe { id, wav, lang, stream } => {
+                if let Err((code, m)) = transcribe(&mut whisper, vad.as_mut(), id, &wav, lang.as_deref(), stream) {
+                    error(Some(id), code, m);
+                }
+            }
+            Request::Listen {
+                id,
+                device,
+                lang,
+                max_wait_s,
+            } => {
+                let Some(vad) = vad.as_mut() else {
+                    error(Some(id), "bad_request", "listening needs --vad and --ort");
+                    continue;
+                };
+                if let Err((code, m)) = listen(&mut whisper, vad, id, device.as_deref(), lang.as_deref(), max_wait_s) {
+                    error(Some(id), code, m);
+                }
+            }
+        }
+    }
+}
+
+type Fail = (&'static str, String);
+
+fn transcribe(
+    whisper: &mut whisper::Whisper,
+    vad: Option<&mut vad::Vad>,
+    id: u64,
+    wav: &str,
+    lang: Option<&str>,
+    stream: bool,
+) -> Result<(), Fail> {
+    let started = Instant::now();
+    let pcm = audio::read_wav(std::path::Path::new(wav)).map_err(|e| ("bad_audio", e.to_string()))?;
+    let model = |e: String| ("model", e);
+    match (vad, stream) {
+        (Some(vad), true) => {
+            let mut u = stream::Utterances::new(whisper, vad, lang, id, false);
+            // Blocks of 100 ms, as a microphone delivers them.
+            for block in pcm.chunks(1_600) {
+                u.push(block, &mut emit).map_err(model)?;
+            }
+            u.finish(started, &mut emit).map_err(model)
+        }
+        (None, true) => Err(("bad_request", "streaming needs --vad and --ort".into())),
+        (vad, false) => {
+            let speech = match vad {
+                Some(v) => stream::has_speech(v, &pcm).map_err(model)?,
+                None => true,
+            };
+            let (text, segments) = if speech {
+                whisper.transcribe(&pcm, lang, false).map_err(|e| {
+                    if e.contains("English-only") {
+                        ("bad_request", e)
+                    } else {
+                        ("model", e)
+                    }
+                })?
+            } else {
+                (String::new(), vec![])
+            };
+            emit(Event::Final {
+                id,
+                text,
+                segments,
+                audio_s: pcm.len() as f64 / audio::RATE as f64,
+                elapsed_s: started.elapsed().as_secs_f64(),
+                end_to_final_s: None,
+            });
+            Ok(())
+        }
+    }
+}
+
+fn listen(
+    whisper: &mut whisper::Whisper,
+    vad: &mut vad::Vad,
+    id: u64,
+    device: Option<&str>,
+    lang: Option<&str>,
+    max_wait_s: f64,
+) -> Result<(), Fail> {
+    let capture = mic::open(device).map_err(|e| match e {
+        audio::AudioError::NoDevice(m) => ("no_device", m),
+        other => ("device", other.to_string()),
+    })?;
+    let started = Instant::now();
+    emit(Event::Listening { id });
+    let mut u = stream::Utterances::new(whisper, vad, lang, id, true);
+    while !u.done {
+        match capture.rx.recv_timeout(Duration::from_millis(500)) {
+            Ok(block) => u.push(&block, &mut emit).map_err(|e| ("model", e))?,
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
+            Err(_) => return Err(("device", "the audio stream stopped".into())),
+        }
+        if !u.heard_speech && started.elapsed().as_secs_f64() > max_wait_s {
+            return Err(("no_speech", format!("no speech in {max_wait_s} s")));
+        }
+    }
+    u.finish(started, &mut emit).map_err(|e| ("model", e))
+}
+
+/// Test hook: with `TUTOR_STT_CRASH_ONCE=FILE`, the first process to get a
+/// transcription request dies without answering (and leaves FILE so the
+/// restarted one does not), to prove the engine restarts the ear and loses
+/// no turn.
+fn crash_hook(req: &Request) {
+    if !matches!(req, Request::Transcribe { .. } | Request::Listen { .. }) {
+        return;
+    }
+    if let Some(flag) = std::env::var_os("TUTOR_STT_CRASH_ONCE") {
+        let flag = PathBuf::from(flag);
+        if !flag.exists() {
+            let _ = std::fs::write(&flag, b"crashed");
+            std::process::exit(3);
+        }
+    }
+}

@@ -15,9 +15,10 @@ pub struct Vad {
 }
 
 impl Vad {
-    pub fn load(path: &Path) -> Result<Self, String> {
-        let session = Session::builder()
-            .and_then(|b| b.with_intra_threads(1))
+    pub fn load(env: &ort::environment::Environment, path: &Path) -> Result<Self, String> {
+        let session = Session::builder(env)
+            .map_err(|e| e.to_string())?
+            .with_intra_threads(1)
             .map_err(|e| e.to_string())?
             .commit_from_file(path)
             .map_err(|e| format!("{}: {e}", path.display()))?;

@@ -1,0 +1,137 @@
+//! `tutor bench perception`: speech real-time factor and end-of-speech
+//! latency, pose frames a second, face identification per frame, on the
+//! real models. Speech is made by espeak-ng from the test sentences; the
+//! photos come from `tutor models fetch --with photos`.
+
+use crate::home::Home;
+use crate::senses::{face_model, model_file, pose_model, stt_command, SenseArgs};
+use anyhow::{anyhow, Context, Result};
+use std::path::Path;
+use std::process::Command;
+use std::time::Instant;
+use tutor_engine::perception::faces::{FaceDb, QualityGate};
+use tutor_engine::perception::stt_child::SttChild;
+use tutor_engine::perception::wer::wer;
+use tutor_engine::perception::{FaceEncoder, PoseEstimator, SpeechToText};
+use tutor_engine::session::Percentiles;
+use tutor_models::vision::image_ops::load;
+
+fn sentences() -> Result<Vec<String>> {
+    let p = Path::new("data/speech/sentences.en.txt");
+    let text = std::fs::read_to_string(p).with_context(|| format!("{} (run from the repository root)", p.display()))?;
+    Ok(text.lines().filter(|l| !l.trim().is_empty() && !l.starts_with('#')).map(String::from).collect())
+}
+
+pub fn run(home: &Home, args: &SenseArgs, frames: usize) -> Result<()> {
+    let tmp = std::env::temp_dir().join(format!("tutor-bench-perception-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp)?;
+    let result = bench(home, args, frames, &tmp);
+    let _ = std::fs::remove_dir_all(&tmp);
+    result
+}
+
+fn bench(home: &Home, args: &SenseArgs, frames: usize, tmp: &Path) -> Result<()> {
+    // Speech.
+    let refs = sentences()?;
+    let mut wavs = vec![];
+    for (i, s) in refs.iter().enumerate() {
+        let w = tmp.join(format!("s{i:02}.wav"));
+        let o = Command::new("espeak-ng")
+            .args(["-v", "en-us", "-s", "150", "-w"])
+            .arg(&w)
+            .arg(s)
+            .output()
+            .context("espeak-ng (./setup.sh installs it)")?;
+        if !o.status.success() {
+            return Err(anyhow!("espeak-ng: {}", String::from_utf8_lossy(&o.stderr)));
+        }
+        wavs.push(w);
+    }
+    for id in ["whisper-tiny.en", "whisper-base"] {
+        let a = SenseArgs {
+            stt_model: Some(id.into()),
+            ..args.clone()
+        };
+        let mut ear = SttChild::new(stt_command(home, &a, None)?);
+        let t0 = Instant::now();
+        ear.start().map_err(|e| anyhow!("{e}"))?;
+        let load_s = t0.elapsed().as_secs_f64();
+        let (mut audio, mut elapsed) = (0.0, 0.0);
+        let mut hyps = vec![];
+        let mut latency = vec![];
+        for w in &wavs {
+            let t = ear.transcribe(w, Some("en"), false, &mut |_| {}).map_err(|e| anyhow!("{e}"))?;
+            audio += t.audio_s;
+            elapsed += t.elapsed_s;
+            hyps.push(t.text);
+            let s = ear.transcribe(w, Some("en"), true, &mut |_| {}).map_err(|e| anyhow!("{e}"))?;
+            if let Some(l) = s.end_to_final_s {
+                latency.push(l * 1000.0);
+            }
+        }
+        let w = wer(refs.iter().map(|s| s.as_str()).zip(hyps.iter().map(|s| s.as_str())));
+        let p = Percentiles::of(&latency);
+        println!(
+            "stt {id:<16} threads {}  RTF {:.3} ({:.1} s audio in {:.1} s)  WER {:.1}%  end-of-speech→final median {:.0} ms p95 {:.0} ms (incl. {:.0} ms VAD hangover)  load {:.2} s",
+            a.sense_threads,
+            elapsed / audio,
+            audio,
+            elapsed,
+            w * 100.0,
+            p.median,
+            p.p95,
+            700.0,
+            load_s
+        );
+    }
+
+    // Pose.
+    let photo = load(&model_file(home, "photo-messi5").context("the test photos: tutor models fetch --with photos")?).map_err(|e| anyhow!("{e}"))?;
+    for side in [256u32, 320, 384] {
+        let a = SenseArgs {
+            pose_size: side,
+            ..args.clone()
+        };
+        let mut m = pose_model(home, &a)?;
+        m.estimate(&photo).map_err(|e| anyhow!("{e}"))?;
+        let t0 = Instant::now();
+        for _ in 0..frames {
+            m.estimate(&photo).map_err(|e| anyhow!("{e}"))?;
+        }
+        let s = t0.elapsed().as_secs_f64();
+        println!(
+            "pose movenet-multipose@{side:<4} threads {}  {:.1} frames/s  ({:.1} ms a frame incl. letterbox, {}x{} source, {frames} frames)",
+            a.sense_threads,
+            frames as f64 / s,
+            s * 1000.0 / frames as f64,
+            photo.width,
+            photo.height
+        );
+    }
+
+    // Faces: detect, align, embed, identify against a database of one.
+    let mut enc = face_model(home, args)?;
+    let obama = load(&model_file(home, "photo-obama")?).map_err(|e| anyhow!("{e}"))?;
+    let probe = load(&model_file(home, "photo-obama2")?).map_err(|e| anyhow!("{e}"))?;
+    let mut db = FaceDb::open(&tmp.join("faces"), "bench").map_err(|e| anyhow!("{e}"))?;
+    let seen = enc.observe(&obama).map_err(|e| anyhow!("{e}"))?;
+    db.enroll("Obama", &seen, &QualityGate { min_size_px: 0.0, min_sharpness: 0.0, min_frontal: 0.0 })
+        .map_err(|e| anyhow!("{e}"))?;
+    let t0 = Instant::now();
+    let n = frames.max(1);
+    let mut last = None;
+    for _ in 0..n {
+        let o = enc.observe(&probe).map_err(|e| anyhow!("{e}"))?;
+        last = o.first().map(|f| db.identify(&f.embedding));
+    }
+    let s = t0.elapsed().as_secs_f64();
+    println!(
+        "face blazeface+dlib-resnet threads {}  {:.1} ms a frame to detect, align, embed and identify ({}x{} photo, {n} frames): {:?}",
+        args.sense_threads,
+        s * 1000.0 / n as f64,
+        probe.width,
+        probe.height,
+        last
+    );
+    Ok(())
+}

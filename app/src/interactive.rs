@@ -1,0 +1,87 @@
+//! `tutor session --interactive`: a person talks to the tutor, by voice
+//! (`--mic`) or by typing. With no microphone the session says so once and
+//! goes on typed: never a crash, never a silent tutor.
+
+use crate::home::Home;
+use crate::session_cmd::SessionArgs;
+use anyhow::Result;
+use serde_json::Value;
+use std::io::{BufRead, Write};
+use std::path::Path;
+use tutor_engine::perception::{HearingEvent, PerceptionError};
+use tutor_engine::script::{Event, ScriptLine};
+use tutor_engine::session::{Runner, SessionReport};
+
+/// Print an event for a person: the tutor's words, and the ear's states.
+pub fn show(v: &Value) {
+    let ev = v["event"].as_str().unwrap_or("");
+    match ev {
+        "turn" | "pose_start" | "correction" | "cant_see" | "pose_end" => {
+            if let Some(u) = v["utterance"].as_str() {
+                println!("tutor: {u}");
+            }
+        }
+        "listening" => eprintln!("(listening…)"),
+        "partial" => eprintln!("… {}", v["text"].as_str().unwrap_or("")),
+        "heard" => eprintln!("you said: {}", v["text"].as_str().unwrap_or("")),
+        "not_heard" => eprintln!("(I heard nothing I could understand)"),
+        "hear_error" | "summary_error" | "ingest_error" => eprintln!("({ev}: {})", v["error"]),
+        "thinking" => eprintln!("(thinking…)"),
+        _ => {}
+    }
+    let _ = std::io::stdout().flush();
+}
+
+pub fn run(home: &Home, args: &SessionArgs, mut runner: Runner<'_>) -> Result<SessionReport> {
+    let mut mic = args.mic;
+    if mic {
+        match crate::senses::ears(home, &args.senses, args.engine.lang) {
+            Ok(e) => runner.senses_mut().ears = Some(e),
+            Err(e) => {
+                eprintln!("no speech to text ({e:#}); type instead");
+                mic = false;
+            }
+        }
+    }
+    runner.begin("interactive", None)?;
+    eprintln!("{}", if mic { "speak after (listening…); Ctrl-D or \"goodbye\" ends" } else { "type to the tutor; an empty line or Ctrl-D ends" });
+    let path = Path::new("interactive");
+    let stdin = std::io::stdin();
+    let mut line_no = 0;
+    while !runner.closed() {
+        line_no += 1;
+        if mic {
+            let lang = runner.hearing_lang();
+            let mut ears = runner.senses_mut().ears.take().expect("ears");
+            let r = ears.listen(args.device.as_deref(), lang, 30.0, &mut |e| {
+                if let HearingEvent::Listening = e {
+                    eprintln!("(listening…)")
+                }
+            });
+            runner.senses_mut().ears = Some(ears);
+            match r {
+                Err(PerceptionError::NoDevice(why)) => {
+                    eprintln!("no microphone ({why}); type instead");
+                    mic = false;
+                }
+                Err(PerceptionError::NoSpeech(_)) => eprintln!("(I heard nothing; speak, or press Ctrl-C)"),
+                r => runner.heard(line_no, r, None, path)?,
+            }
+            continue;
+        }
+        eprint!("you: ");
+        let mut text = String::new();
+        if stdin.lock().read_line(&mut text)? == 0 || text.trim().is_empty() {
+            break;
+        }
+        let sl = ScriptLine {
+            line: line_no,
+            event: Event::Say {
+                text: text.trim().to_string(),
+                expect: None,
+            },
+        };
+        runner.handle(&sl, path)?;
+    }
+    Ok(runner.finish()?)
+}

@@ -1,0 +1,301 @@
+//! The engine's side of the `tutor-stt` line protocol (README, "Speech to
+//! text"): start the ear as a child process, send JSON requests, read JSON
+//! events. If the child dies mid-request it is started again and the request
+//! resent, so a crash costs a moment, never the user's turn.
+
+use super::{HearingEvent, PerceptionError, Segment, SpeechToText, Transcript};
+use serde_json::{json, Value};
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
+use std::time::Duration;
+
+/// How to start the ear.
+#[derive(Debug, Clone)]
+pub struct SttCommand {
+    pub program: PathBuf,
+    pub args: Vec<String>,
+    /// Where the child's stderr goes (whisper.cpp and ALSA talk there);
+    /// `None` discards it. Never the terminal: it would spoil the TUI.
+    pub log: Option<PathBuf>,
+    pub env: Vec<(String, String)>,
+}
+
+impl SttCommand {
+    pub fn new(program: &Path, model: &Path, vad: Option<(&Path, &Path)>, threads: u32) -> Self {
+        let mut args = vec!["--model".into(), model.display().to_string(), "--threads".into(), threads.to_string()];
+        if let Some((vad, ort)) = vad {
+            args.extend(["--vad".into(), vad.display().to_string(), "--ort".into(), ort.display().to_string()]);
+        }
+        SttCommand {
+            program: program.into(),
+            args,
+            log: None,
+            env: vec![],
+        }
+    }
+}
+
+struct Running {
+    child: Child,
+    stdin: ChildStdin,
+    lines: Receiver<String>,
+}
+
+pub struct SttChild {
+    cmd: SttCommand,
+    running: Option<Running>,
+    next_id: u64,
+    model: String,
+    /// Restarts over this child's life.
+    pub restarts: usize,
+    /// Attempts a request gets before it is given up.
+    pub attempts: usize,
+    /// How long to wait for the model to load.
+    pub ready_timeout: Duration,
+}
+
+impl SttChild {
+    pub fn new(cmd: SttCommand) -> Self {
+        SttChild {
+            cmd,
+            running: None,
+            next_id: 1,
+            model: String::new(),
+            restarts: 0,
+            attempts: 3,
+            ready_timeout: Duration::from_secs(120),
+        }
+    }
+
+    /// Start the child now (rather than on the first request) so the model
+    /// loads while the session warms up.
+    pub fn start(&mut self) -> Result<(), PerceptionError> {
+        if self.running.is_some() {
+            return Ok(());
+        }
+        let stderr = match &self.cmd.log {
+            Some(p) => {
+                if let Some(d) = p.parent() {
+                    let _ = std::fs::create_dir_all(d);
+                }
+                let f = std::fs::OpenOptions::new()
+                    .create(true)
+                    .append(true)
+                    .open(p)
+                    .map_err(|e| PerceptionError::Child(format!("{}: {e}", p.display())))?;
+                Stdio::from(f)
+            }
+            None => Stdio::null(),
+        };
+        let mut child = Command::new(&self.cmd.program)
+            .args(&self.cmd.args)
+            .envs(self.cmd.env.iter().map(|(k, v)| (k, v)))
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(stderr)
+            .spawn()
+            .map_err(|e| {
+                PerceptionError::Child(format!(
+                    "cannot start {}: {e} (build it with `cargo build -p tutor-stt`)",
+                    self.cmd.program.display()
+                ))
+            })?;
+        let stdin = child.stdin.take().expect("piped");
+        let stdout = child.stdout.take().expect("piped");
+        let (tx, rx) = mpsc::channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(stdout).lines() {
+                let Ok(line) = line else { break };
+                if tx.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+        let mut run = Running { child, stdin, lines: rx };
+        let first = match run.lines.recv_timeout(self.ready_timeout) {
+            Ok(l) => l,
+            Err(e) => {
+                let _ = run.child.kill();
+                let status = run.child.wait().ok();
+                return Err(PerceptionError::Child(format!(
+                    "{} did not become ready ({}; exit {:?}); see {}",
+                    self.cmd.program.display(),
+                    if e == RecvTimeoutError::Timeout { "timed out" } else { "it exited" },
+                    status.and_then(|s| s.code()),
+                    self.cmd.log.as_ref().map(|p| p.display().to_string()).unwrap_or("its stderr".into())
+                )));
+            }
+        };
+        let v: Value = serde_json::from_str(&first).map_err(|e| PerceptionError::Child(format!("bad first line {first:?}: {e}")))?;
+        match v["event"].as_str() {
+            Some("ready") => {
+                self.model = v["model"].as_str().unwrap_or("").to_string();
+                self.running = Some(run);
+                Ok(())
+            }
+            _ => {
+                let _ = run.child.kill();
+                let _ = run.child.wait();
+                Err(PerceptionError::Model(v["message"].as_str().unwrap_or(&first).to_string()))
+            }
+        }
+    }
+
+    fn stop(&mut self) {
+        if let Some(mut r) = self.running.take() {
+            let _ = writeln!(r.stdin, "{}", json!({"op": "quit"}));
+            drop(r.stdin);
+            // Give it a moment to leave by itself.
+            for _ in 0..20 {
+                if let Ok(Some(_)) = r.child.try_wait() {
+                    return;
+                }
+                std::thread::sleep(Duration::from_millis(25));
+            }
+            let _ = r.child.kill();
+            let _ = r.child.wait();
+        }
+    }
+
+    /// Send one request and follow its events to the end. Resent on a fresh
+    /// child when the child dies under it.
+    fn request(&mut self, mut req: Value, on: &mut dyn FnMut(&HearingEvent)) -> Result<Value, PerceptionError> {
+        let mut last_err = String::new();
+        for attempt in 0..self.attempts {
+            if attempt > 0 {
+                self.restarts += 1;
+                on(&HearingEvent::Restarted { reason: last_err.clone() });
+            }
+            self.start()?;
+            let id = self.next_id;
+            self.next_id += 1;
+            req["id"] = json!(id);
+            match self.exchange(&req, id, on) {
+                Ok(v) => return Ok(v),
+                Err(Exchange::Failed(e)) => return Err(e),
+                Err(Exchange::Died(why)) => {
+                    last_err = why;
+                    if let Some(mut r) = self.running.take() {
+                        let _ = r.child.kill();
+                        let _ = r.child.wait();
+                    }
+                }
+            }
+        }
+        Err(PerceptionError::Child(format!(
+            "the speech process died {} times in a row; last: {last_err}",
+            self.attempts
+        )))
+    }
+
+    fn exchange(&mut self, req: &Value, id: u64, on: &mut dyn FnMut(&HearingEvent)) -> Result<Value, Exchange> {
+        let run = self.running.as_mut().expect("started");
+        if writeln!(run.stdin, "{req}").and_then(|_| run.stdin.flush()).is_err() {
+            return Err(Exchange::Died("its input closed".into()));
+        }
+        loop {
+            let line = match run.lines.recv() {
+                Ok(l) => l,
+                Err(_) => {
+                    let code = run.child.wait().ok().and_then(|s| s.code());
+                    return Err(Exchange::Died(format!("it exited (code {code:?})")));
+                }
+            };
+            let Ok(v) = serde_json::from_str::<Value>(&line) else {
+                continue;
+            };
+            if v["id"].as_u64().is_some_and(|i| i != id) {
+                continue;
+            }
+            let t = v["t"].as_f64().unwrap_or(0.0);
+            match v["event"].as_str() {
+                Some("listening") => on(&HearingEvent::Listening),
+                Some("speech_start") => on(&HearingEvent::SpeechStart { t }),
+                Some("thinking") => on(&HearingEvent::Thinking { t }),
+                Some("partial") => on(&HearingEvent::Partial {
+                    text: v["text"].as_str().unwrap_or("").into(),
+                }),
+                Some("final") | Some("devices") => return Ok(v),
+                Some("error") => {
+                    let m = v["message"].as_str().unwrap_or("").to_string();
+                    return Err(Exchange::Failed(match v["code"].as_str() {
+                        Some("no_device") => PerceptionError::NoDevice(m),
+                        Some("no_speech") => PerceptionError::NoSpeech(m),
+                        Some("bad_audio") | Some("bad_request") => PerceptionError::bad(req["wav"].as_str().unwrap_or("request"), m),
+                        _ => PerceptionError::Model(m),
+                    }));
+                }
+                _ => {}
+            }
+        }
+    }
+
+    pub fn devices(&mut self) -> Result<Vec<String>, PerceptionError> {
+        let v = self.request(json!({"op": "devices"}), &mut |_| {})?;
+        Ok(v["devices"]
+            .as_array()
+            .map(|a| a.iter().filter_map(|d| d.as_str().map(String::from)).collect())
+            .unwrap_or_default())
+    }
+}
+
+enum Exchange {
+    Died(String),
+    Failed(PerceptionError),
+}
+
+fn transcript(v: &Value) -> Result<Transcript, PerceptionError> {
+    let segments: Vec<Segment> = serde_json::from_value(v["segments"].clone()).map_err(|e| PerceptionError::Child(format!("bad final event: {e}")))?;
+    Ok(Transcript {
+        text: v["text"].as_str().unwrap_or("").to_string(),
+        segments,
+        audio_s: v["audio_s"].as_f64().unwrap_or(0.0),
+        elapsed_s: v["elapsed_s"].as_f64().unwrap_or(0.0),
+        end_to_final_s: v["end_to_final_s"].as_f64(),
+    })
+}
+
+impl SpeechToText for SttChild {
+    fn name(&self) -> String {
+        if self.model.is_empty() {
+            "whisper".into()
+        } else {
+            format!("whisper {}", self.model)
+        }
+    }
+
+    fn transcribe(
+        &mut self,
+        wav: &Path,
+        lang: Option<&str>,
+        stream: bool,
+        on: &mut dyn FnMut(&HearingEvent),
+    ) -> Result<Transcript, PerceptionError> {
+        // The child resolves paths against its own directory: send absolute.
+        let wav = std::path::absolute(wav).map_err(|e| PerceptionError::bad(wav.display(), e))?;
+        if !wav.is_file() {
+            return Err(PerceptionError::bad(wav.display(), "no such WAV file"));
+        }
+        let v = self.request(json!({"op": "transcribe", "wav": wav, "lang": lang, "stream": stream}), on)?;
+        transcript(&v)
+    }
+
+    fn listen(
+        &mut self,
+        device: Option<&str>,
+        lang: Option<&str>,
+        max_wait_s: f64,
+        on: &mut dyn FnMut(&HearingEvent),
+    ) -> Result<Transcript, PerceptionError> {
+        let v = self.request(json!({"op": "listen", "device": device, "lang": lang, "max_wait_s": max_wait_s}), on)?;
+        transcript(&v)
+    }
+}
+
+impl Drop for SttChild {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}

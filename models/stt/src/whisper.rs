@@ -1,0 +1,95 @@
+//! whisper.cpp through whisper-rs: one context, one reusable decoding state.
+
+use crate::protocol::Segment;
+use std::path::Path;
+use whisper_rs::{FullParams, SamplingStrategy, WhisperContext, WhisperContextParameters, WhisperState};
+
+pub struct Whisper {
+    state: WhisperState,
+    // The state borrows the model weights through the context's Arc; keep
+    // the context alive for as long as the state.
+    _ctx: WhisperContext,
+    pub multilingual: bool,
+    pub threads: i32,
+    /// Shrink the encoder window to the audio for final transcripts too.
+    pub short_window: bool,
+}
+
+impl Whisper {
+    pub fn load(model: &Path, threads: i32) -> Result<Self, String> {
+        // Route whisper.cpp's and ggml's chatter away from stdout, which is
+        // the protocol channel.
+        whisper_rs::install_logging_hooks();
+        let ctx = WhisperContext::new_with_params(model, WhisperContextParameters::default())
+            .map_err(|e| format!("{}: cannot load the whisper model: {e}", model.display()))?;
+        let state = ctx.create_state().map_err(|e| format!("whisper state: {e}"))?;
+        Ok(Whisper {
+            multilingual: ctx.is_multilingual(),
+            state,
+            _ctx: ctx,
+            threads,
+            short_window: std::env::var_os("TUTOR_STT_SHORT").is_some(),
+        })
+    }
+
+    /// Transcribe 16 kHz mono audio. `quick` shrinks the encoder window to
+    /// the audio's length: less accurate, several times faster, used for the
+    /// partial results shown while the user is still speaking.
+    pub fn transcribe(&mut self, pcm: &[f32], lang: Option<&str>, quick: bool) -> Result<(String, Vec<Segment>), String> {
+        let lang = match lang {
+            Some(l) if !self.multilingual && l != "en" => {
+                return Err(format!("this whisper model is English-only; asked for language {l:?} (use the multilingual base model)"))
+            }
+            Some(l) => l,
+            None if self.multilingual => "auto",
+            None => "en",
+        };
+        let mut p = FullParams::new(SamplingStrategy::Greedy { best_of: 1 });
+        p.set_language(Some(lang));
+        p.set_n_threads(self.threads);
+        p.set_print_progress(false);
+        p.set_print_realtime(false);
+        p.set_print_special(false);
+        p.set_print_timestamps(false);
+        p.set_suppress_blank(true);
+        p.set_suppress_nst(true);
+        p.set_no_context(true);
+        if quick || self.short_window {
+            // 50 encoder frames a second, with a margin.
+            let frames = ((pcm.len() as f64 / 16_000.0) * 50.0).ceil() as i32 + 64;
+            p.set_audio_ctx(frames.min(1500));
+            if quick {
+                p.set_single_segment(true);
+            }
+        }
+        // whisper.cpp needs at least one second of audio; pad short clips.
+        let mut padded;
+        let pcm = if pcm.len() < 16_000 + 1_600 {
+            padded = pcm.to_vec();
+            padded.resize(16_000 + 1_600, 0.0);
+            &padded[..]
+        } else {
+            pcm
+        };
+        self.state.full(p, pcm).map_err(|e| format!("whisper: {e}"))?;
+        let mut segments = vec![];
+        let mut text = String::new();
+        for seg in self.state.as_iter() {
+            let t = seg.to_str_lossy().map_err(|e| format!("whisper: {e}"))?;
+            let t = t.trim();
+            if t.is_empty() {
+                continue;
+            }
+            if !text.is_empty() {
+                text.push(' ');
+            }
+            text.push_str(t);
+            segments.push(Segment {
+                start_s: seg.start_timestamp() as f64 / 100.0,
+                end_s: seg.end_timestamp() as f64 / 100.0,
+                text: t.to_string(),
+            });
+        }
+        Ok((text, segments))
+    }
+}

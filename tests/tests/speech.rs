@@ -1,0 +1,263 @@
+//! Speech to text on the real whisper and Silero models, through the real
+//! `tutor-stt` process: speech made offline by espeak-ng (with sox noise
+//! mixed in for a second set), word error rate measured and asserted.
+
+mod common;
+
+use common::*;
+use serde_json::{json, Value};
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use tutor_engine::perception::wer::wer;
+
+fn sentences() -> Vec<String> {
+    std::fs::read_to_string(repo().join("data/speech/sentences.en.txt"))
+        .unwrap()
+        .lines()
+        .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
+        .map(String::from)
+        .collect()
+}
+
+fn tool(cmd: &mut Command, what: &str) {
+    let o = cmd.output().unwrap_or_else(|e| panic!("{what}: {e} (./setup.sh installs espeak-ng and sox)"));
+    assert!(o.status.success(), "{what}: {}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// espeak-ng speaks `text` into `wav` (22.05 kHz mono, as espeak makes it).
+fn speak(text: &str, wav: &Path) {
+    tool(
+        Command::new("espeak-ng").args(["-v", "en-us", "-s", "150", "-w"]).arg(wav).arg(text),
+        "espeak-ng",
+    );
+}
+
+/// The same speech with white noise at about 20 dB SNR, and half a second
+/// of silence either side so the endpointer has to find the speech.
+fn noisy(clean: &Path, out: &Path) {
+    let noise = out.with_extension("noise.wav");
+    let padded = out.with_extension("pad.wav");
+    tool(Command::new("sox").arg(clean).arg(&padded).args(["pad", "0.5", "0.5"]), "sox pad");
+    tool(
+        Command::new("sox").arg(&padded).arg(&noise).args(["synth", "whitenoise", "vol", "0.02"]),
+        "sox noise",
+    );
+    tool(Command::new("sox").args(["-m"]).arg(&padded).arg(&noise).arg(out), "sox mix");
+}
+
+fn stt() -> std::process::Child {
+    let bin = tutor_bin().with_file_name("tutor-stt");
+    Command::new(&bin)
+        .args(["--model", model("ggml-tiny.en.bin").to_str().unwrap()])
+        .args(["--vad", model("silero_vad.onnx").to_str().unwrap()])
+        .args(["--ort", model("libonnxruntime.so.1.31.1").to_str().unwrap()])
+        .args(["--threads", "2"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{}: {e}", bin.display()))
+}
+
+/// Send every request down one `tutor-stt`, return the final events by id.
+fn transcribe_all(reqs: &[Value]) -> Vec<Value> {
+    let mut child = stt();
+    let mut input = child.stdin.take().unwrap();
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    let ready: Value = serde_json::from_str(&lines.next().unwrap().unwrap()).unwrap();
+    assert_eq!(ready["event"], "ready", "{ready}");
+    assert_eq!(ready["vad"], true);
+    let mut finals = vec![];
+    for r in reqs {
+        writeln!(input, "{r}").unwrap();
+        loop {
+            let v: Value = serde_json::from_str(&lines.next().expect("an event").unwrap()).unwrap();
+            assert_eq!(v["id"], r["id"], "{v}");
+            match v["event"].as_str() {
+                Some("final") => {
+                    finals.push(v);
+                    break;
+                }
+                Some("error") => panic!("{v}"),
+                _ => {}
+            }
+        }
+    }
+    writeln!(input, "{}", json!({"op": "quit"})).unwrap();
+    assert!(child.wait().unwrap().success());
+    finals
+}
+
+fn corpus(dir: &Path) -> (Vec<String>, Vec<PathBuf>, Vec<PathBuf>) {
+    let s = sentences();
+    assert!(s.len() >= 20, "at least 20 sentences");
+    let mut clean = vec![];
+    let mut noisy_set = vec![];
+    for (i, text) in s.iter().enumerate() {
+        let c = dir.join(format!("s{i:02}.wav"));
+        speak(text, &c);
+        let n = dir.join(format!("s{i:02}.noisy.wav"));
+        noisy(&c, &n);
+        clean.push(c);
+        noisy_set.push(n);
+    }
+    (s, clean, noisy_set)
+}
+
+#[test]
+fn whisper_tiny_en_transcribes_tutor_speech() {
+    let dir = scratch("speech");
+    let (refs, clean, noisy_set) = corpus(&dir);
+    let mut reqs = vec![];
+    for (i, p) in clean.iter().enumerate() {
+        reqs.push(json!({"op": "transcribe", "id": i, "wav": p}));
+    }
+    // The noisy set goes through the live-style path: VAD endpointing,
+    // partial results, end-of-speech latency.
+    for (i, p) in noisy_set.iter().enumerate() {
+        reqs.push(json!({"op": "transcribe", "id": 100 + i, "wav": p, "stream": true}));
+    }
+    let finals = transcribe_all(&reqs);
+    let (c, n) = finals.split_at(clean.len());
+    let hyp = |v: &Value| v["text"].as_str().unwrap().to_string();
+    let clean_hyp: Vec<String> = c.iter().map(hyp).collect();
+    let noisy_hyp: Vec<String> = n.iter().map(hyp).collect();
+    let clean_wer = wer(refs.iter().map(|s| s.as_str()).zip(clean_hyp.iter().map(|s| s.as_str())));
+    let noisy_wer = wer(refs.iter().map(|s| s.as_str()).zip(noisy_hyp.iter().map(|s| s.as_str())));
+    let audio: f64 = c.iter().map(|v| v["audio_s"].as_f64().unwrap()).sum();
+    let elapsed: f64 = c.iter().map(|v| v["elapsed_s"].as_f64().unwrap()).sum();
+    eprintln!(
+        "clean WER {:.1}% over {} sentences ({audio:.0} s of audio, RTF {:.2}); noisy (streamed) WER {:.1}%",
+        clean_wer * 100.0,
+        refs.len(),
+        elapsed / audio,
+        noisy_wer * 100.0
+    );
+    for (r, h) in refs.iter().zip(&clean_hyp) {
+        eprintln!("  {r:?} -> {h:?}");
+    }
+    assert!(clean_wer <= 0.10, "clean WER {clean_wer:.3} > 10%: {clean_hyp:?}");
+    // Noise costs something but the words must mostly survive.
+    assert!(noisy_wer <= 0.30, "noisy WER {noisy_wer:.3}: {noisy_hyp:?}");
+    for v in n {
+        let e = v["end_to_final_s"].as_f64().expect("streamed finals report latency");
+        assert!(e > 0.0 && e < 10.0, "{v}");
+        let seg = v["segments"].as_array().unwrap();
+        // The padding is found: speech starts after it.
+        assert!(seg.first().map(|s| s["start_s"].as_f64().unwrap() >= 0.2).unwrap_or(false), "{v}");
+    }
+}
+
+#[test]
+fn silence_is_no_words_and_bad_audio_is_an_error() {
+    let dir = scratch("silence");
+    let quiet = dir.join("quiet.wav");
+    tool(Command::new("sox").args(["-n", "-r", "16000", "-c", "1"]).arg(&quiet).args(["trim", "0", "2"]), "sox silence");
+    let bad = dir.join("bad.wav");
+    std::fs::write(&bad, b"RIFF not really").unwrap();
+    let finals = transcribe_all(&[json!({"op": "transcribe", "id": 1, "wav": quiet})]);
+    assert_eq!(finals[0]["text"], "", "whisper must not be given silence: {}", finals[0]);
+    let home = scratch("listen-bad");
+    link_models(&home);
+    let o = run(&["listen", bad.to_str().unwrap()], &home);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("bad.wav"), "{}", stderr(&o));
+}
+
+#[test]
+fn tutor_listen_prints_the_transcript_and_its_json() {
+    let dir = scratch("listen");
+    let wav = dir.join("hello.wav");
+    speak("Hello, my name is Marco.", &wav);
+    let home = scratch("listen-home");
+    link_models(&home);
+    let o = run(&["listen", wav.to_str().unwrap(), "--json"], &home);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v = last_json(&o);
+    for k in ["text", "segments", "audio_s", "elapsed_s"] {
+        assert!(v.get(k).is_some(), "{k} missing: {v}");
+    }
+    assert!(v["text"].as_str().unwrap().to_lowercase().contains("marco"), "{v}");
+    let o = run(&["listen", wav.to_str().unwrap()], &home);
+    assert!(String::from_utf8_lossy(&o.stdout).to_lowercase().contains("my name is marco"));
+}
+
+#[test]
+fn no_microphone_falls_back_to_typing() {
+    let home = scratch("nomic");
+    link_models(&home);
+    let mut child = Command::new(tutor_bin())
+        .args(["listen", "--mic", "--json"])
+        .env("TUTOR_HOME", &home)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child.stdin.take().unwrap().write_all(b"I typed this\n").unwrap();
+    let o = child.wait_with_output().unwrap();
+    let err = stderr(&o);
+    if !err.contains("no microphone") {
+        eprintln!("this machine has a microphone; the fallback is not exercised: {err}");
+        return;
+    }
+    assert!(o.status.success(), "{err}");
+    let v = last_json(&o);
+    assert_eq!(v["text"], "I typed this");
+    assert_eq!(v["typed"], true);
+}
+
+/// A session hears WAV files as turns; the speech process is killed on its
+/// first request and the turn still arrives.
+#[test]
+fn a_session_hears_wav_turns_and_survives_the_ear_dying() {
+    let dir = scratch("hear");
+    let a = dir.join("hello.wav");
+    speak("Hello, my name is Marco.", &a);
+    let b = dir.join("sport.wav");
+    speak("I play football twice a week.", &b);
+    let script = dir.join("s.jsonl");
+    std::fs::write(
+        &script,
+        format!(
+            "{{\"meta\": {{\"lang\": \"en\"}}}}\n{{\"hear\": \"{}\", \"expect\": \"identify\"}}\n{{\"hear\": \"{}\", \"stream\": true}}\n",
+            a.display(),
+            b.display()
+        ),
+    )
+    .unwrap();
+    let fake = dir.join("replies.jsonl");
+    std::fs::write(
+        &fake,
+        "{\"tool\":\"identify\",\"name\":\"Marco\",\"say\":\"Hi Marco\"}\n{\"tool\":\"profile\",\"say\":\"Nice\"}\n{\"tool\":\"goodbye\",\"say\":\"Bye\"}\n",
+    )
+    .unwrap();
+    let home = scratch("hear-home");
+    link_models(&home);
+    let flag = dir.join("crashed");
+    let o = Command::new(tutor_bin())
+        .args(["session", "--no-ingest", "--script", script.to_str().unwrap(), "--fake-llm", fake.to_str().unwrap()])
+        .env("TUTOR_HOME", &home)
+        .env("TUTOR_STT_CRASH_ONCE", &flag)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(flag.exists(), "the crash hook did not fire");
+    let events: Vec<Value> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect();
+    let kinds: Vec<&str> = events.iter().filter_map(|e| e["event"].as_str()).collect();
+    assert!(kinds.contains(&"stt_restarted"), "{kinds:?}");
+    let turns: Vec<&Value> = events.iter().filter(|e| e["event"] == "turn").collect();
+    assert_eq!(turns.len(), 2, "{kinds:?}");
+    assert!(turns[0]["user"].as_str().unwrap().to_lowercase().contains("marco"));
+    assert!(turns[1]["user"].as_str().unwrap().to_lowercase().contains("football"));
+    // The heard text is in the chat log on disk, as a user turn.
+    let report = last_json(&o);
+    let chat = std::fs::read_to_string(Path::new(report["session_dir"].as_str().unwrap()).join("Raw_Chat.txt"))
+        .or_else(|_| std::fs::read_to_string(Path::new(report["session_dir"].as_str().unwrap()).join("Chat.txt")))
+        .unwrap_or_default();
+    assert!(chat.to_lowercase().contains("football"), "{chat}");
+}
