@@ -18,8 +18,13 @@ use tutor_models::vision::image_ops::load;
 
 fn sentences() -> Result<Vec<String>> {
     let p = Path::new("data/speech/sentences.en.txt");
-    let text = std::fs::read_to_string(p).with_context(|| format!("{} (run from the repository root)", p.display()))?;
-    Ok(text.lines().filter(|l| !l.trim().is_empty() && !l.starts_with('#')).map(String::from).collect())
+    let text = std::fs::read_to_string(p)
+        .with_context(|| format!("{} (run from the repository root)", p.display()))?;
+    Ok(text
+        .lines()
+        .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
+        .map(String::from)
+        .collect())
 }
 
 pub fn run(home: &Home, args: &SenseArgs, frames: usize) -> Result<()> {
@@ -60,16 +65,23 @@ fn bench(home: &Home, args: &SenseArgs, frames: usize, tmp: &Path) -> Result<()>
         let mut hyps = vec![];
         let mut latency = vec![];
         for w in &wavs {
-            let t = ear.transcribe(w, Some("en"), false, &mut |_| {}).map_err(|e| anyhow!("{e}"))?;
+            let t = ear
+                .transcribe(w, Some("en"), false, &mut |_| {})
+                .map_err(|e| anyhow!("{e}"))?;
             audio += t.audio_s;
             elapsed += t.elapsed_s;
             hyps.push(t.text);
-            let s = ear.transcribe(w, Some("en"), true, &mut |_| {}).map_err(|e| anyhow!("{e}"))?;
+            let s = ear
+                .transcribe(w, Some("en"), true, &mut |_| {})
+                .map_err(|e| anyhow!("{e}"))?;
             if let Some(l) = s.end_to_final_s {
                 latency.push(l * 1000.0);
             }
         }
-        let w = wer(refs.iter().map(|s| s.as_str()).zip(hyps.iter().map(|s| s.as_str())));
+        let w = wer(refs
+            .iter()
+            .map(|s| s.as_str())
+            .zip(hyps.iter().map(|s| s.as_str())));
         let p = Percentiles::of(&latency);
         println!(
             "stt {id:<16} threads {}  RTF {:.3} ({:.1} s audio in {:.1} s)  WER {:.1}%  end-of-speech→final median {:.0} ms p95 {:.0} ms (incl. {:.0} ms VAD hangover)  load {:.2} s",
@@ -86,7 +98,11 @@ fn bench(home: &Home, args: &SenseArgs, frames: usize, tmp: &Path) -> Result<()>
     }
 
     // Pose.
-    let photo = load(&model_file(home, "photo-messi5").context("the test photos: tutor models fetch --with photos")?).map_err(|e| anyhow!("{e}"))?;
+    let photo = load(
+        &model_file(home, "photo-messi5")
+            .context("the test photos: tutor models fetch --with photos")?,
+    )
+    .map_err(|e| anyhow!("{e}"))?;
     for side in [256u32, 320, 384] {
         let a = SenseArgs {
             pose_size: side,
@@ -115,8 +131,16 @@ fn bench(home: &Home, args: &SenseArgs, frames: usize, tmp: &Path) -> Result<()>
     let probe = load(&model_file(home, "photo-obama2")?).map_err(|e| anyhow!("{e}"))?;
     let mut db = FaceDb::open(&tmp.join("faces"), "bench").map_err(|e| anyhow!("{e}"))?;
     let seen = enc.observe(&obama).map_err(|e| anyhow!("{e}"))?;
-    db.enroll("Obama", &seen, &QualityGate { min_size_px: 0.0, min_sharpness: 0.0, min_frontal: 0.0 })
-        .map_err(|e| anyhow!("{e}"))?;
+    db.enroll(
+        "Obama",
+        &seen,
+        &QualityGate {
+            min_size_px: 0.0,
+            min_sharpness: 0.0,
+            min_frontal: 0.0,
+        },
+    )
+    .map_err(|e| anyhow!("{e}"))?;
     let t0 = Instant::now();
     let n = frames.max(1);
     let mut last = None;

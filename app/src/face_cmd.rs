@@ -39,13 +39,23 @@ pub enum FaceCommand {
 
 pub fn run(home: &Home, cmd: FaceCommand) -> Result<()> {
     match cmd {
-        FaceCommand::Enroll { name, images, json, senses } => {
+        FaceCommand::Enroll {
+            name,
+            images,
+            json,
+            senses,
+        } => {
             let mut enc = face_model(home, &senses)?;
             let mut db = face_db(home, &senses)?;
             let mut candidates = vec![];
             for p in &images {
                 let img = load(p).map_err(|e| anyhow!("{e}"))?;
-                match enc.observe(&img).map_err(|e| anyhow!("{e}"))?.into_iter().next() {
+                match enc
+                    .observe(&img)
+                    .map_err(|e| anyhow!("{e}"))?
+                    .into_iter()
+                    .next()
+                {
                     Some(o) => {
                         if let Some(why) = QualityGate::default().reject(&o.quality) {
                             eprintln!("{}: skipped: {why}", p.display());
@@ -55,14 +65,23 @@ pub fn run(home: &Home, cmd: FaceCommand) -> Result<()> {
                     None => eprintln!("{}: no face found", p.display()),
                 }
             }
-            let kept = db.enroll(&name, &candidates, &QualityGate::default()).map_err(|e| anyhow!("{e}"))?;
+            let kept = db
+                .enroll(&name, &candidates, &QualityGate::default())
+                .map_err(|e| anyhow!("{e}"))?;
             if json {
-                println!("{}", json!({"name": name, "embeddings": kept, "images": images.len()}));
+                println!(
+                    "{}",
+                    json!({"name": name, "embeddings": kept, "images": images.len()})
+                );
             } else {
                 println!("enrolled {name}: {kept} embedding(s) kept");
             }
         }
-        FaceCommand::Identify { image, json, senses } => {
+        FaceCommand::Identify {
+            image,
+            json,
+            senses,
+        } => {
             let mut enc = face_model(home, &senses)?;
             let db = face_db(home, &senses)?;
             let img = load(&image).map_err(|e| anyhow!("{e}"))?;
@@ -88,9 +107,15 @@ pub fn run(home: &Home, cmd: FaceCommand) -> Result<()> {
                 );
             } else {
                 match id {
-                    Identity::Known(m) => println!("{} (distance {:.3}, threshold {:.2})", m.name, m.distance, db.threshold),
+                    Identity::Known(m) => println!(
+                        "{} (distance {:.3}, threshold {:.2})",
+                        m.name, m.distance, db.threshold
+                    ),
                     Identity::Unknown { nearest: Some(m) } => {
-                        println!("unknown (nearest {} at {:.3}, threshold {:.2})", m.name, m.distance, db.threshold)
+                        println!(
+                            "unknown (nearest {} at {:.3}, threshold {:.2})",
+                            m.name, m.distance, db.threshold
+                        )
                     }
                     Identity::Unknown { nearest: None } => println!("unknown (no faces enrolled)"),
                 }

@@ -44,7 +44,14 @@ pub fn run(home: &Home, args: &SessionArgs, mut runner: Runner<'_>) -> Result<Se
         }
     }
     runner.begin("interactive", None)?;
-    eprintln!("{}", if mic { "speak after (listening…); Ctrl-D or \"goodbye\" ends" } else { "type to the tutor; an empty line or Ctrl-D ends" });
+    eprintln!(
+        "{}",
+        if mic {
+            "speak after (listening…); Ctrl-D or \"goodbye\" ends"
+        } else {
+            "type to the tutor; an empty line or Ctrl-D ends"
+        }
+    );
     let path = Path::new("interactive");
     let stdin = std::io::stdin();
     let mut line_no = 0;
@@ -64,7 +71,9 @@ pub fn run(home: &Home, args: &SessionArgs, mut runner: Runner<'_>) -> Result<Se
                     eprintln!("no microphone ({why}); type instead");
                     mic = false;
                 }
-                Err(PerceptionError::NoSpeech(_)) => eprintln!("(I heard nothing; speak, or press Ctrl-C)"),
+                Err(PerceptionError::NoSpeech(_)) => {
+                    eprintln!("(I heard nothing; speak, or press Ctrl-C)")
+                }
                 r => runner.heard(line_no, r, None, path)?,
             }
             continue;

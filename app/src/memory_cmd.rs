@@ -140,8 +140,11 @@ pub fn forget(home: &Home, args: ForgetArgs) -> Result<()> {
     let r = mem.forget(&args.name, &home.memories())?;
     // The face too: an embedding is biometric data. No face models are
     // needed to delete one, only the database's files.
-    let face = tutor_engine::perception::faces::FaceDb::remove(&crate::senses::faces_dir(home), &args.name)
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let face = tutor_engine::perception::faces::FaceDb::remove(
+        &crate::senses::faces_dir(home),
+        &args.name,
+    )
+    .map_err(|e| anyhow::anyhow!("{e}"))?;
     if args.json {
         let mut v = serde_json::to_value(&r)?;
         v["face"] = serde_json::json!(face);

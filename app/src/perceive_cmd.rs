@@ -10,7 +10,9 @@ use std::path::PathBuf;
 use std::time::Instant;
 use tutor_engine::lang::Lang;
 use tutor_engine::perception::track::Tracker;
-use tutor_engine::perception::{FrameReader, HearingEvent, PerceptionError, Person, PoseEstimator, Transcript, VisualSource};
+use tutor_engine::perception::{
+    FrameReader, HearingEvent, PerceptionError, Person, PoseEstimator, Transcript, VisualSource,
+};
 use tutor_engine::trainer::angles::{angle_deg, segment_direction, KEYPOINT_NAMES};
 use tutor_engine::trainer::Joint;
 use tutor_models::vision::frames::FrameFiles;
@@ -49,7 +51,9 @@ fn progress(json: bool) -> impl FnMut(&HearingEvent) {
             HearingEvent::Listening => eprintln!("(listening…)"),
             HearingEvent::Thinking { .. } => eprintln!("(thinking…)"),
             HearingEvent::Partial { text } => eprintln!("… {text}"),
-            HearingEvent::Restarted { reason } => eprintln!("(the speech process restarted: {reason})"),
+            HearingEvent::Restarted { reason } => {
+                eprintln!("(the speech process restarted: {reason})")
+            }
             HearingEvent::SpeechStart { .. } => {}
         }
     }
@@ -154,7 +158,10 @@ pub fn pose(home: &Home, args: PoseArgs) -> Result<()> {
             seconds: args.seconds,
             fps: args.fps.unwrap_or(fps),
         },
-        VisualSource::Video { path, .. } => VisualSource::Video { path, fps: args.fps },
+        VisualSource::Video { path, .. } => VisualSource::Video {
+            path,
+            fps: args.fps,
+        },
         VisualSource::Images { path, fps } => VisualSource::Images {
             path,
             fps: args.fps.unwrap_or(fps),
@@ -181,12 +188,36 @@ pub fn pose(home: &Home, args: PoseArgs) -> Result<()> {
                 "people": people.iter().map(person_json).collect::<Vec<_>>(), "tracked": tracked});
             writeln!(out, "{v}")?;
         } else {
-            writeln!(out, "{} (t={:.2}s): {} {}", f.label, f.t, people.len(), if people.len() == 1 { "person" } else { "people" })?;
+            writeln!(
+                out,
+                "{} (t={:.2}s): {} {}",
+                f.label,
+                f.t,
+                people.len(),
+                if people.len() == 1 {
+                    "person"
+                } else {
+                    "people"
+                }
+            )?;
             for (i, p) in people.iter().enumerate() {
                 let v = person_json(p);
-                writeln!(out, "  person {}{} score {:.2}", i + 1, if tracked == Some(i) { " (tracked)" } else { "" }, p.score)?;
+                writeln!(
+                    out,
+                    "  person {}{} score {:.2}",
+                    i + 1,
+                    if tracked == Some(i) { " (tracked)" } else { "" },
+                    p.score
+                )?;
                 for k in v["keypoints"].as_array().into_iter().flatten() {
-                    writeln!(out, "    {:<15} x {:>7.1}  y {:>7.1}  score {:.2}", k["name"].as_str().unwrap_or(""), k["x"].as_f64().unwrap_or(0.0), k["y"].as_f64().unwrap_or(0.0), k["score"].as_f64().unwrap_or(0.0))?;
+                    writeln!(
+                        out,
+                        "    {:<15} x {:>7.1}  y {:>7.1}  score {:.2}",
+                        k["name"].as_str().unwrap_or(""),
+                        k["x"].as_f64().unwrap_or(0.0),
+                        k["y"].as_f64().unwrap_or(0.0),
+                        k["score"].as_f64().unwrap_or(0.0)
+                    )?;
                 }
                 let angles: Vec<String> = v["angles"]
                     .as_object()
@@ -206,7 +237,11 @@ pub fn pose(home: &Home, args: PoseArgs) -> Result<()> {
         "{n} frame(s) with {}: {:.1} frames/s overall, {:.1} ms a frame in the model",
         model.name(),
         if wall > 0.0 { n as f64 / wall } else { 0.0 },
-        if n > 0 { model_s * 1000.0 / n as f64 } else { 0.0 }
+        if n > 0 {
+            model_s * 1000.0 / n as f64
+        } else {
+            0.0
+        }
     );
     Ok(())
 }

@@ -12,7 +12,9 @@ use tutor_engine::perception::stt_child::{SttChild, SttCommand};
 use tutor_engine::perception::{Senses, SpeechToText};
 use tutor_engine::script::{Event, FrameSource, Script};
 use tutor_models::manifest::Manifest;
-use tutor_models::vision::{descriptor::FaceNet, frames::FrameFiles, init_runtime, movenet::MoveNet};
+use tutor_models::vision::{
+    descriptor::FaceNet, frames::FrameFiles, init_runtime, movenet::MoveNet,
+};
 
 #[derive(Args, Clone, Debug)]
 pub struct SenseArgs {
@@ -89,16 +91,26 @@ pub fn stt_command(home: &Home, args: &SenseArgs, lang: Option<Lang>) -> Result<
     let model = model_file(home, &id)?;
     let vad = model_file(home, "silero-vad")?;
     let ort = model_file(home, "onnxruntime")?;
-    let mut cmd = SttCommand::new(&stt_binary()?, &model, Some((&vad, &ort)), args.sense_threads);
+    let mut cmd = SttCommand::new(
+        &stt_binary()?,
+        &model,
+        Some((&vad, &ort)),
+        args.sense_threads,
+    );
     cmd.log = Some(home.root.join("logs").join("tutor-stt.log"));
     Ok(cmd)
 }
 
 pub fn ears(home: &Home, args: &SenseArgs, lang: Option<Lang>) -> Result<Box<dyn SpeechToText>> {
     if let Some(f) = &args.fake_stt {
-        let text = std::fs::read_to_string(f).with_context(|| format!("reading fake transcripts {}", f.display()))?;
+        let text = std::fs::read_to_string(f)
+            .with_context(|| format!("reading fake transcripts {}", f.display()))?;
         eprintln!("note: using the FAKE speech to text from {}", f.display());
-        return Ok(Box::new(ScriptedSpeech::new(text.lines().filter(|l| !l.trim().is_empty()).map(String::from))));
+        return Ok(Box::new(ScriptedSpeech::new(
+            text.lines()
+                .filter(|l| !l.trim().is_empty())
+                .map(String::from),
+        )));
     }
     let mut child = SttChild::new(stt_command(home, args, lang)?);
     child.start().map_err(|e| anyhow!("{e}"))?;
@@ -111,7 +123,12 @@ fn runtime(home: &Home) -> Result<()> {
 
 pub fn pose_model(home: &Home, args: &SenseArgs) -> Result<MoveNet> {
     runtime(home)?;
-    MoveNet::load(&model_file(home, "movenet-multipose")?, args.pose_size, args.sense_threads as usize).map_err(|e| anyhow!("{e}"))
+    MoveNet::load(
+        &model_file(home, "movenet-multipose")?,
+        args.pose_size,
+        args.sense_threads as usize,
+    )
+    .map_err(|e| anyhow!("{e}"))
 }
 
 pub fn face_model(home: &Home, args: &SenseArgs) -> Result<FaceNet> {
@@ -129,13 +146,19 @@ pub fn faces_dir(home: &Home) -> PathBuf {
 }
 
 pub fn face_db(home: &Home, args: &SenseArgs) -> Result<FaceDb> {
-    let mut db = FaceDb::open(&faces_dir(home), tutor_models::vision::descriptor::MODEL).map_err(|e| anyhow!("{e}"))?;
+    let mut db = FaceDb::open(&faces_dir(home), tutor_models::vision::descriptor::MODEL)
+        .map_err(|e| anyhow!("{e}"))?;
     db.threshold = args.face_threshold;
     Ok(db)
 }
 
 /// Only the senses a script uses, so a typed-text script needs no models.
-pub fn for_script(home: &Home, args: &SenseArgs, script: &Script, lang: Option<Lang>) -> Result<Senses> {
+pub fn for_script(
+    home: &Home,
+    args: &SenseArgs,
+    script: &Script,
+    lang: Option<Lang>,
+) -> Result<Senses> {
     let mut hears = false;
     let mut sees = false;
     let mut faces = false;

@@ -199,7 +199,15 @@ pub fn run_script(
         Some(a) => crate::senses::for_script(home, a, &script, args.lang)?,
         None => Default::default(),
     };
-    let runner = new_runner(home, args, llm, ingest, script.meta.lang, script.meta.memories.as_deref(), emit)?;
+    let runner = new_runner(
+        home,
+        args,
+        llm,
+        ingest,
+        script.meta.lang,
+        script.meta.memories.as_deref(),
+        emit,
+    )?;
     Ok(runner.with_senses(senses).run(&script)?)
 }
 
@@ -271,9 +279,25 @@ pub fn run(home: &Home, args: SessionArgs) -> Result<()> {
         })
     };
     let report = match &args.script {
-        Some(script) => run_script(home, &args.engine, script, llm, ingest, Some(&args.senses), &mut emit)?,
+        Some(script) => run_script(
+            home,
+            &args.engine,
+            script,
+            llm,
+            ingest,
+            Some(&args.senses),
+            &mut emit,
+        )?,
         None => {
-            let runner = new_runner(home, &args.engine, llm, ingest, args.engine.lang, None, &mut emit)?;
+            let runner = new_runner(
+                home,
+                &args.engine,
+                llm,
+                ingest,
+                args.engine.lang,
+                None,
+                &mut emit,
+            )?;
             crate::interactive::run(home, &args, runner)?
         }
     };

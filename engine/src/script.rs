@@ -43,10 +43,17 @@ pub enum FrameSource {
 
 #[derive(Debug, Clone)]
 pub enum Event {
-    Say { text: String, expect: Option<Tool> },
-    Face { name: Option<String> },
+    Say {
+        text: String,
+        expect: Option<Tool>,
+    },
+    Face {
+        name: Option<String>,
+    },
     /// A photo to find, identify and perhaps enrol a face from.
-    FaceImage { path: PathBuf },
+    FaceImage {
+        path: PathBuf,
+    },
     /// A WAV file to transcribe into a user turn.
     Hear {
         wav: PathBuf,
@@ -54,7 +61,9 @@ pub enum Event {
         stream: bool,
     },
     Frames(FrameSource),
-    Wait { seconds: f64 },
+    Wait {
+        seconds: f64,
+    },
 }
 
 #[derive(Debug, Clone)]
@@ -199,7 +208,12 @@ impl Script {
                         (Some(p), 1) => Event::FaceImage { path: base.join(p) },
                         _ => return Err(err("face", "expected {\"image\": PATH}".into())),
                     },
-                    _ => return Err(err("face", "expected a name, null or {\"image\": PATH}".into())),
+                    _ => {
+                        return Err(err(
+                            "face",
+                            "expected a name, null or {\"image\": PATH}".into(),
+                        ))
+                    }
                 },
                 "wait" => {
                     let s = val.as_f64().filter(|s| *s >= 0.0);
@@ -276,12 +290,16 @@ fn parse_frames(val: &Value, base: &Path) -> Result<FrameSource, (String, String
         return Ok(FrameSource::Visual(VisualSource::Images { path: p, fps }));
     }
     if let Some(p) = path("video")? {
-        return Ok(FrameSource::Visual(VisualSource::Video { path: p, fps: num("fps", None)? }));
+        return Ok(FrameSource::Visual(VisualSource::Video {
+            path: p,
+            fps: num("fps", None)?,
+        }));
     }
     if let Some(v) = o.get("camera") {
-        let device = v
-            .as_str()
-            .ok_or(("frames.camera".to_string(), "expected a device such as /dev/video0".to_string()))?;
+        let device = v.as_str().ok_or((
+            "frames.camera".to_string(),
+            "expected a device such as /dev/video0".to_string(),
+        ))?;
         return Ok(FrameSource::Visual(VisualSource::Camera {
             device: device.into(),
             seconds: num("seconds", Some(10.0))?.unwrap_or(10.0),
@@ -367,10 +385,19 @@ mod tests {
             "{\"hear\":\"a.wav\",\"expect\":\"chat\",\"stream\":true}\n{\"face\":{\"image\":\"f.jpg\"}}\n{\"frames\":{\"images\":\"shots\",\"fps\":2}}\n{\"frames\":{\"video\":\"v.mp4\"}}\n",
         )
         .unwrap();
-        assert!(matches!(&s.events[0].event, Event::Hear { wav, expect: Some(Tool::Chat), stream: true } if wav == Path::new("dir/a.wav")));
-        assert!(matches!(&s.events[1].event, Event::FaceImage { path } if path == Path::new("dir/f.jpg")));
-        assert!(matches!(&s.events[2].event, Event::Frames(FrameSource::Visual(VisualSource::Images { fps, .. })) if *fps == 2.0));
-        assert!(matches!(&s.events[3].event, Event::Frames(FrameSource::Visual(VisualSource::Video { fps: None, .. }))));
+        assert!(
+            matches!(&s.events[0].event, Event::Hear { wav, expect: Some(Tool::Chat), stream: true } if wav == Path::new("dir/a.wav"))
+        );
+        assert!(
+            matches!(&s.events[1].event, Event::FaceImage { path } if path == Path::new("dir/f.jpg"))
+        );
+        assert!(
+            matches!(&s.events[2].event, Event::Frames(FrameSource::Visual(VisualSource::Images { fps, .. })) if *fps == 2.0)
+        );
+        assert!(matches!(
+            &s.events[3].event,
+            Event::Frames(FrameSource::Visual(VisualSource::Video { fps: None, .. }))
+        ));
         assert_eq!(s.annotated(), 1);
     }
 
@@ -390,7 +417,9 @@ mod tests {
         assert!(e.contains("frames.synth") && e.contains("secs"), "{e}");
         let e = parse("{\"hear\":\"\"}").unwrap_err().to_string();
         assert!(e.contains(":1: hear:"), "{e}");
-        let e = parse("{\"frames\":{\"video\":\"v.mp4\",\"fps\":0}}").unwrap_err().to_string();
+        let e = parse("{\"frames\":{\"video\":\"v.mp4\",\"fps\":0}}")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("frames.fps"), "{e}");
         let e = parse("not json").unwrap_err().to_string();
         assert!(e.contains(":1: line: not JSON"), "{e}");

@@ -331,7 +331,12 @@ impl<'a> Runner<'a> {
         Ok(())
     }
 
-    pub(crate) fn say(&mut self, line: usize, text: &str, expect: Option<Tool>) -> Result<(), SessionError> {
+    pub(crate) fn say(
+        &mut self,
+        line: usize,
+        text: &str,
+        expect: Option<Tool>,
+    ) -> Result<(), SessionError> {
         self.dataset.chat(self.clock, "user", text)?;
         self.out(json!({"event": "thinking", "line": line}))?;
         let oracle = self
@@ -525,7 +530,6 @@ impl<'a> Runner<'a> {
         }
         Ok(true)
     }
-
 
     fn end_pose(
         &mut self,

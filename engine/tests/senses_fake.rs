@@ -22,7 +22,12 @@ fn dir(name: &str) -> PathBuf {
     d
 }
 
-fn run(dir: &Path, script: &str, replies: Vec<Value>, senses: Senses) -> (SessionReport, Vec<Value>) {
+fn run(
+    dir: &Path,
+    script: &str,
+    replies: Vec<Value>,
+    senses: Senses,
+) -> (SessionReport, Vec<Value>) {
     let path = dir.join("s.jsonl");
     let script = Script::parse(&path, script).unwrap();
     let memories = dir.join("memories");
@@ -57,10 +62,19 @@ fn face(e0: f32, size: f64) -> FaceObservation {
     let mut embedding = vec![0.0; 128];
     embedding[0] = e0;
     FaceObservation {
-        bbox: BBox { x0: 0.0, y0: 0.0, x1: size, y1: size },
+        bbox: BBox {
+            x0: 0.0,
+            y0: 0.0,
+            x1: size,
+            y1: size,
+        },
         score: 0.95,
         embedding,
-        quality: FaceQuality { size_px: size, sharpness: 200.0, frontal: 0.9 },
+        quality: FaceQuality {
+            size_px: size,
+            sharpness: 200.0,
+            frontal: 0.9,
+        },
     }
 }
 
@@ -76,14 +90,20 @@ fn wav_turns_become_user_turns_and_an_empty_one_is_not_a_turn() {
     let (report, events) = run(
         &d,
         "{\"hear\": \"a.wav\", \"expect\": \"identify\"}\n{\"hear\": \"b.wav\"}\n",
-        vec![json!({"tool": "identify", "name": "Marco", "say": "Hi Marco!"}), summary()],
+        vec![
+            json!({"tool": "identify", "name": "Marco", "say": "Hi Marco!"}),
+            summary(),
+        ],
         senses,
     );
     assert_eq!(report.turns, 1);
     assert_eq!(report.matched, 1);
     let kinds: Vec<&str> = events.iter().filter_map(|e| e["event"].as_str()).collect();
     let heard = kinds.iter().position(|k| *k == "heard").unwrap();
-    assert!(kinds[..heard].contains(&"listening"), "listening is shown before the transcript: {kinds:?}");
+    assert!(
+        kinds[..heard].contains(&"listening"),
+        "listening is shown before the transcript: {kinds:?}"
+    );
     assert!(kinds.contains(&"not_heard"), "{kinds:?}");
     // A missing WAV names the script line.
     let senses = Senses {
@@ -99,8 +119,17 @@ fn wav_turns_become_user_turns_and_an_empty_one_is_not_a_turn() {
         ManagerConfig::default(),
     );
     let mut emit = |_: &Value| {};
-    let cfg = SessionConfig { memories: d.join("m2"), trainer: TrainerConfig::default(), summary_attempts: 1 };
-    let e = Runner::new(manager, cfg, &mut emit).unwrap().with_senses(senses).run(&script).unwrap_err().to_string();
+    let cfg = SessionConfig {
+        memories: d.join("m2"),
+        trainer: TrainerConfig::default(),
+        summary_attempts: 1,
+    };
+    let e = Runner::new(manager, cfg, &mut emit)
+        .unwrap()
+        .with_senses(senses)
+        .run(&script)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("s.jsonl:1") && e.contains("missing.wav"), "{e}");
 }
 
@@ -109,7 +138,8 @@ fn frames_through_the_pose_model_follow_the_trainee_and_score_the_pose() {
     let d = dir("see");
     let lib = PoseLibrary::embedded();
     let mountain = lib.get("mountain").unwrap();
-    let spec: synth::SynthSpec = serde_json::from_value(json!({"seconds": 14, "fps": 2, "seed": 4})).unwrap();
+    let spec: synth::SynthSpec =
+        serde_json::from_value(json!({"seconds": 14, "fps": 2, "seed": 4})).unwrap();
     let frames = synth::frames(mountain, &spec, 0.0).unwrap();
     // The trainee, with a passer-by who is bigger but far off, in every frame.
     let people: Vec<Vec<Person>> = frames
@@ -122,12 +152,21 @@ fn frames_through_the_pose_model_follow_the_trainee_and_score_the_pose() {
                 x1 = x1.max(k.x);
                 y1 = y1.max(k.y);
             }
-            let trainee = Person { keypoints: f.keypoints, score: 0.8, bbox: BBox { x0, y0, x1, y1 } };
+            let trainee = Person {
+                keypoints: f.keypoints,
+                score: 0.8,
+                bbox: BBox { x0, y0, x1, y1 },
+            };
             let mut other = trainee.clone();
             for k in other.keypoints.iter_mut() {
                 k.x = k.x * 0.1 + 5000.0;
             }
-            other.bbox = BBox { x0: 4000.0, y0: 0.0, x1: 9000.0, y1: 9000.0 };
+            other.bbox = BBox {
+                x0: 4000.0,
+                y0: 0.0,
+                x1: 9000.0,
+                y1: 9000.0,
+            };
             if f.t == 0.0 {
                 vec![trainee]
             } else {
@@ -137,7 +176,10 @@ fn frames_through_the_pose_model_follow_the_trainee_and_score_the_pose() {
         .collect();
     let senses = Senses {
         pose: Some(Box::new(ScriptedPose::new(people))),
-        frames: Some(Box::new(BlankFrames { count: frames.len(), fps: 2.0 })),
+        frames: Some(Box::new(BlankFrames {
+            count: frames.len(),
+            fps: 2.0,
+        })),
         ..Default::default()
     };
     let (report, events) = run(
@@ -154,7 +196,10 @@ fn frames_through_the_pose_model_follow_the_trainee_and_score_the_pose() {
     );
     assert_eq!(report.poses.len(), 1, "{events:?}");
     assert_eq!(report.poses[0]["success"], true, "{:?}", report.poses);
-    let vision = events.iter().find(|e| e["event"] == "vision").expect("a vision event");
+    let vision = events
+        .iter()
+        .find(|e| e["event"] == "vision")
+        .expect("a vision event");
     assert_eq!(vision["trainee_missing"], 0);
     assert_eq!(vision["most_people"], 2);
     assert!(vision["fps"].as_f64().unwrap() > 0.0);
@@ -176,13 +221,22 @@ fn an_unknown_face_is_enrolled_at_the_end_and_known_next_time() {
     let (_, events) = run(
         &d,
         script,
-        vec![json!({"tool": "identify", "name": "Marco", "say": "Hi Marco"}), summary()],
+        vec![
+            json!({"tool": "identify", "name": "Marco", "say": "Hi Marco"}),
+            summary(),
+        ],
         senses(vec![vec![face(1.0, 20.0)], vec![face(1.0, 150.0)]]),
     );
     let first = events.iter().find(|e| e["event"] == "face").unwrap();
     assert_eq!(first["known"], false);
-    assert!(first["enrol_gate"].as_str().unwrap().contains("too small"), "{first}");
-    let enrolled = events.iter().find(|e| e["event"] == "face_enrolled").unwrap_or_else(|| panic!("{events:?}"));
+    assert!(
+        first["enrol_gate"].as_str().unwrap().contains("too small"),
+        "{first}"
+    );
+    let enrolled = events
+        .iter()
+        .find(|e| e["event"] == "face_enrolled")
+        .unwrap_or_else(|| panic!("{events:?}"));
     assert_eq!(enrolled["name"], "Marco");
     assert_eq!(enrolled["embeddings"], 1);
     // Next session: the face is Marco's, with the distance.
@@ -196,5 +250,9 @@ fn an_unknown_face_is_enrolled_at_the_end_and_known_next_time() {
     assert_eq!(f["name"], "Marco", "{f}");
     assert!(f["distance"].as_f64().unwrap() < 0.1);
     assert!(!events.iter().any(|e| e["event"] == "face_enrolled"));
-    assert!(report.session_dir.contains("marco") || report.session_dir.contains("Marco"), "{}", report.session_dir);
+    assert!(
+        report.session_dir.contains("marco") || report.session_dir.contains("Marco"),
+        "{}",
+        report.session_dir
+    );
 }

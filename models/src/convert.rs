@@ -45,7 +45,8 @@ pub fn run(
             let mut c = Command::new(venv_python().map_err(fail)?);
             c.args(["-m", "tf2onnx.convert", "--opset", "17", "--tflite"]);
             c.arg(&inputs[0]).arg("--output").arg(out);
-            c.env("TF_CPP_MIN_LOG_LEVEL", "3").env("CUDA_VISIBLE_DEVICES", "");
+            c.env("TF_CPP_MIN_LOG_LEVEL", "3")
+                .env("CUDA_VISIBLE_DEVICES", "");
             return exec(c, out).map_err(fail);
         }
         other => return Err(fail(format!("no converter named {other:?}"))),

@@ -149,9 +149,16 @@ impl Manifest {
             }
             if !m.reproducible {
                 if m.assemble != Assemble::Convert {
-                    return Err(format!("{}: only converted files may be unreproducible", m.id));
+                    return Err(format!(
+                        "{}: only converted files may be unreproducible",
+                        m.id
+                    ));
                 }
-                if let Some(s) = m.sources.iter().find(|s| !s.sha256.as_deref().is_some_and(hex64)) {
+                if let Some(s) = m
+                    .sources
+                    .iter()
+                    .find(|s| !s.sha256.as_deref().is_some_and(hex64))
+                {
                     return Err(format!(
                         "{}: source {} needs a sha256 (64 hex digits), since the converted file is not reproducible",
                         m.id, s.member

@@ -21,14 +21,23 @@ fn sentences() -> Vec<String> {
 }
 
 fn tool(cmd: &mut Command, what: &str) {
-    let o = cmd.output().unwrap_or_else(|e| panic!("{what}: {e} (./setup.sh installs espeak-ng and sox)"));
-    assert!(o.status.success(), "{what}: {}", String::from_utf8_lossy(&o.stderr));
+    let o = cmd
+        .output()
+        .unwrap_or_else(|e| panic!("{what}: {e} (./setup.sh installs espeak-ng and sox)"));
+    assert!(
+        o.status.success(),
+        "{what}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
 }
 
 /// espeak-ng speaks `text` into `wav` (22.05 kHz mono, as espeak makes it).
 fn speak(text: &str, wav: &Path) {
     tool(
-        Command::new("espeak-ng").args(["-v", "en-us", "-s", "150", "-w"]).arg(wav).arg(text),
+        Command::new("espeak-ng")
+            .args(["-v", "en-us", "-s", "150", "-w"])
+            .arg(wav)
+            .arg(text),
         "espeak-ng",
     );
 }
@@ -38,12 +47,28 @@ fn speak(text: &str, wav: &Path) {
 fn noisy(clean: &Path, out: &Path) {
     let noise = out.with_extension("noise.wav");
     let padded = out.with_extension("pad.wav");
-    tool(Command::new("sox").arg(clean).arg(&padded).args(["pad", "0.5", "0.5"]), "sox pad");
     tool(
-        Command::new("sox").arg(&padded).arg(&noise).args(["synth", "whitenoise", "vol", "0.02"]),
+        Command::new("sox")
+            .arg(clean)
+            .arg(&padded)
+            .args(["pad", "0.5", "0.5"]),
+        "sox pad",
+    );
+    tool(
+        Command::new("sox")
+            .arg(&padded)
+            .arg(&noise)
+            .args(["synth", "whitenoise", "vol", "0.02"]),
         "sox noise",
     );
-    tool(Command::new("sox").args(["-m"]).arg(&padded).arg(&noise).arg(out), "sox mix");
+    tool(
+        Command::new("sox")
+            .args(["-m"])
+            .arg(&padded)
+            .arg(&noise)
+            .arg(out),
+        "sox mix",
+    );
 }
 
 fn stt() -> std::process::Child {
@@ -123,8 +148,14 @@ fn whisper_tiny_en_transcribes_tutor_speech() {
     let hyp = |v: &Value| v["text"].as_str().unwrap().to_string();
     let clean_hyp: Vec<String> = c.iter().map(hyp).collect();
     let noisy_hyp: Vec<String> = n.iter().map(hyp).collect();
-    let clean_wer = wer(refs.iter().map(|s| s.as_str()).zip(clean_hyp.iter().map(|s| s.as_str())));
-    let noisy_wer = wer(refs.iter().map(|s| s.as_str()).zip(noisy_hyp.iter().map(|s| s.as_str())));
+    let clean_wer = wer(refs
+        .iter()
+        .map(|s| s.as_str())
+        .zip(clean_hyp.iter().map(|s| s.as_str())));
+    let noisy_wer = wer(refs
+        .iter()
+        .map(|s| s.as_str())
+        .zip(noisy_hyp.iter().map(|s| s.as_str())));
     let audio: f64 = c.iter().map(|v| v["audio_s"].as_f64().unwrap()).sum();
     let elapsed: f64 = c.iter().map(|v| v["elapsed_s"].as_f64().unwrap()).sum();
     eprintln!(
@@ -137,15 +168,25 @@ fn whisper_tiny_en_transcribes_tutor_speech() {
     for (r, h) in refs.iter().zip(&clean_hyp) {
         eprintln!("  {r:?} -> {h:?}");
     }
-    assert!(clean_wer <= 0.10, "clean WER {clean_wer:.3} > 10%: {clean_hyp:?}");
+    assert!(
+        clean_wer <= 0.10,
+        "clean WER {clean_wer:.3} > 10%: {clean_hyp:?}"
+    );
     // Noise costs something but the words must mostly survive.
     assert!(noisy_wer <= 0.30, "noisy WER {noisy_wer:.3}: {noisy_hyp:?}");
     for v in n {
-        let e = v["end_to_final_s"].as_f64().expect("streamed finals report latency");
+        let e = v["end_to_final_s"]
+            .as_f64()
+            .expect("streamed finals report latency");
         assert!(e > 0.0 && e < 10.0, "{v}");
         let seg = v["segments"].as_array().unwrap();
         // The padding is found: speech starts after it.
-        assert!(seg.first().map(|s| s["start_s"].as_f64().unwrap() >= 0.2).unwrap_or(false), "{v}");
+        assert!(
+            seg.first()
+                .map(|s| s["start_s"].as_f64().unwrap() >= 0.2)
+                .unwrap_or(false),
+            "{v}"
+        );
     }
 }
 
@@ -153,11 +194,21 @@ fn whisper_tiny_en_transcribes_tutor_speech() {
 fn silence_is_no_words_and_bad_audio_is_an_error() {
     let dir = scratch("silence");
     let quiet = dir.join("quiet.wav");
-    tool(Command::new("sox").args(["-n", "-r", "16000", "-c", "1"]).arg(&quiet).args(["trim", "0", "2"]), "sox silence");
+    tool(
+        Command::new("sox")
+            .args(["-n", "-r", "16000", "-c", "1"])
+            .arg(&quiet)
+            .args(["trim", "0", "2"]),
+        "sox silence",
+    );
     let bad = dir.join("bad.wav");
     std::fs::write(&bad, b"RIFF not really").unwrap();
     let finals = transcribe_all(&[json!({"op": "transcribe", "id": 1, "wav": quiet})]);
-    assert_eq!(finals[0]["text"], "", "whisper must not be given silence: {}", finals[0]);
+    assert_eq!(
+        finals[0]["text"], "",
+        "whisper must not be given silence: {}",
+        finals[0]
+    );
     let home = scratch("listen-bad");
     link_models(&home);
     let o = run(&["listen", bad.to_str().unwrap()], &home);
@@ -178,9 +229,14 @@ fn tutor_listen_prints_the_transcript_and_its_json() {
     for k in ["text", "segments", "audio_s", "elapsed_s"] {
         assert!(v.get(k).is_some(), "{k} missing: {v}");
     }
-    assert!(v["text"].as_str().unwrap().to_lowercase().contains("marco"), "{v}");
+    assert!(
+        v["text"].as_str().unwrap().to_lowercase().contains("marco"),
+        "{v}"
+    );
     let o = run(&["listen", wav.to_str().unwrap()], &home);
-    assert!(String::from_utf8_lossy(&o.stdout).to_lowercase().contains("my name is marco"));
+    assert!(String::from_utf8_lossy(&o.stdout)
+        .to_lowercase()
+        .contains("my name is marco"));
 }
 
 #[test]
@@ -195,7 +251,12 @@ fn no_microphone_falls_back_to_typing() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    child.stdin.take().unwrap().write_all(b"I typed this\n").unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(b"I typed this\n")
+        .unwrap();
     let o = child.wait_with_output().unwrap();
     let err = stderr(&o);
     if !err.contains("no microphone") {
@@ -237,7 +298,14 @@ fn a_session_hears_wav_turns_and_survives_the_ear_dying() {
     link_models(&home);
     let flag = dir.join("crashed");
     let o = Command::new(tutor_bin())
-        .args(["session", "--no-ingest", "--script", script.to_str().unwrap(), "--fake-llm", fake.to_str().unwrap()])
+        .args([
+            "session",
+            "--no-ingest",
+            "--script",
+            script.to_str().unwrap(),
+            "--fake-llm",
+            fake.to_str().unwrap(),
+        ])
         .env("TUTOR_HOME", &home)
         .env("TUTOR_STT_CRASH_ONCE", &flag)
         .output()
@@ -252,12 +320,24 @@ fn a_session_hears_wav_turns_and_survives_the_ear_dying() {
     assert!(kinds.contains(&"stt_restarted"), "{kinds:?}");
     let turns: Vec<&Value> = events.iter().filter(|e| e["event"] == "turn").collect();
     assert_eq!(turns.len(), 2, "{kinds:?}");
-    assert!(turns[0]["user"].as_str().unwrap().to_lowercase().contains("marco"));
-    assert!(turns[1]["user"].as_str().unwrap().to_lowercase().contains("football"));
+    assert!(turns[0]["user"]
+        .as_str()
+        .unwrap()
+        .to_lowercase()
+        .contains("marco"));
+    assert!(turns[1]["user"]
+        .as_str()
+        .unwrap()
+        .to_lowercase()
+        .contains("football"));
     // The heard text is in the chat log on disk, as a user turn.
     let report = last_json(&o);
-    let chat = std::fs::read_to_string(Path::new(report["session_dir"].as_str().unwrap()).join("Raw_Chat.txt"))
-        .or_else(|_| std::fs::read_to_string(Path::new(report["session_dir"].as_str().unwrap()).join("Chat.txt")))
-        .unwrap_or_default();
+    let chat = std::fs::read_to_string(
+        Path::new(report["session_dir"].as_str().unwrap()).join("Raw_Chat.txt"),
+    )
+    .or_else(|_| {
+        std::fs::read_to_string(Path::new(report["session_dir"].as_str().unwrap()).join("Chat.txt"))
+    })
+    .unwrap_or_default();
     assert!(chat.to_lowercase().contains("football"), "{chat}");
 }

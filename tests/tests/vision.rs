@@ -20,7 +20,10 @@ fn all_17_keypoints_of_the_whole_body_photo_are_where_they_belong() {
     let home = scratch("pose");
     link_models(&home);
     let v = pose_json("photo-messi5.jpg", &home);
-    let expected: Value = serde_json::from_str(&std::fs::read_to_string(repo().join("data/fixtures/pose/messi5.json")).unwrap()).unwrap();
+    let expected: Value = serde_json::from_str(
+        &std::fs::read_to_string(repo().join("data/fixtures/pose/messi5.json")).unwrap(),
+    )
+    .unwrap();
     let tol = expected["tolerance_px"].as_f64().unwrap();
     let people = v["people"].as_array().unwrap();
     let tracked = &people[v["tracked"].as_u64().expect("someone is tracked") as usize];
@@ -29,14 +32,29 @@ fn all_17_keypoints_of_the_whole_body_photo_are_where_they_belong() {
     let mut worst: f64 = 0.0;
     for (k, e) in kps.iter().zip(expected["keypoints"].as_array().unwrap()) {
         assert_eq!(k["name"], e["name"]);
-        let d = ((k["x"].as_f64().unwrap() - e["x"].as_f64().unwrap()).powi(2) + (k["y"].as_f64().unwrap() - e["y"].as_f64().unwrap()).powi(2)).sqrt();
-        assert!(d <= tol, "{} is {d:.1} px from the hand-checked point ({k} vs {e})", e["name"]);
-        assert!(k["score"].as_f64().unwrap() >= 0.2, "{} found with score {}", e["name"], k["score"]);
+        let d = ((k["x"].as_f64().unwrap() - e["x"].as_f64().unwrap()).powi(2)
+            + (k["y"].as_f64().unwrap() - e["y"].as_f64().unwrap()).powi(2))
+        .sqrt();
+        assert!(
+            d <= tol,
+            "{} is {d:.1} px from the hand-checked point ({k} vs {e})",
+            e["name"]
+        );
+        assert!(
+            k["score"].as_f64().unwrap() >= 0.2,
+            "{} found with score {}",
+            e["name"],
+            k["score"]
+        );
         worst = worst.max(d);
     }
     eprintln!("worst keypoint {worst:.1} px from its hand-checked position (tolerance {tol} px)");
     // Angles come with the keypoints.
-    assert!(tracked["angles"]["left_knee"].is_number(), "{}", tracked["angles"]);
+    assert!(
+        tracked["angles"]["left_knee"].is_number(),
+        "{}",
+        tracked["angles"]
+    );
 }
 
 #[test]
@@ -52,7 +70,16 @@ fn a_photo_with_no_person_gives_no_pose() {
 fn the_same_person_matches_and_another_does_not() {
     let home = scratch("faces");
     link_models(&home);
-    let o = run(&["face", "enroll", "Barack Obama", model("photo-obama.jpg").to_str().unwrap(), "--json"], &home);
+    let o = run(
+        &[
+            "face",
+            "enroll",
+            "Barack Obama",
+            model("photo-obama.jpg").to_str().unwrap(),
+            "--json",
+        ],
+        &home,
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(last_json(&o)["embeddings"], 1);
     // Owner-only files.
@@ -60,7 +87,10 @@ fn the_same_person_matches_and_another_does_not() {
     let f = std::fs::metadata(home.join("faces/barack-obama.json")).unwrap();
     assert_eq!(f.permissions().mode() & 0o777, 0o600);
     let identify = |img: &str| {
-        let o = run(&["face", "identify", model(img).to_str().unwrap(), "--json"], &home);
+        let o = run(
+            &["face", "identify", model(img).to_str().unwrap(), "--json"],
+            &home,
+        );
         assert!(o.status.success(), "{}", stderr(&o));
         last_json(&o)
     };
@@ -72,11 +102,117 @@ fn the_same_person_matches_and_another_does_not() {
     for img in ["photo-biden.jpg", "photo-astronaut.png"] {
         let v = identify(img);
         eprintln!("{img}: {v}");
-        assert!(v["found"] == true && v["name"].is_null(), "{img} must be unknown: {v}");
+        assert!(
+            v["found"] == true && v["name"].is_null(),
+            "{img} must be unknown: {v}"
+        );
     }
     // `tutor forget` removes the face.
     let o = run(&["forget", "Barack Obama"], &home);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(!home.join("faces/barack-obama.json").exists());
     assert!(identify("photo-obama2.jpg")["name"].is_null());
+}
+
+/// A headless session on real senses: a video through the pose model into
+/// the trainer, a photo through the face models, the face enrolled at the
+/// end and recognised in the next session.
+#[test]
+fn a_session_sees_video_frames_and_remembers_a_face() {
+    let dir = scratch("see-session");
+    let clip = dir.join("clip.mp4");
+    let o = std::process::Command::new("ffmpeg")
+        .args(["-v", "error", "-loop", "1", "-i"])
+        .arg(model("photo-messi5.jpg"))
+        .args([
+            "-t",
+            "3",
+            "-r",
+            "4",
+            "-pix_fmt",
+            "yuv420p",
+            "-vf",
+            "scale=548:342",
+        ])
+        .arg(&clip)
+        .output()
+        .expect("ffmpeg (./setup.sh installs it)");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let script = dir.join("s.jsonl");
+    std::fs::write(
+        &script,
+        format!(
+            "{{\"face\": {{\"image\": \"{}\"}}}}\n{{\"say\": \"I am Barack\"}}\n{{\"say\": \"swim\"}}\n{{\"say\": \"go\"}}\n{{\"say\": \"ready\"}}\n{{\"frames\": {{\"video\": \"clip.mp4\"}}}}\n",
+            model("photo-obama.jpg").display()
+        ),
+    )
+    .unwrap();
+    let fake = dir.join("replies.jsonl");
+    std::fs::write(
+        &fake,
+        concat!(
+            "{\"tool\":\"identify\",\"name\":\"Barack\",\"say\":\"Hi Barack\"}\n",
+            "{\"tool\":\"profile\",\"say\":\"Sports?\"}\n",
+            "{\"tool\":\"plan\",\"level\":1,\"say\":\"Level one\"}\n",
+            "{\"tool\":\"show_pose\",\"pose\":\"mountain\",\"say\":\"Mountain\"}\n"
+        ),
+    )
+    .unwrap();
+    let home = scratch("see-session-home");
+    link_models(&home);
+    let session = |script: &std::path::Path| {
+        let o = run(
+            &[
+                "session",
+                "--no-ingest",
+                "--script",
+                script.to_str().unwrap(),
+                "--fake-llm",
+                fake.to_str().unwrap(),
+            ],
+            &home,
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .filter_map(|l| serde_json::from_str::<Value>(l).ok())
+            .collect::<Vec<Value>>()
+    };
+    let events = session(&script);
+    let vision = events
+        .iter()
+        .find(|e| e["event"] == "vision")
+        .unwrap_or_else(|| panic!("{events:?}"));
+    assert_eq!(vision["frames"], 12, "{vision}");
+    assert_eq!(vision["trainee_missing"], 0, "{vision}");
+    let frames: Vec<&Value> = events.iter().filter(|e| e["event"] == "frame").collect();
+    assert_eq!(frames.len(), 12);
+    // A footballer mid-kick is not a mountain pose: the knees are far off.
+    assert!(
+        frames[0]["errors"]["left_knee"].as_f64().unwrap() > 30.0,
+        "{}",
+        frames[0]
+    );
+    assert_eq!(frames[0]["within"], false);
+    let face = events.iter().find(|e| e["event"] == "face").unwrap();
+    assert_eq!(face["known"], false);
+    let enrolled = events
+        .iter()
+        .find(|e| e["event"] == "face_enrolled")
+        .unwrap_or_else(|| panic!("{events:?}"));
+    assert_eq!(enrolled["name"], "Barack");
+    // The next session recognises him from another photo.
+    let again = dir.join("again.jsonl");
+    std::fs::write(
+        &again,
+        format!(
+            "{{\"face\": {{\"image\": \"{}\"}}}}\n",
+            model("photo-obama2.jpg").display()
+        ),
+    )
+    .unwrap();
+    let events = session(&again);
+    let face = events.iter().find(|e| e["event"] == "face").unwrap();
+    assert_eq!(face["name"], "Barack", "{face}");
+    assert!(face["distance"].as_f64().unwrap() < 0.6);
 }

@@ -33,11 +33,20 @@ impl QualityGate {
     /// `None` when the face passes, else why not.
     pub fn reject(&self, q: &FaceQuality) -> Option<String> {
         if q.size_px < self.min_size_px {
-            Some(format!("face too small ({:.0} px < {:.0})", q.size_px, self.min_size_px))
+            Some(format!(
+                "face too small ({:.0} px < {:.0})",
+                q.size_px, self.min_size_px
+            ))
         } else if q.sharpness < self.min_sharpness {
-            Some(format!("face blurred (sharpness {:.1} < {:.1})", q.sharpness, self.min_sharpness))
+            Some(format!(
+                "face blurred (sharpness {:.1} < {:.1})",
+                q.sharpness, self.min_sharpness
+            ))
         } else if q.frontal < self.min_frontal {
-            Some(format!("face turned away (frontal {:.2} < {:.2})", q.frontal, self.min_frontal))
+            Some(format!(
+                "face turned away (frontal {:.2} < {:.2})",
+                q.frontal, self.min_frontal
+            ))
         } else {
             None
         }
@@ -67,7 +76,9 @@ pub struct Match {
 pub enum Identity {
     Known(Match),
     /// The nearest face, when there is any, and how far it was.
-    Unknown { nearest: Option<Match> },
+    Unknown {
+        nearest: Option<Match>,
+    },
 }
 
 pub struct FaceDb {
@@ -88,7 +99,11 @@ fn slug(name: &str) -> String {
 }
 
 pub fn distance(a: &[f32], b: &[f32]) -> f32 {
-    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f32>().sqrt()
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f32>()
+        .sqrt()
 }
 
 impl FaceDb {
@@ -107,12 +122,17 @@ impl FaceDb {
             .collect();
         entries.sort();
         for p in entries {
-            let text = std::fs::read_to_string(&p).map_err(|e| PerceptionError::bad(p.display(), e))?;
-            let f: FaceFile = serde_json::from_str(&text).map_err(|e| PerceptionError::bad(p.display(), e))?;
+            let text =
+                std::fs::read_to_string(&p).map_err(|e| PerceptionError::bad(p.display(), e))?;
+            let f: FaceFile =
+                serde_json::from_str(&text).map_err(|e| PerceptionError::bad(p.display(), e))?;
             if f.model != model {
                 return Err(PerceptionError::bad(
                     p.display(),
-                    format!("embeddings of model {:?}, not {model:?}; re-enrol this person", f.model),
+                    format!(
+                        "embeddings of model {:?}, not {model:?}; re-enrol this person",
+                        f.model
+                    ),
                 ));
             }
             people.push(f);
@@ -133,7 +153,11 @@ impl FaceDb {
         let nearest = self
             .people
             .iter()
-            .flat_map(|p| p.embeddings.iter().map(move |e| (p, distance(e, embedding))))
+            .flat_map(|p| {
+                p.embeddings
+                    .iter()
+                    .map(move |e| (p, distance(e, embedding)))
+            })
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|(p, d)| Match {
                 name: p.name.clone(),
@@ -154,9 +178,15 @@ impl FaceDb {
         candidates: &[FaceObservation],
         gate: &QualityGate,
     ) -> Result<usize, PerceptionError> {
-        let mut good: Vec<&FaceObservation> = candidates.iter().filter(|c| gate.reject(&c.quality).is_none()).collect();
+        let mut good: Vec<&FaceObservation> = candidates
+            .iter()
+            .filter(|c| gate.reject(&c.quality).is_none())
+            .collect();
         if good.is_empty() {
-            let why: Vec<String> = candidates.iter().filter_map(|c| gate.reject(&c.quality)).collect();
+            let why: Vec<String> = candidates
+                .iter()
+                .filter_map(|c| gate.reject(&c.quality))
+                .collect();
             return Err(PerceptionError::bad(
                 format!("enrolling {name}"),
                 if why.is_empty() {
@@ -166,10 +196,15 @@ impl FaceDb {
                 },
             ));
         }
-        good.sort_by(|a, b| QualityGate::rank(&b.quality).total_cmp(&QualityGate::rank(&a.quality)));
+        good.sort_by(|a, b| {
+            QualityGate::rank(&b.quality).total_cmp(&QualityGate::rank(&a.quality))
+        });
         let key = slug(name);
         if key.is_empty() {
-            return Err(PerceptionError::bad("name", format!("{name:?} has no letters")));
+            return Err(PerceptionError::bad(
+                "name",
+                format!("{name:?} has no letters"),
+            ));
         }
         let idx = match self.people.iter().position(|p| slug(&p.name) == key) {
             Some(i) => i,
@@ -186,7 +221,7 @@ impl FaceDb {
         let person = &mut self.people[idx];
         // Newest first, so a face that changes over the years keeps up.
         let mut emb: Vec<Vec<f32>> = good.iter().map(|c| c.embedding.clone()).collect();
-        emb.extend(person.embeddings.drain(..));
+        emb.append(&mut person.embeddings);
         emb.truncate(MAX_EMBEDDINGS);
         person.embeddings = emb;
         person.updated = crate::timing::now_rfc3339();
@@ -227,8 +262,12 @@ impl FaceDb {
             opts.mode(0o600);
         }
         let mut out = opts.open(&tmp).map_err(err)?;
-        out.write_all(serde_json::to_string_pretty(f).expect("serialises").as_bytes())
-            .map_err(err)?;
+        out.write_all(
+            serde_json::to_string_pretty(f)
+                .expect("serialises")
+                .as_bytes(),
+        )
+        .map_err(err)?;
         out.sync_all().map_err(err)?;
         set_mode(&tmp, 0o600).map_err(err)?;
         std::fs::rename(&tmp, &path).map_err(err)
@@ -254,7 +293,12 @@ mod tests {
         let mut v = vec![0.0; 128];
         v[..e.len()].copy_from_slice(e);
         FaceObservation {
-            bbox: BBox { x0: 0.0, y0: 0.0, x1: size, y1: size },
+            bbox: BBox {
+                x0: 0.0,
+                y0: 0.0,
+                x1: size,
+                y1: size,
+            },
             score: 0.9,
             embedding: v,
             quality: FaceQuality {
@@ -271,14 +315,23 @@ mod tests {
         let dir = d.path().join("faces");
         let mut db = FaceDb::open(&dir, "m").unwrap();
         // A small face is skipped, the good one kept.
-        let n = db.enroll("Anna Rossi", &[obs(&[1.0], 20.0), obs(&[1.0, 0.1], 120.0)], &QualityGate::default()).unwrap();
+        let n = db
+            .enroll(
+                "Anna Rossi",
+                &[obs(&[1.0], 20.0), obs(&[1.0, 0.1], 120.0)],
+                &QualityGate::default(),
+            )
+            .unwrap();
         assert_eq!(n, 1);
         let db = FaceDb::open(&dir, "m").unwrap();
         match db.identify(&obs(&[1.0, 0.2], 100.0).embedding) {
             Identity::Known(m) => assert_eq!(m.name, "Anna Rossi"),
             other => panic!("{other:?}"),
         }
-        assert!(matches!(db.identify(&obs(&[0.0, 0.0, 1.0], 100.0).embedding), Identity::Unknown { nearest: Some(_) }));
+        assert!(matches!(
+            db.identify(&obs(&[0.0, 0.0, 1.0], 100.0).embedding),
+            Identity::Unknown { nearest: Some(_) }
+        ));
         #[cfg(unix)]
         {
             use std::os::unix::fs::PermissionsExt;
@@ -297,9 +350,15 @@ mod tests {
     fn enroll_says_why_every_frame_failed() {
         let d = tempfile::tempdir().unwrap();
         let mut db = FaceDb::open(d.path(), "m").unwrap();
-        let e = db.enroll("Bo", &[obs(&[1.0], 10.0)], &QualityGate::default()).unwrap_err().to_string();
+        let e = db
+            .enroll("Bo", &[obs(&[1.0], 10.0)], &QualityGate::default())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("too small"), "{e}");
-        let e = db.enroll("Bo", &[], &QualityGate::default()).unwrap_err().to_string();
+        let e = db
+            .enroll("Bo", &[], &QualityGate::default())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("no face was seen"), "{e}");
     }
 
@@ -307,7 +366,8 @@ mod tests {
     fn other_models_embeddings_are_refused() {
         let d = tempfile::tempdir().unwrap();
         let mut db = FaceDb::open(d.path(), "a").unwrap();
-        db.enroll("Bo", &[obs(&[1.0], 100.0)], &QualityGate::default()).unwrap();
+        db.enroll("Bo", &[obs(&[1.0], 100.0)], &QualityGate::default())
+            .unwrap();
         let e = FaceDb::open(d.path(), "b").err().unwrap().to_string();
         assert!(e.contains("re-enrol"), "{e}");
     }

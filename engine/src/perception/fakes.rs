@@ -18,10 +18,9 @@ impl ScriptedSpeech {
     }
 
     fn next(&mut self, on: &mut dyn FnMut(&HearingEvent)) -> Result<Transcript, PerceptionError> {
-        let text = self
-            .texts
-            .pop_front()
-            .ok_or_else(|| PerceptionError::Model("ScriptedSpeech (FAKE): no transcripts left".into()))?;
+        let text = self.texts.pop_front().ok_or_else(|| {
+            PerceptionError::Model("ScriptedSpeech (FAKE): no transcripts left".into())
+        })?;
         on(&HearingEvent::Listening);
         on(&HearingEvent::Thinking { t: 1.0 });
         Ok(Transcript {
@@ -103,7 +102,9 @@ pub struct ScriptedFaces {
 
 impl ScriptedFaces {
     pub fn new(images: Vec<Vec<FaceObservation>>) -> Self {
-        ScriptedFaces { images: images.into() }
+        ScriptedFaces {
+            images: images.into(),
+        }
     }
 }
 

@@ -203,11 +203,19 @@ pub trait FrameReader {
 #[derive(Debug, Clone, PartialEq)]
 pub enum HearingEvent {
     Listening,
-    SpeechStart { t: f64 },
-    Partial { text: String },
-    Thinking { t: f64 },
+    SpeechStart {
+        t: f64,
+    },
+    Partial {
+        text: String,
+    },
+    Thinking {
+        t: f64,
+    },
     /// The speech process died and was started again; the request is resent.
-    Restarted { reason: String },
+    Restarted {
+        reason: String,
+    },
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]

@@ -24,9 +24,19 @@ pub struct SttCommand {
 
 impl SttCommand {
     pub fn new(program: &Path, model: &Path, vad: Option<(&Path, &Path)>, threads: u32) -> Self {
-        let mut args = vec!["--model".into(), model.display().to_string(), "--threads".into(), threads.to_string()];
+        let mut args = vec![
+            "--model".into(),
+            model.display().to_string(),
+            "--threads".into(),
+            threads.to_string(),
+        ];
         if let Some((vad, ort)) = vad {
-            args.extend(["--vad".into(), vad.display().to_string(), "--ort".into(), ort.display().to_string()]);
+            args.extend([
+                "--vad".into(),
+                vad.display().to_string(),
+                "--ort".into(),
+                ort.display().to_string(),
+            ]);
         }
         SttCommand {
             program: program.into(),
@@ -113,7 +123,11 @@ impl SttChild {
                 }
             }
         });
-        let mut run = Running { child, stdin, lines: rx };
+        let mut run = Running {
+            child,
+            stdin,
+            lines: rx,
+        };
         let first = match run.lines.recv_timeout(self.ready_timeout) {
             Ok(l) => l,
             Err(e) => {
@@ -122,13 +136,22 @@ impl SttChild {
                 return Err(PerceptionError::Child(format!(
                     "{} did not become ready ({}; exit {:?}); see {}",
                     self.cmd.program.display(),
-                    if e == RecvTimeoutError::Timeout { "timed out" } else { "it exited" },
+                    if e == RecvTimeoutError::Timeout {
+                        "timed out"
+                    } else {
+                        "it exited"
+                    },
                     status.and_then(|s| s.code()),
-                    self.cmd.log.as_ref().map(|p| p.display().to_string()).unwrap_or("its stderr".into())
+                    self.cmd
+                        .log
+                        .as_ref()
+                        .map(|p| p.display().to_string())
+                        .unwrap_or("its stderr".into())
                 )));
             }
         };
-        let v: Value = serde_json::from_str(&first).map_err(|e| PerceptionError::Child(format!("bad first line {first:?}: {e}")))?;
+        let v: Value = serde_json::from_str(&first)
+            .map_err(|e| PerceptionError::Child(format!("bad first line {first:?}: {e}")))?;
         match v["event"].as_str() {
             Some("ready") => {
                 self.model = v["model"].as_str().unwrap_or("").to_string();
@@ -138,7 +161,9 @@ impl SttChild {
             _ => {
                 let _ = run.child.kill();
                 let _ = run.child.wait();
-                Err(PerceptionError::Model(v["message"].as_str().unwrap_or(&first).to_string()))
+                Err(PerceptionError::Model(
+                    v["message"].as_str().unwrap_or(&first).to_string(),
+                ))
             }
         }
     }
@@ -161,12 +186,18 @@ impl SttChild {
 
     /// Send one request and follow its events to the end. Resent on a fresh
     /// child when the child dies under it.
-    fn request(&mut self, mut req: Value, on: &mut dyn FnMut(&HearingEvent)) -> Result<Value, PerceptionError> {
+    fn request(
+        &mut self,
+        mut req: Value,
+        on: &mut dyn FnMut(&HearingEvent),
+    ) -> Result<Value, PerceptionError> {
         let mut last_err = String::new();
         for attempt in 0..self.attempts {
             if attempt > 0 {
                 self.restarts += 1;
-                on(&HearingEvent::Restarted { reason: last_err.clone() });
+                on(&HearingEvent::Restarted {
+                    reason: last_err.clone(),
+                });
             }
             self.start()?;
             let id = self.next_id;
@@ -190,9 +221,17 @@ impl SttChild {
         )))
     }
 
-    fn exchange(&mut self, req: &Value, id: u64, on: &mut dyn FnMut(&HearingEvent)) -> Result<Value, Exchange> {
+    fn exchange(
+        &mut self,
+        req: &Value,
+        id: u64,
+        on: &mut dyn FnMut(&HearingEvent),
+    ) -> Result<Value, Exchange> {
         let run = self.running.as_mut().expect("started");
-        if writeln!(run.stdin, "{req}").and_then(|_| run.stdin.flush()).is_err() {
+        if writeln!(run.stdin, "{req}")
+            .and_then(|_| run.stdin.flush())
+            .is_err()
+        {
             return Err(Exchange::Died("its input closed".into()));
         }
         loop {
@@ -223,7 +262,9 @@ impl SttChild {
                     return Err(Exchange::Failed(match v["code"].as_str() {
                         Some("no_device") => PerceptionError::NoDevice(m),
                         Some("no_speech") => PerceptionError::NoSpeech(m),
-                        Some("bad_audio") | Some("bad_request") => PerceptionError::bad(req["wav"].as_str().unwrap_or("request"), m),
+                        Some("bad_audio") | Some("bad_request") => {
+                            PerceptionError::bad(req["wav"].as_str().unwrap_or("request"), m)
+                        }
                         _ => PerceptionError::Model(m),
                     }));
                 }
@@ -236,7 +277,11 @@ impl SttChild {
         let v = self.request(json!({"op": "devices"}), &mut |_| {})?;
         Ok(v["devices"]
             .as_array()
-            .map(|a| a.iter().filter_map(|d| d.as_str().map(String::from)).collect())
+            .map(|a| {
+                a.iter()
+                    .filter_map(|d| d.as_str().map(String::from))
+                    .collect()
+            })
             .unwrap_or_default())
     }
 }
@@ -247,7 +292,8 @@ enum Exchange {
 }
 
 fn transcript(v: &Value) -> Result<Transcript, PerceptionError> {
-    let segments: Vec<Segment> = serde_json::from_value(v["segments"].clone()).map_err(|e| PerceptionError::Child(format!("bad final event: {e}")))?;
+    let segments: Vec<Segment> = serde_json::from_value(v["segments"].clone())
+        .map_err(|e| PerceptionError::Child(format!("bad final event: {e}")))?;
     Ok(Transcript {
         text: v["text"].as_str().unwrap_or("").to_string(),
         segments,
@@ -278,7 +324,10 @@ impl SpeechToText for SttChild {
         if !wav.is_file() {
             return Err(PerceptionError::bad(wav.display(), "no such WAV file"));
         }
-        let v = self.request(json!({"op": "transcribe", "wav": wav, "lang": lang, "stream": stream}), on)?;
+        let v = self.request(
+            json!({"op": "transcribe", "wav": wav, "lang": lang, "stream": stream}),
+            on,
+        )?;
         transcript(&v)
     }
 
@@ -289,7 +338,10 @@ impl SpeechToText for SttChild {
         max_wait_s: f64,
         on: &mut dyn FnMut(&HearingEvent),
     ) -> Result<Transcript, PerceptionError> {
-        let v = self.request(json!({"op": "listen", "device": device, "lang": lang, "max_wait_s": max_wait_s}), on)?;
+        let v = self.request(
+            json!({"op": "listen", "device": device, "lang": lang, "max_wait_s": max_wait_s}),
+            on,
+        )?;
         transcript(&v)
     }
 }

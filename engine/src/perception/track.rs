@@ -29,7 +29,10 @@ impl Tracker {
     /// start with (the one standing in front of the robot), then follows
     /// them by box overlap, or by nearness when they move fast.
     pub fn pick<'a>(&mut self, people: &'a [Person]) -> Option<&'a Person> {
-        let candidates: Vec<&Person> = people.iter().filter(|p| p.score >= self.min_score).collect();
+        let candidates: Vec<&Person> = people
+            .iter()
+            .filter(|p| p.score >= self.min_score)
+            .collect();
         let chosen = match self.last {
             Some(prev) => {
                 let by_overlap = candidates
@@ -40,7 +43,8 @@ impl Tracker {
                     .map(|(p, _)| p);
                 by_overlap.or_else(|| {
                     let (cx, cy) = prev.centre();
-                    let reach = ((prev.x1 - prev.x0).powi(2) + (prev.y1 - prev.y0).powi(2)).sqrt() * 0.5;
+                    let reach =
+                        ((prev.x1 - prev.x0).powi(2) + (prev.y1 - prev.y0).powi(2)).sqrt() * 0.5;
                     candidates
                         .iter()
                         .map(|p| {
@@ -82,9 +86,18 @@ mod tests {
 
     fn person(x: f64, w: f64) -> Person {
         Person {
-            keypoints: [Keypoint { x, y: 0.0, score: 0.9 }; 17],
+            keypoints: [Keypoint {
+                x,
+                y: 0.0,
+                score: 0.9,
+            }; 17],
             score: 0.9,
-            bbox: BBox { x0: x, y0: 0.0, x1: x + w, y1: 2.0 * w },
+            bbox: BBox {
+                x0: x,
+                y0: 0.0,
+                x1: x + w,
+                y1: 2.0 * w,
+            },
         }
     }
 

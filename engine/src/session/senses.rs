@@ -28,8 +28,12 @@ fn hearing_json(e: &HearingEvent, line: usize) -> Value {
         HearingEvent::Listening => json!({"event": "listening", "line": line}),
         HearingEvent::SpeechStart { t } => json!({"event": "speech_start", "line": line, "t": t}),
         HearingEvent::Partial { text } => json!({"event": "partial", "line": line, "text": text}),
-        HearingEvent::Thinking { t } => json!({"event": "thinking", "line": line, "stage": "transcribing", "t": t}),
-        HearingEvent::Restarted { reason } => json!({"event": "stt_restarted", "line": line, "reason": reason}),
+        HearingEvent::Thinking { t } => {
+            json!({"event": "thinking", "line": line, "stage": "transcribing", "t": t})
+        }
+        HearingEvent::Restarted { reason } => {
+            json!({"event": "stt_restarted", "line": line, "reason": reason})
+        }
     }
 }
 
@@ -68,15 +72,21 @@ impl<'a> Runner<'a> {
         path: &Path,
     ) -> Result<(), SessionError> {
         match result {
-            Ok(t) if t.text.trim().is_empty() => self.out(json!({"event": "not_heard", "line": line, "audio_s": t.audio_s})),
+            Ok(t) if t.text.trim().is_empty() => {
+                self.out(json!({"event": "not_heard", "line": line, "audio_s": t.audio_s}))
+            }
             Ok(t) => {
                 self.out(json!({"event": "heard", "line": line, "text": t.text, "segments": t.segments,
                     "audio_s": t.audio_s, "elapsed_s": t.elapsed_s, "end_to_final_s": t.end_to_final_s}))?;
                 self.say(line, &t.text, expect)
             }
-            Err(e @ PerceptionError::BadInput { .. }) => Err(Self::event_err(path, line, e.to_string())),
+            Err(e @ PerceptionError::BadInput { .. }) => {
+                Err(Self::event_err(path, line, e.to_string()))
+            }
             // The ear is gone for good: say so; the session (and its data) goes on.
-            Err(e) => self.out(json!({"event": "hear_error", "line": line, "error": e.to_string()})),
+            Err(e) => {
+                self.out(json!({"event": "hear_error", "line": line, "error": e.to_string()}))
+            }
         }
     }
 
@@ -114,11 +124,18 @@ impl<'a> Runner<'a> {
 
     /// Frames from pixels: each through the pose model, the trainee picked
     /// out, the keypoints scored like any other frame.
-    pub(crate) fn see(&mut self, src: &VisualSource, line: usize, path: &Path) -> Result<(), SessionError> {
+    pub(crate) fn see(
+        &mut self,
+        src: &VisualSource,
+        line: usize,
+        path: &Path,
+    ) -> Result<(), SessionError> {
         if self.pose.is_none() {
             return self.out(json!({"event": "ignored", "line": line, "reason": "frames arrived with no pose in progress"}));
         }
-        let (Some(mut reader), Some(mut model)) = (self.senses.frames.take(), self.senses.pose.take()) else {
+        let (Some(mut reader), Some(mut model)) =
+            (self.senses.frames.take(), self.senses.pose.take())
+        else {
             return Err(Self::event_err(
                 path,
                 line,
@@ -160,41 +177,59 @@ impl<'a> Runner<'a> {
                 Some(p) => p.keypoints,
                 None => {
                     missing += 1;
-                    [Keypoint { x: 0.0, y: 0.0, score: 0.0 }; 17]
+                    [Keypoint {
+                        x: 0.0,
+                        y: 0.0,
+                        score: 0.0,
+                    }; 17]
                 }
             };
             if let Some(f) = faces.as_mut() {
-                if self.gathering_faces() && n % FACE_EVERY == 0 {
+                if self.gathering_faces() && n.is_multiple_of(FACE_EVERY) {
                     if let Some(o) = f.observe(&fr.image).map_err(err)?.into_iter().next() {
                         self.sight.candidates.push(o);
                     }
                 }
             }
             n += 1;
-            if !self.observe_frame(Frame { t: base + fr.t, keypoints })? {
+            if !self.observe_frame(Frame {
+                t: base + fr.t,
+                keypoints,
+            })? {
                 break;
             }
         }
         let wall = started.elapsed().as_secs_f64();
-        Ok(json!({"event": "vision", "line": line, "model": model.name(), "frames": n,
+        Ok(
+            json!({"event": "vision", "line": line, "model": model.name(), "frames": n,
             "trainee_missing": missing, "most_people": most,
             "fps": if wall > 0.0 { (n as f64 / wall * 10.0).round() / 10.0 } else { 0.0 },
-            "model_ms_per_frame": if n > 0 { (model_s * 1000.0 / n as f64 * 10.0).round() / 10.0 } else { 0.0 }}))
+            "model_ms_per_frame": if n > 0 { (model_s * 1000.0 / n as f64 * 10.0).round() / 10.0 } else { 0.0 }}),
+        )
     }
 
     fn gathering_faces(&self) -> bool {
-        self.senses.face_db.is_some() && self.sight.known.is_none() && self.sight.candidates.len() < MAX_CANDIDATES
+        self.senses.face_db.is_some()
+            && self.sight.known.is_none()
+            && self.sight.candidates.len() < MAX_CANDIDATES
     }
 
     /// A photo of whoever is in front of the robot: a known face is greeted
     /// by name (with recall); an unknown one is kept for enrolment.
-    pub(crate) fn face_image(&mut self, line: usize, image: &Path, path: &Path) -> Result<(), SessionError> {
+    pub(crate) fn face_image(
+        &mut self,
+        line: usize,
+        image: &Path,
+        path: &Path,
+    ) -> Result<(), SessionError> {
         let err = |e: PerceptionError| Self::event_err(path, line, e.to_string());
-        let (Some(reader), Some(enc)) = (self.senses.frames.as_mut(), self.senses.faces.as_mut()) else {
+        let (Some(reader), Some(enc)) = (self.senses.frames.as_mut(), self.senses.faces.as_mut())
+        else {
             return Err(Self::event_err(
                 path,
                 line,
-                "a face image needs the face models: fetch the models (`tutor models fetch`)".into(),
+                "a face image needs the face models: fetch the models (`tutor models fetch`)"
+                    .into(),
             ));
         };
         let mut frames = reader
@@ -212,7 +247,9 @@ impl<'a> Runner<'a> {
         let ms = t0.elapsed().as_secs_f64() * 1000.0;
         let image_s = image.display().to_string();
         let Some(obs) = found.into_iter().next() else {
-            return self.out(json!({"event": "face", "line": line, "image": image_s, "found": false, "ms": ms}));
+            return self.out(
+                json!({"event": "face", "line": line, "image": image_s, "found": false, "ms": ms}),
+            );
         };
         let identity = match &self.senses.face_db {
             Some(db) => db.identify(&obs.embedding),
@@ -250,10 +287,16 @@ impl<'a> Runner<'a> {
         };
         let candidates = std::mem::take(&mut self.sight.candidates);
         let v = match self.manager.wm.user_name.clone() {
-            None => json!({"event": "face_not_enrolled", "reason": "the user gave no name", "candidates": candidates.len()}),
+            None => {
+                json!({"event": "face_not_enrolled", "reason": "the user gave no name", "candidates": candidates.len()})
+            }
             Some(name) => match db.enroll(&name, &candidates, &QualityGate::default()) {
-                Ok(kept) => json!({"event": "face_enrolled", "name": name, "embeddings": kept, "candidates": candidates.len()}),
-                Err(e) => json!({"event": "face_not_enrolled", "name": name, "reason": e.to_string(), "candidates": candidates.len()}),
+                Ok(kept) => {
+                    json!({"event": "face_enrolled", "name": name, "embeddings": kept, "candidates": candidates.len()})
+                }
+                Err(e) => {
+                    json!({"event": "face_not_enrolled", "name": name, "reason": e.to_string(), "candidates": candidates.len()})
+                }
             },
         };
         self.out(v)

@@ -33,7 +33,10 @@ fn anchors() -> Vec<(f64, f64)> {
         for y in 0..grid {
             for x in 0..grid {
                 for _ in 0..per {
-                    a.push(((x as f64 + 0.5) / grid as f64, (y as f64 + 0.5) / grid as f64));
+                    a.push((
+                        (x as f64 + 0.5) / grid as f64,
+                        (y as f64 + 0.5) / grid as f64,
+                    ));
                 }
             }
         }
@@ -69,7 +72,11 @@ impl BlazeFace {
             match shape[2] {
                 1 => scores.push((n, data.to_vec())),
                 16 => boxes.push((n, data.to_vec())),
-                _ => return Err(PerceptionError::Model(format!("unexpected BlazeFace output {shape:?}"))),
+                _ => {
+                    return Err(PerceptionError::Model(format!(
+                        "unexpected BlazeFace output {shape:?}"
+                    )))
+                }
             }
         }
         // The 16×16 grid (512 anchors) comes first in anchor order.
@@ -78,7 +85,9 @@ impl BlazeFace {
         let scores: Vec<f32> = scores.into_iter().flat_map(|s| s.1).collect();
         let boxes: Vec<f32> = boxes.into_iter().flat_map(|s| s.1).collect();
         if scores.len() != self.anchors.len() || boxes.len() != self.anchors.len() * 16 {
-            return Err(PerceptionError::Model("BlazeFace outputs do not match its anchors".into()));
+            return Err(PerceptionError::Model(
+                "BlazeFace outputs do not match its anchors".into(),
+            ));
         }
         let s = SIDE as f64;
         let mut found: Vec<Detection> = vec![];

@@ -26,7 +26,11 @@ pub struct FaceNet {
 pub const MODEL: &str = "dlib-resnet-v1@blazeface-align";
 
 impl FaceNet {
-    pub fn load(detector: &Path, descriptor: &Path, threads: usize) -> Result<Self, PerceptionError> {
+    pub fn load(
+        detector: &Path,
+        descriptor: &Path,
+        threads: usize,
+    ) -> Result<Self, PerceptionError> {
         Ok(FaceNet {
             detector: BlazeFace::load(detector, threads)?,
             session: load_session(descriptor, threads)?,
@@ -73,7 +77,8 @@ impl FaceEncoder for FaceNet {
     fn observe(&mut self, image: &Image) -> Result<Vec<FaceObservation>, PerceptionError> {
         let mut dets = self.detector.detect(image)?;
         dets.sort_by(|a, b| b.bbox.area().total_cmp(&a.bbox.area()));
-        let chips: Vec<(Vec<f32>, FaceQuality)> = dets.iter().map(|d| Self::chip(image, d)).collect();
+        let chips: Vec<(Vec<f32>, FaceQuality)> =
+            dets.iter().map(|d| Self::chip(image, d)).collect();
         let emb = self.embed(&chips.iter().map(|c| c.0.clone()).collect::<Vec<_>>())?;
         Ok(dets
             .into_iter()

@@ -6,7 +6,9 @@ use super::image_ops::load;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use tutor_engine::perception::{FrameReader, Frames, Image, PerceptionError, VideoFrame, VisualSource, IMAGE_EXTS};
+use tutor_engine::perception::{
+    FrameReader, Frames, Image, PerceptionError, VideoFrame, VisualSource, IMAGE_EXTS,
+};
 
 #[derive(Default)]
 pub struct FrameFiles;
@@ -16,7 +18,10 @@ fn images_in(path: &Path) -> Result<Vec<PathBuf>, PerceptionError> {
         return Ok(vec![path.into()]);
     }
     if !path.is_dir() {
-        return Err(PerceptionError::bad(path.display(), "no such image file or directory"));
+        return Err(PerceptionError::bad(
+            path.display(),
+            "no such image file or directory",
+        ));
     }
     let mut v: Vec<PathBuf> = std::fs::read_dir(path)
         .map_err(|e| PerceptionError::bad(path.display(), e))?
@@ -29,7 +34,10 @@ fn images_in(path: &Path) -> Result<Vec<PathBuf>, PerceptionError> {
         .collect();
     v.sort();
     if v.is_empty() {
-        return Err(PerceptionError::bad(path.display(), "no .jpg or .png images in this directory"));
+        return Err(PerceptionError::bad(
+            path.display(),
+            "no .jpg or .png images in this directory",
+        ));
     }
     Ok(v)
 }
@@ -37,20 +45,41 @@ fn images_in(path: &Path) -> Result<Vec<PathBuf>, PerceptionError> {
 /// Width, height and frame rate of a video's first stream, by ffprobe.
 fn probe(path: &Path) -> Result<(u32, u32, f64), PerceptionError> {
     let out = Command::new("ffprobe")
-        .args(["-v", "error", "-select_streams", "v:0", "-show_entries", "stream=width,height,r_frame_rate", "-of", "csv=p=0"])
+        .args([
+            "-v",
+            "error",
+            "-select_streams",
+            "v:0",
+            "-show_entries",
+            "stream=width,height,r_frame_rate",
+            "-of",
+            "csv=p=0",
+        ])
         .arg(path)
         .output()
-        .map_err(|e| PerceptionError::bad(path.display(), format!("cannot run ffprobe ({e}); install ffmpeg (./setup.sh does)")))?;
+        .map_err(|e| {
+            PerceptionError::bad(
+                path.display(),
+                format!("cannot run ffprobe ({e}); install ffmpeg (./setup.sh does)"),
+            )
+        })?;
     let text = String::from_utf8_lossy(&out.stdout);
     let f: Vec<&str> = text.trim().split(',').collect();
     if !out.status.success() || f.len() < 3 {
         return Err(PerceptionError::bad(
             path.display(),
-            format!("not a video ffmpeg can read: {}", String::from_utf8_lossy(&out.stderr).trim()),
+            format!(
+                "not a video ffmpeg can read: {}",
+                String::from_utf8_lossy(&out.stderr).trim()
+            ),
         ));
     }
-    let w = f[0].parse().map_err(|_| PerceptionError::bad(path.display(), "no width"))?;
-    let h = f[1].parse().map_err(|_| PerceptionError::bad(path.display(), "no height"))?;
+    let w = f[0]
+        .parse()
+        .map_err(|_| PerceptionError::bad(path.display(), "no width"))?;
+    let h = f[1]
+        .parse()
+        .map_err(|_| PerceptionError::bad(path.display(), "no height"))?;
     let fps = match f[2].split_once('/') {
         Some((a, b)) => a.parse::<f64>().unwrap_or(0.0) / b.parse::<f64>().unwrap_or(1.0).max(1.0),
         None => f[2].parse().unwrap_or(0.0),
@@ -91,7 +120,10 @@ impl Iterator for Piped {
                         let _ = e.read_to_string(&mut err);
                     }
                     self.n = usize::MAX / 2;
-                    return Some(Err(PerceptionError::bad(&self.what, format!("ffmpeg gave no frames: {}", err.trim()))));
+                    return Some(Err(PerceptionError::bad(
+                        &self.what,
+                        format!("ffmpeg gave no frames: {}", err.trim()),
+                    )));
                 }
                 None
             }
@@ -106,7 +138,14 @@ impl Drop for Piped {
     }
 }
 
-fn ffmpeg(input: &[String], vf: &str, what: &str, w: u32, h: u32, fps: f64) -> Result<Frames, PerceptionError> {
+fn ffmpeg(
+    input: &[String],
+    vf: &str,
+    what: &str,
+    w: u32,
+    h: u32,
+    fps: f64,
+) -> Result<Frames, PerceptionError> {
     let child = Command::new("ffmpeg")
         .args(["-v", "error", "-nostdin"])
         .args(input)
@@ -115,7 +154,12 @@ fn ffmpeg(input: &[String], vf: &str, what: &str, w: u32, h: u32, fps: f64) -> R
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
-        .map_err(|e| PerceptionError::bad(what, format!("cannot run ffmpeg ({e}); install ffmpeg (./setup.sh does)")))?;
+        .map_err(|e| {
+            PerceptionError::bad(
+                what,
+                format!("cannot run ffmpeg ({e}); install ffmpeg (./setup.sh does)"),
+            )
+        })?;
     Ok(Box::new(Piped {
         child,
         width: w,
@@ -132,13 +176,15 @@ impl FrameReader for FrameFiles {
             VisualSource::Images { path, fps } => {
                 let files = images_in(path)?;
                 let fps = *fps;
-                Ok(Box::new(files.into_iter().enumerate().map(move |(i, p)| {
-                    Ok(VideoFrame {
-                        t: i as f64 / fps,
-                        image: load(&p)?,
-                        label: p.display().to_string(),
-                    })
-                })))
+                Ok(Box::new(files.into_iter().enumerate().map(
+                    move |(i, p)| {
+                        Ok(VideoFrame {
+                            t: i as f64 / fps,
+                            image: load(&p)?,
+                            label: p.display().to_string(),
+                        })
+                    },
+                )))
             }
             VisualSource::Video { path, fps } => {
                 if !path.is_file() {
@@ -147,9 +193,20 @@ impl FrameReader for FrameFiles {
                 let (w, h, native) = probe(path)?;
                 let rate = fps.unwrap_or(native);
                 let input = vec!["-i".to_string(), path.display().to_string()];
-                ffmpeg(&input, &format!("fps={rate}"), &path.display().to_string(), w, h, rate)
+                ffmpeg(
+                    &input,
+                    &format!("fps={rate}"),
+                    &path.display().to_string(),
+                    w,
+                    h,
+                    rate,
+                )
             }
-            VisualSource::Camera { device, seconds, fps } => {
+            VisualSource::Camera {
+                device,
+                seconds,
+                fps,
+            } => {
                 if !Path::new(device).exists() {
                     return Err(PerceptionError::NoDevice(format!("no camera at {device}")));
                 }
@@ -164,7 +221,14 @@ impl FrameReader for FrameFiles {
                     "-i".into(),
                     device.clone(),
                 ];
-                ffmpeg(&input, &format!("fps={fps},scale=640:480"), device, 640, 480, *fps)
+                ffmpeg(
+                    &input,
+                    &format!("fps={fps},scale=640:480"),
+                    device,
+                    640,
+                    480,
+                    *fps,
+                )
             }
         }
     }

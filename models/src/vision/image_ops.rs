@@ -63,8 +63,12 @@ impl Similarity {
     /// without reflection).
     pub fn fit(src: &[(f64, f64)], dst: &[(f64, f64)]) -> Similarity {
         let n = src.len() as f64;
-        let (mx, my) = src.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0 / n, a.1 + p.1 / n));
-        let (ux, uy) = dst.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0 / n, a.1 + p.1 / n));
+        let (mx, my) = src
+            .iter()
+            .fold((0.0, 0.0), |a, p| (a.0 + p.0 / n, a.1 + p.1 / n));
+        let (ux, uy) = dst
+            .iter()
+            .fold((0.0, 0.0), |a, p| (a.0 + p.0 / n, a.1 + p.1 / n));
         let (mut sxx, mut sxy, mut var) = (0.0, 0.0, 0.0);
         for (s, d) in src.iter().zip(dst) {
             let (x, y) = (s.0 - mx, s.1 - my);
@@ -73,7 +77,11 @@ impl Similarity {
             sxy += x * v - y * u;
             var += x * x + y * y;
         }
-        let (a, b) = if var > 0.0 { (sxx / var, sxy / var) } else { (1.0, 0.0) };
+        let (a, b) = if var > 0.0 {
+            (sxx / var, sxy / var)
+        } else {
+            (1.0, 0.0)
+        };
         Similarity {
             a,
             b,
@@ -83,7 +91,10 @@ impl Similarity {
     }
 
     pub fn apply(&self, x: f64, y: f64) -> (f64, f64) {
-        (self.a * x - self.b * y + self.tx, self.b * x + self.a * y + self.ty)
+        (
+            self.a * x - self.b * y + self.tx,
+            self.b * x + self.a * y + self.ty,
+        )
     }
 
     pub fn inverse(&self) -> Similarity {
@@ -153,7 +164,11 @@ pub fn sharpness(rgb: &[f32], size: usize) -> f64 {
     for y in 1..size - 1 {
         for x in 1..size - 1 {
             let c = g[y * size + x];
-            let l = g[(y - 1) * size + x] + g[(y + 1) * size + x] + g[y * size + x - 1] + g[y * size + x + 1] - 4.0 * c;
+            let l = g[(y - 1) * size + x]
+                + g[(y + 1) * size + x]
+                + g[y * size + x - 1]
+                + g[y * size + x + 1]
+                - 4.0 * c;
             vals.push(l);
         }
     }
@@ -167,7 +182,12 @@ mod tests {
 
     #[test]
     fn similarity_fits_and_inverts() {
-        let t = Similarity { a: 0.8, b: 0.6, tx: 5.0, ty: -3.0 };
+        let t = Similarity {
+            a: 0.8,
+            b: 0.6,
+            tx: 5.0,
+            ty: -3.0,
+        };
         let src = [(0.0, 0.0), (10.0, 0.0), (5.0, 8.0)];
         let dst: Vec<_> = src.iter().map(|p| t.apply(p.0, p.1)).collect();
         let f = Similarity::fit(&src, &dst);

@@ -23,7 +23,9 @@ pub fn init_runtime(lib: &Path) -> Result<(), PerceptionError> {
     let want = lib.display().to_string();
     let got = RUNTIME.get_or_init(|| {
         let env = ort::init_from(lib)
-            .map_err(|e| format!("{want}: cannot load ONNX Runtime: {e} (run `tutor models fetch`)"))?
+            .map_err(|e| {
+                format!("{want}: cannot load ONNX Runtime: {e} (run `tutor models fetch`)")
+            })?
             .with_name("tutor")
             .build()
             .map_err(|e| format!("ONNX Runtime: {e}"))?;
@@ -31,7 +33,9 @@ pub fn init_runtime(lib: &Path) -> Result<(), PerceptionError> {
     });
     match got {
         Ok((p, _)) if *p == want => Ok(()),
-        Ok((p, _)) => Err(PerceptionError::Model(format!("ONNX Runtime is already loaded from {p}, not {want}"))),
+        Ok((p, _)) => Err(PerceptionError::Model(format!(
+            "ONNX Runtime is already loaded from {p}, not {want}"
+        ))),
         Err(e) => Err(PerceptionError::Model(e.clone())),
     }
 }
@@ -45,7 +49,11 @@ pub(crate) fn load_session(model: &Path, threads: usize) -> Result<Session, Perc
     }
     let env = match RUNTIME.get() {
         Some(Ok((_, env))) => env,
-        _ => return Err(PerceptionError::Model("ONNX Runtime is not loaded (init_runtime first)".into())),
+        _ => {
+            return Err(PerceptionError::Model(
+                "ONNX Runtime is not loaded (init_runtime first)".into(),
+            ))
+        }
     };
     Session::builder(env)
         .map_err(|e| PerceptionError::Model(e.to_string()))?

@@ -19,8 +19,11 @@ pub struct MoveNet {
 
 impl MoveNet {
     pub fn load(model: &Path, side: u32, threads: usize) -> Result<Self, PerceptionError> {
-        if side % 32 != 0 || side < 128 {
-            return Err(PerceptionError::bad("pose input size", format!("{side}: must be a multiple of 32, at least 128")));
+        if !side.is_multiple_of(32) || side < 128 {
+            return Err(PerceptionError::bad(
+                "pose input size",
+                format!("{side}: must be a multiple of 32, at least 128"),
+            ));
         }
         Ok(MoveNet {
             session: load_session(model, threads)?,
@@ -43,7 +46,9 @@ impl PoseEstimator for MoveNet {
         let (shape, data) = out[0].try_extract_tensor::<f32>().map_err(model_err)?;
         let (n, width) = (shape[1] as usize, shape[2] as usize);
         if width != 56 {
-            return Err(PerceptionError::Model(format!("unexpected MoveNet output shape {shape:?}")));
+            return Err(PerceptionError::Model(format!(
+                "unexpected MoveNet output shape {shape:?}"
+            )));
         }
         let side = self.side as f64;
         let mut people = vec![];
@@ -52,10 +57,18 @@ impl PoseEstimator for MoveNet {
             if score < self.min_person_score {
                 continue;
             }
-            let mut keypoints = [Keypoint { x: 0.0, y: 0.0, score: 0.0 }; 17];
+            let mut keypoints = [Keypoint {
+                x: 0.0,
+                y: 0.0,
+                score: 0.0,
+            }; 17];
             for (k, kp) in keypoints.iter_mut().enumerate() {
                 let (x, y) = lb.to_source(p[k * 3 + 1] as f64 * side, p[k * 3] as f64 * side);
-                *kp = Keypoint { x, y, score: p[k * 3 + 2] as f64 };
+                *kp = Keypoint {
+                    x,
+                    y,
+                    score: p[k * 3 + 2] as f64,
+                };
             }
             let (x0, y0) = lb.to_source(p[52] as f64 * side, p[51] as f64 * side);
             let (x1, y1) = lb.to_source(p[54] as f64 * side, p[53] as f64 * side);

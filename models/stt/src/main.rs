@@ -43,7 +43,12 @@ fn parse_args() -> Result<Args, String> {
     if vad.is_some() != ort.is_some() {
         return Err("--vad and --ort go together".into());
     }
-    Ok(Args { model, vad, ort, threads })
+    Ok(Args {
+        model,
+        vad,
+        ort,
+        threads,
+    })
 }
 
 fn emit(ev: Event) {
@@ -128,8 +133,20 @@ fn main() {
                 id,
                 devices: mic::devices(),
             }),
-            Request::Transcribe { id, wav, lang, stream } => {
-                if let Err((code, m)) = transcribe(&mut whisper, vad.as_mut(), id, &wav, lang.as_deref(), stream) {
+            Request::Transcribe {
+                id,
+                wav,
+                lang,
+                stream,
+            } => {
+                if let Err((code, m)) = transcribe(
+                    &mut whisper,
+                    vad.as_mut(),
+                    id,
+                    &wav,
+                    lang.as_deref(),
+                    stream,
+                ) {
                     error(Some(id), code, m);
                 }
             }
@@ -143,7 +160,14 @@ fn main() {
                     error(Some(id), "bad_request", "listening needs --vad and --ort");
                     continue;
                 };
-                if let Err((code, m)) = listen(&mut whisper, vad, id, device.as_deref(), lang.as_deref(), max_wait_s) {
+                if let Err((code, m)) = listen(
+                    &mut whisper,
+                    vad,
+                    id,
+                    device.as_deref(),
+                    lang.as_deref(),
+                    max_wait_s,
+                ) {
                     error(Some(id), code, m);
                 }
             }
@@ -162,7 +186,8 @@ fn transcribe(
     stream: bool,
 ) -> Result<(), Fail> {
     let started = Instant::now();
-    let pcm = audio::read_wav(std::path::Path::new(wav)).map_err(|e| ("bad_audio", e.to_string()))?;
+    let pcm =
+        audio::read_wav(std::path::Path::new(wav)).map_err(|e| ("bad_audio", e.to_string()))?;
     let model = |e: String| ("model", e);
     match (vad, stream) {
         (Some(vad), true) => {

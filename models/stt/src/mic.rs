@@ -74,9 +74,18 @@ pub fn open(name: Option<&str>) -> Result<Capture, AudioError> {
             err_fn,
             None,
         ),
-        other => return Err(AudioError::Device(format!("unsupported sample format {other:?}"))),
+        other => {
+            return Err(AudioError::Device(format!(
+                "unsupported sample format {other:?}"
+            )))
+        }
     }
     .map_err(|e| AudioError::Device(e.to_string()))?;
-    stream.play().map_err(|e| AudioError::Device(e.to_string()))?;
-    Ok(Capture { _stream: stream, rx })
+    stream
+        .play()
+        .map_err(|e| AudioError::Device(e.to_string()))?;
+    Ok(Capture {
+        _stream: stream,
+        rx,
+    })
 }

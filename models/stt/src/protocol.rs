@@ -31,7 +31,9 @@ pub enum Request {
         max_wait_s: f64,
     },
     /// The names of the input devices.
-    Devices { id: u64 },
+    Devices {
+        id: u64,
+    },
     Quit,
 }
 
@@ -56,11 +58,22 @@ pub enum Event {
         vad: bool,
     },
     /// Capture has started: the user can speak.
-    Listening { id: u64 },
-    SpeechStart { id: u64, t: f64 },
-    Partial { id: u64, text: String },
+    Listening {
+        id: u64,
+    },
+    SpeechStart {
+        id: u64,
+        t: f64,
+    },
+    Partial {
+        id: u64,
+        text: String,
+    },
     /// The utterance has ended; transcription is under way.
-    Thinking { id: u64, t: f64 },
+    Thinking {
+        id: u64,
+        t: f64,
+    },
     Final {
         id: u64,
         text: String,
@@ -71,7 +84,10 @@ pub enum Event {
         #[serde(skip_serializing_if = "Option::is_none")]
         end_to_final_s: Option<f64>,
     },
-    Devices { id: u64, devices: Vec<String> },
+    Devices {
+        id: u64,
+        devices: Vec<String>,
+    },
     Error {
         #[serde(skip_serializing_if = "Option::is_none")]
         id: Option<u64>,

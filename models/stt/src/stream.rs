@@ -35,7 +35,13 @@ pub struct Utterances<'a> {
 }
 
 impl<'a> Utterances<'a> {
-    pub fn new(whisper: &'a mut Whisper, vad: &'a mut Vad, lang: Option<&'a str>, id: u64, first_only: bool) -> Self {
+    pub fn new(
+        whisper: &'a mut Whisper,
+        vad: &'a mut Vad,
+        lang: Option<&'a str>,
+        id: u64,
+        first_only: bool,
+    ) -> Self {
         vad.reset();
         Utterances {
             whisper,
@@ -78,7 +84,10 @@ impl<'a> Utterances<'a> {
                     self.utterance_start = (self.pos - CHUNK - keep) as f64 / 16_000.0;
                     self.since_partial = 0;
                     self.heard_speech = true;
-                    emit(Event::SpeechStart { id: self.id, t: self.utterance_start });
+                    emit(Event::SpeechStart {
+                        id: self.id,
+                        t: self.utterance_start,
+                    });
                 }
                 self.utterance.extend_from_slice(&chunk);
                 self.since_partial += CHUNK;
@@ -103,7 +112,10 @@ impl<'a> Utterances<'a> {
     }
 
     fn finish_utterance(&mut self, emit: &mut dyn FnMut(Event)) -> Result<(), String> {
-        emit(Event::Thinking { id: self.id, t: self.seconds() });
+        emit(Event::Thinking {
+            id: self.id,
+            t: self.seconds(),
+        });
         let t0 = Instant::now();
         let (text, segs) = self.whisper.transcribe(&self.utterance, self.lang, false)?;
         // What the user waits for: the silence the endpointer needs to be

@@ -41,16 +41,22 @@ impl Vad {
         let mut input = self.context.clone();
         input.extend_from_slice(chunk);
         self.context.copy_from_slice(&chunk[CHUNK - CONTEXT..]);
-        let x = Tensor::from_array(([1usize, CONTEXT + CHUNK], input)).map_err(|e| e.to_string())?;
-        let st = Tensor::from_array(([2usize, 1, 128], self.state.clone())).map_err(|e| e.to_string())?;
+        let x =
+            Tensor::from_array(([1usize, CONTEXT + CHUNK], input)).map_err(|e| e.to_string())?;
+        let st = Tensor::from_array(([2usize, 1, 128], self.state.clone()))
+            .map_err(|e| e.to_string())?;
         let sr = Tensor::from_array(((), vec![16_000i64])).map_err(|e| e.to_string())?;
         let out = self
             .session
             .run(ort::inputs!["input" => x, "state" => st, "sr" => sr])
             .map_err(|e| e.to_string())?;
-        let (_, p) = out["output"].try_extract_tensor::<f32>().map_err(|e| e.to_string())?;
+        let (_, p) = out["output"]
+            .try_extract_tensor::<f32>()
+            .map_err(|e| e.to_string())?;
         let p = p[0];
-        let (_, s) = out["stateN"].try_extract_tensor::<f32>().map_err(|e| e.to_string())?;
+        let (_, s) = out["stateN"]
+            .try_extract_tensor::<f32>()
+            .map_err(|e| e.to_string())?;
         self.state.copy_from_slice(s);
         Ok(p)
     }
@@ -139,7 +145,10 @@ mod tests {
             assert_eq!(e.push(0.05), Edge::None);
         }
         assert_eq!(e.push(0.9), Edge::None);
-        let ends = (0..30).map(|_| e.push(0.05)).filter(|x| *x == Edge::End).count();
+        let ends = (0..30)
+            .map(|_| e.push(0.05))
+            .filter(|x| *x == Edge::End)
+            .count();
         assert_eq!(ends, 1);
     }
 }

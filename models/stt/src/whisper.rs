@@ -2,7 +2,9 @@
 
 use crate::protocol::Segment;
 use std::path::Path;
-use whisper_rs::{FullParams, SamplingStrategy, WhisperContext, WhisperContextParameters, WhisperState};
+use whisper_rs::{
+    FullParams, SamplingStrategy, WhisperContext, WhisperContextParameters, WhisperState,
+};
 
 pub struct Whisper {
     state: WhisperState,
@@ -22,7 +24,9 @@ impl Whisper {
         whisper_rs::install_logging_hooks();
         let ctx = WhisperContext::new_with_params(model, WhisperContextParameters::default())
             .map_err(|e| format!("{}: cannot load the whisper model: {e}", model.display()))?;
-        let state = ctx.create_state().map_err(|e| format!("whisper state: {e}"))?;
+        let state = ctx
+            .create_state()
+            .map_err(|e| format!("whisper state: {e}"))?;
         Ok(Whisper {
             multilingual: ctx.is_multilingual(),
             state,
@@ -35,7 +39,12 @@ impl Whisper {
     /// Transcribe 16 kHz mono audio. `quick` shrinks the encoder window to
     /// the audio's length: less accurate, several times faster, used for the
     /// partial results shown while the user is still speaking.
-    pub fn transcribe(&mut self, pcm: &[f32], lang: Option<&str>, quick: bool) -> Result<(String, Vec<Segment>), String> {
+    pub fn transcribe(
+        &mut self,
+        pcm: &[f32],
+        lang: Option<&str>,
+        quick: bool,
+    ) -> Result<(String, Vec<Segment>), String> {
         let lang = match lang {
             Some(l) if !self.multilingual && l != "en" => {
                 return Err(format!("this whisper model is English-only; asked for language {l:?} (use the multilingual base model)"))
@@ -71,7 +80,9 @@ impl Whisper {
         } else {
             pcm
         };
-        self.state.full(p, pcm).map_err(|e| format!("whisper: {e}"))?;
+        self.state
+            .full(p, pcm)
+            .map_err(|e| format!("whisper: {e}"))?;
         let mut segments = vec![];
         let mut text = String::new();
         for seg in self.state.as_iter() {
