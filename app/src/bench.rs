@@ -40,6 +40,9 @@ pub enum BenchCommand {
         /// Frames to time for pose and faces
         #[arg(long, default_value_t = 30)]
         frames: usize,
+        /// Leave out speech (it takes minutes)
+        #[arg(long)]
+        no_speech: bool,
         #[command(flatten)]
         senses: crate::senses::SenseArgs,
     },
@@ -59,8 +62,12 @@ pub fn run(home: &Home, cmd: BenchCommand) -> Result<()> {
                 .ok();
             return crate::bench_memory::run(users, seed, query.as_deref(), minilm);
         }
-        BenchCommand::Perception { frames, senses } => {
-            return crate::bench_perception::run(home, &senses, frames);
+        BenchCommand::Perception {
+            frames,
+            no_speech,
+            senses,
+        } => {
+            return crate::bench_perception::run(home, &senses, frames, !no_speech);
         }
     };
     let llm = load_llm(home, &engine)?;

@@ -27,16 +27,20 @@ fn sentences() -> Result<Vec<String>> {
         .collect())
 }
 
-pub fn run(home: &Home, args: &SenseArgs, frames: usize) -> Result<()> {
+pub fn run(home: &Home, args: &SenseArgs, frames: usize, speech: bool) -> Result<()> {
     let tmp = std::env::temp_dir().join(format!("tutor-bench-perception-{}", std::process::id()));
     std::fs::create_dir_all(&tmp)?;
-    let result = bench(home, args, frames, &tmp);
+    let result = (if speech {
+        bench_speech(home, args, &tmp)
+    } else {
+        Ok(())
+    })
+    .and_then(|_| bench_vision(home, args, frames, &tmp));
     let _ = std::fs::remove_dir_all(&tmp);
     result
 }
 
-fn bench(home: &Home, args: &SenseArgs, frames: usize, tmp: &Path) -> Result<()> {
-    // Speech.
+fn bench_speech(home: &Home, args: &SenseArgs, tmp: &Path) -> Result<()> {
     let refs = sentences()?;
     let mut wavs = vec![];
     for (i, s) in refs.iter().enumerate() {
@@ -52,12 +56,22 @@ fn bench(home: &Home, args: &SenseArgs, frames: usize, tmp: &Path) -> Result<()>
         }
         wavs.push(w);
     }
-    for id in ["whisper-tiny.en", "whisper-base"] {
+    // tiny.en with whisper's full 30 s window is the reference the cut
+    // window is measured against.
+    for (id, full) in [
+        ("whisper-tiny.en", false),
+        ("whisper-tiny.en", true),
+        ("whisper-base", false),
+    ] {
         let a = SenseArgs {
             stt_model: Some(id.into()),
             ..args.clone()
         };
-        let mut ear = SttChild::new(stt_command(home, &a, None)?);
+        let mut cmd = stt_command(home, &a, None)?;
+        if full {
+            cmd.args.push("--full-window".into());
+        }
+        let mut ear = SttChild::new(cmd);
         let t0 = Instant::now();
         ear.start().map_err(|e| anyhow!("{e}"))?;
         let load_s = t0.elapsed().as_secs_f64();
@@ -83,8 +97,13 @@ fn bench(home: &Home, args: &SenseArgs, frames: usize, tmp: &Path) -> Result<()>
             .map(|s| s.as_str())
             .zip(hyps.iter().map(|s| s.as_str())));
         let p = Percentiles::of(&latency);
+        let id = if full {
+            format!("{id} (30 s window)")
+        } else {
+            id.to_string()
+        };
         println!(
-            "stt {id:<16} threads {}  RTF {:.3} ({:.1} s audio in {:.1} s)  WER {:.1}%  end-of-speech→final median {:.0} ms p95 {:.0} ms (incl. {:.0} ms VAD hangover)  load {:.2} s",
+            "stt {id:<31} threads {}  RTF {:.3} ({:.1} s audio in {:.1} s)  WER {:.1}%  end-of-speech→final median {:.0} ms p95 {:.0} ms (incl. {:.0} ms VAD hangover)  load {:.2} s",
             a.sense_threads,
             elapsed / audio,
             audio,
@@ -97,7 +116,10 @@ fn bench(home: &Home, args: &SenseArgs, frames: usize, tmp: &Path) -> Result<()>
         );
     }
 
-    // Pose.
+    Ok(())
+}
+
+fn bench_vision(home: &Home, args: &SenseArgs, frames: usize, tmp: &Path) -> Result<()> {
     let photo = load(
         &model_file(home, "photo-messi5")
             .context("the test photos: tutor models fetch --with photos")?,

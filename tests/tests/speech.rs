@@ -243,21 +243,7 @@ fn tutor_listen_prints_the_transcript_and_its_json() {
 fn no_microphone_falls_back_to_typing() {
     let home = scratch("nomic");
     link_models(&home);
-    let mut child = Command::new(tutor_bin())
-        .args(["listen", "--mic", "--json"])
-        .env("TUTOR_HOME", &home)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(b"I typed this\n")
-        .unwrap();
-    let o = child.wait_with_output().unwrap();
+    let o = run_with_stdin(&["listen", "--mic", "--json"], &home, b"I typed this\n");
     let err = stderr(&o);
     if !err.contains("no microphone") {
         eprintln!("this machine has a microphone; the fallback is not exercised: {err}");
@@ -340,4 +326,34 @@ fn a_session_hears_wav_turns_and_survives_the_ear_dying() {
     })
     .unwrap_or_default();
     assert!(chat.to_lowercase().contains("football"), "{chat}");
+}
+
+/// Typed interactive sessions (what `--mic` falls back to with no sound
+/// card): the tutor answers each line and the session is written.
+#[test]
+fn an_interactive_session_takes_typed_turns() {
+    let dir = scratch("interactive");
+    let fake = dir.join("replies.jsonl");
+    std::fs::write(&fake, "{\"tool\":\"identify\",\"name\":\"Ada\",\"say\":\"Hi Ada\"}\n{\"tool\":\"profile\",\"say\":\"Do you swim?\"}\n").unwrap();
+    let home = scratch("interactive-home");
+    let o = run_with_stdin(
+        &[
+            "session",
+            "--interactive",
+            "--no-ingest",
+            "--fake-llm",
+            fake.to_str().unwrap(),
+        ],
+        &home,
+        b"I am Ada\nI swim\n",
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("tutor: Hi Ada") && out.contains("tutor: Do you swim?"),
+        "{out}"
+    );
+    let report = last_json(&o);
+    assert_eq!(report["turns"], 2);
+    assert_eq!(report["user"], "Ada");
 }

@@ -58,7 +58,10 @@ pub(crate) fn load_session(model: &Path, threads: usize) -> Result<Session, Perc
     Session::builder(env)
         .map_err(|e| PerceptionError::Model(e.to_string()))?
         .with_intra_threads(threads)
-        .map_err(|e| PerceptionError::Model(e.to_string()))?
+        .map_err(model_err)?
+        // Measured: 62 against 77 ms a MoveNet frame with the default level.
+        .with_optimization_level(ort::session::builder::GraphOptimizationLevel::Level3)
+        .map_err(model_err)?
         .commit_from_file(model)
         .map_err(|e| PerceptionError::Model(format!("{}: {e}", model.display())))
 }

@@ -2,7 +2,7 @@
 //! and llama.cpp's cannot share one). Reads requests as JSON lines on stdin,
 //! writes events as JSON lines on stdout; see `protocol.rs` and README.
 //!
-//! Usage: tutor-stt --model GGML.bin [--vad silero_vad.onnx --ort libonnxruntime.so] [--threads N]
+//! Usage: tutor-stt --model GGML.bin [--vad silero_vad.onnx --ort libonnxruntime.so] [--threads N] [--full-window]
 
 mod audio;
 mod mic;
@@ -21,11 +21,13 @@ struct Args {
     vad: Option<PathBuf>,
     ort: Option<PathBuf>,
     threads: i32,
+    full_window: bool,
 }
 
 fn parse_args() -> Result<Args, String> {
     let mut a = std::env::args().skip(1);
     let (mut model, mut vad, mut ort, mut threads) = (None, None, None, 2);
+    let mut full_window = false;
     while let Some(k) = a.next() {
         let mut v = || a.next().ok_or_else(|| format!("{k} needs a value"));
         match k.as_str() {
@@ -33,8 +35,9 @@ fn parse_args() -> Result<Args, String> {
             "--vad" => vad = Some(PathBuf::from(v()?)),
             "--ort" => ort = Some(PathBuf::from(v()?)),
             "--threads" => threads = v()?.parse().map_err(|_| "--threads needs a number".to_string())?,
+            "--full-window" => full_window = true,
             "-h" | "--help" => {
-                return Err("usage: tutor-stt --model GGML.bin [--vad silero_vad.onnx --ort libonnxruntime.so] [--threads N]".into())
+                return Err("usage: tutor-stt --model GGML.bin [--vad silero_vad.onnx --ort libonnxruntime.so] [--threads N] [--full-window]".into())
             }
             other => return Err(format!("unknown argument {other:?} (try --help)")),
         }
@@ -48,6 +51,7 @@ fn parse_args() -> Result<Args, String> {
         vad,
         ort,
         threads,
+        full_window,
     })
 }
 
@@ -75,7 +79,10 @@ fn main() {
         }
     };
     let mut whisper = match whisper::Whisper::load(&args.model, args.threads) {
-        Ok(w) => w,
+        Ok(mut w) => {
+            w.full_window = args.full_window;
+            w
+        }
         Err(e) => {
             error(None, "model", &e);
             eprintln!("tutor-stt: {e}");

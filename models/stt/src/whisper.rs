@@ -13,8 +13,8 @@ pub struct Whisper {
     _ctx: WhisperContext,
     pub multilingual: bool,
     pub threads: i32,
-    /// Shrink the encoder window to the audio for final transcripts too.
-    pub short_window: bool,
+    /// Always encode whisper's full 30 s window (slower; for comparison).
+    pub full_window: bool,
 }
 
 impl Whisper {
@@ -22,6 +22,7 @@ impl Whisper {
         // Route whisper.cpp's and ggml's chatter away from stdout, which is
         // the protocol channel.
         whisper_rs::install_logging_hooks();
+        // Flash attention was measured slower here on 2 CPU threads: off.
         let ctx = WhisperContext::new_with_params(model, WhisperContextParameters::default())
             .map_err(|e| format!("{}: cannot load the whisper model: {e}", model.display()))?;
         let state = ctx
@@ -32,7 +33,7 @@ impl Whisper {
             state,
             _ctx: ctx,
             threads,
-            short_window: std::env::var_os("TUTOR_STT_SHORT").is_some(),
+            full_window: false,
         })
     }
 
@@ -63,10 +64,17 @@ impl Whisper {
         p.set_suppress_blank(true);
         p.set_suppress_nst(true);
         p.set_no_context(true);
-        if quick || self.short_window {
-            // 50 encoder frames a second, with a margin.
-            let frames = ((pcm.len() as f64 / 16_000.0) * 50.0).ceil() as i32 + 64;
-            p.set_audio_ctx(frames.min(1500));
+        // whisper pads every clip to a 30 s window, and encoding the padding
+        // is most of the time for a short turn. The window is cut to the
+        // audio (50 encoder frames a second, plus a margin) but not below
+        // 10 s: measured on the test speech, 10 s windows gave a lower WER
+        // than 30 s ones (6.5% against 9.1%) at a quarter of the time, and
+        // windows cut to the audio itself made whisper repeat itself.
+        // Partials take the bare cut: they are replaced a moment later.
+        if quick || !self.full_window {
+            let audio = ((pcm.len() as f64 / 16_000.0) * 50.0).ceil() as i32 + 64;
+            let floor = if quick { 0 } else { 500 };
+            p.set_audio_ctx(audio.max(floor).min(1500));
             if quick {
                 p.set_single_segment(true);
             }

@@ -73,6 +73,23 @@ pub fn run(args: &[&str], home: &Path) -> Output {
         .expect("tutor runs")
 }
 
+/// `tutor ARGS` with `input` on its stdin.
+pub fn run_with_stdin(args: &[&str], home: &Path, input: &[u8]) -> Output {
+    use std::io::Write;
+    use std::process::Stdio;
+    let mut child = Command::new(tutor_bin())
+        .args(args)
+        .env("TUTOR_HOME", home)
+        .current_dir(repo())
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("tutor runs");
+    child.stdin.take().unwrap().write_all(input).unwrap();
+    child.wait_with_output().unwrap()
+}
+
 /// A session on a script with a real model file from the fetched home.
 pub fn session(script: &str, model_file: &str, home: &Path) -> Output {
     let m = model(model_file);
