@@ -15,6 +15,7 @@ mod interactive;
 mod memory_cmd;
 mod models_cmd;
 mod perceive_cmd;
+mod say_cmd;
 mod senses;
 mod session_cmd;
 
@@ -69,6 +70,8 @@ enum Command {
     Listen(perceive_cmd::ListenArgs),
     /// Keypoints and segment angles from an image, a directory, a video or a camera
     Pose(perceive_cmd::PoseArgs),
+    /// Speak text with the Piper voice into a WAV file
+    Say(say_cmd::SayArgs),
     /// The face database: enroll, identify, list
     Face {
         #[command(subcommand)]
@@ -103,6 +106,7 @@ fn main() -> std::process::ExitCode {
         Command::Listen(args) => perceive_cmd::listen(&home, args),
         Command::Pose(args) => perceive_cmd::pose(&home, args),
         Command::Face { command } => face_cmd::run(&home, command),
+        Command::Say(args) => say_cmd::run(&home, args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -5,4 +5,5 @@ pub mod fetch;
 pub mod llama;
 pub mod manifest;
 pub mod minilm;
+pub mod tts;
 pub mod vision;

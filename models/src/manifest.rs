@@ -248,7 +248,9 @@ mod tests {
                 "onnxruntime",
                 "movenet-multipose",
                 "blazeface-back",
-                "face-descriptor"
+                "face-descriptor",
+                "piper-joe-medium",
+                "piper-joe-medium-config"
             ]
         );
         assert!(m

@@ -27,6 +27,7 @@ fn every_command_explains_itself() {
         vec!["forget", "--help"],
         vec!["listen", "--help"],
         vec!["pose", "--help"],
+        vec!["say", "--help"],
         vec!["face", "enroll", "--help"],
         vec!["face", "identify", "--help"],
     ] {

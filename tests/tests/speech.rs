@@ -1,6 +1,7 @@
 //! Speech to text on the real whisper and Silero models, through the real
 //! `tutor-stt` process: speech made offline by espeak-ng (with sox noise
-//! mixed in for a second set), word error rate measured and asserted.
+//! mixed in for a second set) and by the Piper voice (`tutor say`), word
+//! error rate measured and asserted.
 
 mod common;
 
@@ -114,6 +115,12 @@ fn transcribe_all(reqs: &[Value]) -> Vec<Value> {
     finals
 }
 
+/// The Piper voice speaks `text` into `wav`, through `tutor say`.
+fn piper(text: &str, wav: &Path, home: &Path) {
+    let o = run(&["say", text, "--wav", wav.to_str().unwrap()], home);
+    assert!(o.status.success(), "tutor say: {}", stderr(&o));
+}
+
 fn corpus(dir: &Path) -> (Vec<String>, Vec<PathBuf>, Vec<PathBuf>) {
     let s = sentences();
     assert!(s.len() >= 20, "at least 20 sentences");
@@ -143,11 +150,20 @@ fn whisper_tiny_en_transcribes_tutor_speech() {
     for (i, p) in noisy_set.iter().enumerate() {
         reqs.push(json!({"op": "transcribe", "id": 100 + i, "wav": p, "stream": true}));
     }
+    let home = scratch("speech-home");
+    link_models(&home);
+    for (i, text) in refs.iter().enumerate() {
+        let p = dir.join(format!("s{i:02}.piper.wav"));
+        piper(text, &p, &home);
+        reqs.push(json!({"op": "transcribe", "id": 200 + i, "wav": p}));
+    }
     let finals = transcribe_all(&reqs);
-    let (c, n) = finals.split_at(clean.len());
+    let (c, rest) = finals.split_at(clean.len());
+    let (n, pip) = rest.split_at(clean.len());
     let hyp = |v: &Value| v["text"].as_str().unwrap().to_string();
     let clean_hyp: Vec<String> = c.iter().map(hyp).collect();
     let noisy_hyp: Vec<String> = n.iter().map(hyp).collect();
+    let piper_hyp: Vec<String> = pip.iter().map(hyp).collect();
     let clean_wer = wer(refs
         .iter()
         .map(|s| s.as_str())
@@ -156,18 +172,30 @@ fn whisper_tiny_en_transcribes_tutor_speech() {
         .iter()
         .map(|s| s.as_str())
         .zip(noisy_hyp.iter().map(|s| s.as_str())));
+    let piper_wer = wer(refs
+        .iter()
+        .map(|s| s.as_str())
+        .zip(piper_hyp.iter().map(|s| s.as_str())));
     let audio: f64 = c.iter().map(|v| v["audio_s"].as_f64().unwrap()).sum();
     let elapsed: f64 = c.iter().map(|v| v["elapsed_s"].as_f64().unwrap()).sum();
     eprintln!(
-        "clean WER {:.1}% over {} sentences ({audio:.0} s of audio, RTF {:.2}); noisy (streamed) WER {:.1}%",
+        "clean WER {:.1}% over {} sentences ({audio:.0} s of audio, RTF {:.2}); noisy (streamed) WER {:.1}%; Piper voice WER {:.1}%",
         clean_wer * 100.0,
         refs.len(),
         elapsed / audio,
-        noisy_wer * 100.0
+        noisy_wer * 100.0,
+        piper_wer * 100.0
     );
+    for (r, h) in refs.iter().zip(&piper_hyp) {
+        eprintln!("  piper {r:?} -> {h:?}");
+    }
     for (r, h) in refs.iter().zip(&clean_hyp) {
         eprintln!("  {r:?} -> {h:?}");
     }
+    assert!(
+        piper_wer <= 0.10,
+        "Piper WER {piper_wer:.3} > 10%: {piper_hyp:?}"
+    );
     assert!(
         clean_wer <= 0.10,
         "clean WER {clean_wer:.3} > 10%: {clean_hyp:?}"
