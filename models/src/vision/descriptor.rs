@@ -56,12 +56,12 @@ impl FaceNet {
         (chip, q)
     }
 
-    pub fn embed(&mut self, chips: &[Vec<f32>]) -> Result<Vec<Vec<f32>>, PerceptionError> {
+    pub fn embed(&mut self, chips: &[&[f32]]) -> Result<Vec<Vec<f32>>, PerceptionError> {
         if chips.is_empty() {
             return Ok(vec![]);
         }
         let c = CHIP as usize;
-        let data: Vec<f32> = chips.iter().flatten().copied().collect();
+        let data: Vec<f32> = chips.iter().flat_map(|c| c.iter()).copied().collect();
         let input = Tensor::from_array(([chips.len(), c, c, 3], data)).map_err(model_err)?;
         let out = self.session.run(ort::inputs![input]).map_err(model_err)?;
         let (_, d) = out[0].try_extract_tensor::<f32>().map_err(model_err)?;
@@ -79,7 +79,7 @@ impl FaceEncoder for FaceNet {
         dets.sort_by(|a, b| b.bbox.area().total_cmp(&a.bbox.area()));
         let chips: Vec<(Vec<f32>, FaceQuality)> =
             dets.iter().map(|d| Self::chip(image, d)).collect();
-        let emb = self.embed(&chips.iter().map(|c| c.0.clone()).collect::<Vec<_>>())?;
+        let emb = self.embed(&chips.iter().map(|c| c.0.as_slice()).collect::<Vec<_>>())?;
         Ok(dets
             .into_iter()
             .zip(chips)

@@ -31,7 +31,10 @@ pub fn letterbox(img: &Image, side: u32) -> Letterbox {
     let scale = side as f64 / img.width.max(img.height) as f64;
     let nw = ((img.width as f64 * scale).round() as u32).clamp(1, side);
     let nh = ((img.height as f64 * scale).round() as u32).clamp(1, side);
-    let src = image::RgbImage::from_raw(img.width, img.height, img.rgb.clone()).expect("sized");
+    // A view over the frame's pixels: no copy of the whole frame.
+    let src =
+        image::ImageBuffer::<image::Rgb<u8>, &[u8]>::from_raw(img.width, img.height, &img.rgb[..])
+            .expect("sized");
     let small = image::imageops::resize(&src, nw, nh, image::imageops::FilterType::Triangle);
     let (px, py) = ((side - nw) / 2, (side - nh) / 2);
     let mut rgb = vec![0u8; (side * side * 3) as usize];

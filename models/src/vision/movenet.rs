@@ -39,9 +39,10 @@ impl PoseEstimator for MoveNet {
     }
 
     fn estimate(&mut self, image: &Image) -> Result<Vec<Person>, PerceptionError> {
-        let lb = letterbox(image, self.side);
+        let mut lb = letterbox(image, self.side);
         let s = self.side as usize;
-        let input = Tensor::from_array(([1usize, s, s, 3], lb.rgb.clone())).map_err(model_err)?;
+        let input = Tensor::from_array(([1usize, s, s, 3], std::mem::take(&mut lb.rgb)))
+            .map_err(model_err)?;
         let out = self.session.run(ort::inputs![input]).map_err(model_err)?;
         let (shape, data) = out[0].try_extract_tensor::<f32>().map_err(model_err)?;
         let (n, width) = (shape[1] as usize, shape[2] as usize);
