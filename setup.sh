@@ -19,6 +19,13 @@ command -v espeak-ng >/dev/null 2>&1 || need+=(espeak-ng)
 command -v sox >/dev/null 2>&1 || need+=(sox)
 command -v ffmpeg >/dev/null 2>&1 || need+=(ffmpeg)
 command -v pkg-config >/dev/null 2>&1 || need+=(pkg-config)
+# Robots: socat makes the serial tests' pty pair; the YARP tests run in a
+# private network namespace (unshare from util-linux, ip from iproute2); the
+# YARP build needs ninja and YCM (setup-yarp.sh).
+command -v socat >/dev/null 2>&1 || need+=(socat)
+command -v ip >/dev/null 2>&1 || need+=(iproute2)
+command -v ninja >/dev/null 2>&1 || need+=(ninja-build)
+dpkg -s ycm-cmake-modules >/dev/null 2>&1 || need+=(ycm-cmake-modules)
 sudo=""
 [ "$(id -u)" -ne 0 ] && sudo="sudo"
 # `apt-get download` (the test photos come from a Debian package) needs the
@@ -29,6 +36,12 @@ fi
 if [ ${#need[@]} -gt 0 ]; then
   echo "setup: installing ${need[*]}" >&2
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq "${need[@]}" >/dev/null
+fi
+
+# A real YARP (yarpserver, yarp) for the YARP driver's tests, built from its
+# PyPI source package into the cache (about 2-5 minutes once).
+if [ -z "${TUTOR_SKIP_YARP:-}" ]; then
+  ./setup-yarp.sh
 fi
 
 echo "setup: building the workspace" >&2

@@ -1,49 +1,63 @@
-//! `tutor say TEXT --wav OUT`: the Piper voice into a WAV file. Playing to
-//! the sound card and to the robot comes with the robot drivers (issue 6).
+//! `tutor say TEXT [--wav OUT]`: the tutor's voice, as a session uses it:
+//! sentence by sentence, the first played while the next is synthesised.
+//! To the sound card, or into a WAV file.
 
+use crate::body::{sink, synthesizer, VoiceArgs};
 use crate::home::Home;
-use crate::senses::model_file;
 use anyhow::{anyhow, Result};
 use clap::Args;
 use std::path::PathBuf;
-use std::time::Instant;
-use tutor_models::tts::piper::{write_wav, Piper};
-use tutor_models::vision::init_runtime;
+use std::time::Duration;
+use tutor_engine::voice::{Speaker, SpeechEvent};
 
 #[derive(Args)]
 pub struct SayArgs {
     /// What to say
     pub text: String,
-    /// Write the speech to this WAV file (16-bit mono, 22.05 kHz)
+    /// Write the speech to this WAV file (16-bit mono) instead of the sound card
     #[arg(long)]
     pub wav: Option<PathBuf>,
-    /// CPU threads for the voice
-    #[arg(long, default_value_t = 2)]
-    pub threads: usize,
+    #[command(flatten)]
+    pub voice: VoiceArgs,
 }
 
 pub fn run(home: &Home, args: SayArgs) -> Result<()> {
-    let Some(out) = args.wav else {
-        return Err(anyhow!(
-            "speaking to the sound card is not built yet; use --wav OUT.wav"
-        ));
+    let target = match &args.wav {
+        Some(p) => format!("wav:{}", p.display()),
+        None => "card".into(),
     };
-    init_runtime(&model_file(home, "onnxruntime")?).map_err(|e| anyhow!("{e}"))?;
-    let mut voice = Piper::load(
-        &model_file(home, "piper-joe-medium")?,
-        &model_file(home, "piper-joe-medium-config")?,
-        args.threads,
-    )
-    .map_err(|e| anyhow!("{e}"))?;
-    let t0 = Instant::now();
-    let audio = voice.synthesize(&args.text).map_err(|e| anyhow!("{e}"))?;
-    let s = t0.elapsed().as_secs_f64();
-    write_wav(&out, &audio, voice.sample_rate).map_err(|e| anyhow!("{e}"))?;
-    let secs = audio.len() as f64 / voice.sample_rate as f64;
-    eprintln!(
-        "{}: {secs:.1} s of speech in {s:.2} s (RTF {:.2})",
-        out.display(),
-        s / secs.max(1e-9)
-    );
-    Ok(())
+    let out = sink(&target, &args.voice).map_err(|e| {
+        if args.wav.is_none() {
+            anyhow!("{e:#}; write a file instead with --wav OUT.wav")
+        } else {
+            e
+        }
+    })?;
+    let mut sp = Speaker::new(synthesizer(home, &args.voice)?, out);
+    sp.say(&args.text);
+    let mut failed = None;
+    for e in sp.wait(Duration::from_secs(600)) {
+        match e {
+            SpeechEvent::Started { first_audio_ms, .. } => {
+                eprintln!("first audio after {first_audio_ms:.0} ms")
+            }
+            SpeechEvent::Finished {
+                sentences,
+                audio_s,
+                synth_s,
+                ms,
+                ..
+            } => eprintln!(
+                "{}: {sentences} sentences, {audio_s:.1} s of speech, synthesised in {synth_s:.2} s (RTF {:.2}), done after {:.2} s",
+                sp.describe(),
+                synth_s / audio_s.max(1e-9),
+                ms / 1000.0
+            ),
+            SpeechEvent::Error { error, .. } => failed = Some(error),
+        }
+    }
+    match failed {
+        Some(e) => Err(anyhow!("speech failed: {e}")),
+        None => Ok(()),
+    }
 }

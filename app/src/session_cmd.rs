@@ -79,6 +79,8 @@ pub struct SessionArgs {
     pub device: Option<String>,
     #[command(flatten)]
     pub senses: crate::senses::SenseArgs,
+    #[command(flatten)]
+    pub body: crate::body::BodyArgs,
     /// Print only the final report line
     #[arg(long)]
     pub quiet: bool,
@@ -191,12 +193,13 @@ pub fn run_script(
     script_path: &Path,
     llm: Box<dyn LanguageModel>,
     ingest: Option<IngestTarget>,
-    senses: Option<&crate::senses::SenseArgs>,
+    // The perception and the robot and voice a live session has.
+    devices: Option<(&crate::senses::SenseArgs, &crate::body::BodyArgs)>,
     emit: &mut dyn FnMut(&serde_json::Value),
 ) -> Result<SessionReport> {
     let script = Script::load(script_path)?;
-    let senses = match senses {
-        Some(a) => crate::senses::for_script(home, a, &script, args.lang)?,
+    let senses = match devices {
+        Some((a, _)) => crate::senses::for_script(home, a, &script, args.lang)?,
         None => Default::default(),
     };
     let runner = new_runner(
@@ -208,6 +211,10 @@ pub fn run_script(
         script.meta.memories.as_deref(),
         emit,
     )?;
+    let runner = match devices {
+        Some((_, b)) => crate::body::equip(home, b, runner)?,
+        None => runner,
+    };
     Ok(runner.with_senses(senses).run(&script)?)
 }
 
@@ -285,7 +292,7 @@ pub fn run(home: &Home, args: SessionArgs) -> Result<()> {
             script,
             llm,
             ingest,
-            Some(&args.senses),
+            Some((&args.senses, &args.body)),
             &mut emit,
         )?,
         None => {
@@ -298,6 +305,7 @@ pub fn run(home: &Home, args: SessionArgs) -> Result<()> {
                 None,
                 &mut emit,
             )?;
+            let runner = crate::body::equip(home, &args.body, runner)?;
             crate::interactive::run(home, &args, runner)?
         }
     };

@@ -3,15 +3,17 @@
 
 use crate::dataset::{Dataset, DatasetError};
 use crate::manager::{Effect, Manager, ManagerError};
-use crate::script::{load_frames_file, Event, FrameSource, Script, ScriptError, ScriptLine};
+use crate::script::{Event, FrameSource, Script, ScriptError, ScriptLine};
 use crate::summary;
 pub use crate::timing::{new_session_id, Percentiles};
 use crate::tools::Tool;
-use crate::trainer::{synth, Coach, CoachEvent, Frame, PoseSpec, TrainerConfig};
+use crate::trainer::{Coach, PoseSpec, TrainerConfig};
 use crate::working_memory::Status;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 
+mod body;
+mod poses;
 mod senses;
 
 #[derive(Debug, thiserror::Error)]
@@ -67,6 +69,8 @@ pub struct SessionReport {
     pub level: Option<u8>,
     /// The ingest event, when the session was ingested.
     pub ingest: Option<Value>,
+    /// What the robot and the voice did, when the session had them.
+    pub body: Option<Value>,
 }
 
 fn copy_dir(from: &Path, to: &Path) -> std::io::Result<()> {
@@ -144,6 +148,7 @@ pub struct Runner<'a> {
     last_stage: Option<Tool>,
     senses: crate::perception::Senses,
     sight: senses::Sight,
+    body: body::Body,
 }
 
 /// Per-turn figures gathered while the session runs.
@@ -186,6 +191,7 @@ impl<'a> Runner<'a> {
             last_stage: None,
             senses: Default::default(),
             sight: Default::default(),
+            body: Default::default(),
         })
     }
 
@@ -255,6 +261,7 @@ impl<'a> Runner<'a> {
             json!({"event": "session_start", "session_id": self.session_id, "script": source,
             "title": title, "model": info.name, "threads": info.threads, "lang": lang}),
         )?;
+        self.announce_body()?;
         let warm = std::time::Instant::now();
         let stats = self.manager.warm()?;
         self.out(json!({"event": "warm", "prompt_tokens": stats.total, "ms": warm.elapsed().as_secs_f64() * 1000.0}))
@@ -296,8 +303,20 @@ impl<'a> Runner<'a> {
         Ok(())
     }
 
-    /// One event, as a script line.
+    /// Said outside a turn: written down and spoken.
+    fn utter(&mut self, text: &str) -> Result<(), SessionError> {
+        self.tutor_said(text)?;
+        self.speak(text);
+        Ok(())
+    }
+
+    /// One event, as a script line; then what the robot and the voice did.
     pub fn handle(&mut self, sl: &ScriptLine, path: &Path) -> Result<(), SessionError> {
+        self.handle_event(sl, path)?;
+        self.body_events()
+    }
+
+    fn handle_event(&mut self, sl: &ScriptLine, path: &Path) -> Result<(), SessionError> {
         if self.manager.wm.status == Status::Closed {
             return self.out(
                 json!({"event": "ignored", "line": sl.line, "reason": "the session is closed"}),
@@ -342,7 +361,26 @@ impl<'a> Runner<'a> {
         let oracle = self
             .oracle
             .then(|| crate::eval::oracle::expected(&self.manager.wm, text));
-        let r = self.manager.user_turn(text, &mut |_| {})?;
+        // The reply is spoken as it streams: the first sentence plays while
+        // the LLM writes the next.
+        let speaker = match self.body.robot_speaks {
+            true => None,
+            false => self.body.speaker.as_mut(),
+        };
+        let r = match speaker {
+            Some(sp) => {
+                sp.begin();
+                let r = self.manager.user_turn(text, &mut |piece| sp.feed(piece));
+                sp.end();
+                r?
+            }
+            None => self.manager.user_turn(text, &mut |_| {})?,
+        };
+        if self.body.robot_speaks {
+            self.act(crate::robot::Action::Speak {
+                text: r.reply.say.clone(),
+            });
+        }
         let t = &mut self.tally;
         t.turns += 1;
         self.clock += r.latency_ms / 1000.0;
@@ -374,6 +412,7 @@ impl<'a> Runner<'a> {
             "first_sentence_ms": r.first_sentence_ms, "prompt_tokens": r.prompt.total,
             "prompt_tokens_evaluated": r.prompt.evaluated, "working_memory": wm}),
         )?;
+        self.stage_acts(stage);
         match r.effect {
             Effect::Identified(name) => self.dataset.assign_user(&name)?,
             Effect::StartPose(spec) => self.start_pose(*spec)?,
@@ -389,6 +428,7 @@ impl<'a> Runner<'a> {
             self.end_pose(active, false, None)?;
         }
         self.enroll_face()?;
+        let body = self.settle_body()?;
         self.dataset.finish_anonymous()?;
         let (summary_written, summary_error) = self.summarise()?;
         let ingest = if summary_written {
@@ -426,141 +466,8 @@ impl<'a> Runner<'a> {
             user: self.manager.wm.user_name.clone(),
             level: self.manager.wm.training_level,
             ingest,
+            body,
         })
-    }
-
-    fn start_pose(&mut self, spec: PoseSpec) -> Result<(), SessionError> {
-        let lang = self.manager.wm.language;
-        let instruction = spec.instruction.get(lang).to_string();
-        self.tutor_said(&instruction)?;
-        self.out(json!({"event": "pose_start", "pose": spec.name, "level": spec.level, "utterance": instruction}))?;
-        let coach = Coach::new(spec.clone(), self.cfg.trainer.clone(), lang);
-        self.pose = Some(ActivePose { coach, spec });
-        Ok(())
-    }
-
-    fn frames(&mut self, src: &FrameSource, line: usize, path: &Path) -> Result<(), SessionError> {
-        let Some(active) = self.pose.as_ref() else {
-            return self.out(json!({"event": "ignored", "line": line, "reason": "frames arrived with no pose in progress"}));
-        };
-        let event_err = |message: String| SessionError::Event {
-            path: path.into(),
-            line,
-            message,
-        };
-        let mut frames: Vec<Frame> = match src {
-            FrameSource::Inline(f) => f.clone(),
-            FrameSource::Visual(_) => unreachable!("handled by see()"),
-            FrameSource::File(p) => load_frames_file(p)?,
-            FrameSource::Synth(spec) => {
-                let pose = match &spec.pose {
-                    Some(n) => self
-                        .manager
-                        .poses()
-                        .get(n)
-                        .map_err(|e| event_err(e.to_string()))?
-                        .clone(),
-                    None => active.spec.clone(),
-                };
-                synth::frames(&pose, spec, 0.0).map_err(event_err)?
-            }
-        };
-        // Frames keep their spacing but start now on the session clock.
-        let base = frames.first().map(|f| f.t).unwrap_or(0.0);
-        for f in &mut frames {
-            f.t = self.clock + (f.t - base);
-        }
-        for f in frames {
-            if !self.observe_frame(f)? {
-                break;
-            }
-        }
-        self.dataset.flush_frames()?;
-        Ok(())
-    }
-
-    /// Score one frame of keypoints against the pose in progress. False when
-    /// no pose is in progress (it ended on an earlier frame).
-    pub(crate) fn observe_frame(&mut self, f: Frame) -> Result<bool, SessionError> {
-        self.clock = f.t;
-        let Some(active) = self.pose.as_mut() else {
-            return Ok(false);
-        };
-        let score = active.coach.observe(&f);
-        let name = active.spec.name.clone();
-        self.dataset.frame(&name, &score)?;
-        let errors: serde_json::Map<String, Value> = crate::trainer::Joint::ALL
-            .iter()
-            .zip(score.errors)
-            .map(|(j, e)| {
-                (
-                    j.name().to_string(),
-                    e.map(|v| json!((v * 10.0).round() / 10.0))
-                        .unwrap_or(Value::Null),
-                )
-            })
-            .collect();
-        self.out(json!({"event": "frame", "t": (f.t * 100.0).round() / 100.0, "pose": name, "errors": errors,
-            "worst_joint": score.worst, "within": score.within}))?;
-        for ev in score.events {
-            match ev {
-                CoachEvent::Correction {
-                    joint,
-                    error_deg,
-                    text,
-                } => {
-                    self.tutor_said(&text)?;
-                    self.out(json!({"event": "correction", "pose": name, "joint": joint, "error_deg": (error_deg * 10.0).round() / 10.0, "utterance": text}))?;
-                }
-                CoachEvent::CantSee { text } => {
-                    self.tutor_said(&text)?;
-                    self.out(json!({"event": "cant_see", "pose": name, "utterance": text}))?;
-                }
-                CoachEvent::Done {
-                    time_to_success_s, ..
-                } => {
-                    let active = self.pose.take().expect("active");
-                    self.end_pose(active, true, Some(time_to_success_s))?;
-                }
-                CoachEvent::Failed { .. } => {
-                    let active = self.pose.take().expect("active");
-                    self.end_pose(active, false, None)?;
-                }
-            }
-        }
-        Ok(true)
-    }
-
-    fn end_pose(
-        &mut self,
-        active: ActivePose,
-        success: bool,
-        tts: Option<f64>,
-    ) -> Result<(), SessionError> {
-        let outcome = active.coach.outcome(success, tts);
-        let p = &self
-            .manager
-            .prompts()
-            .lang(self.manager.wm.language)
-            .phrases;
-        let display = active
-            .spec
-            .display
-            .get(self.manager.wm.language)
-            .to_string();
-        let template = if success {
-            &p.pose_done
-        } else {
-            &p.pose_failed
-        };
-        let text = crate::prompts::fill(template, &[("pose", &display)]);
-        self.tutor_said(&text)?;
-        let v = json!({"event": "pose_end", "pose": outcome.pose, "success": success,
-            "time_to_success_s": outcome.time_to_success_s, "held_s": outcome.held_s, "utterance": text});
-        self.poses.push(json!({"pose": outcome.pose, "success": success, "time_to_success_s": outcome.time_to_success_s}));
-        self.manager.pose_finished(&outcome);
-        self.dataset.pose_outcome(outcome)?;
-        self.out(v)
     }
 
     /// Write `Summary.txt`, retrying; a failure never touches the raw files.

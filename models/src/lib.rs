@@ -5,5 +5,6 @@ pub mod fetch;
 pub mod llama;
 pub mod manifest;
 pub mod minilm;
+pub mod robot;
 pub mod tts;
 pub mod vision;

@@ -43,6 +43,29 @@ pub struct PoseSpec {
     pub corrections: BTreeMap<String, Bilingual>,
     /// What the robot says when it shows the pose.
     pub instruction: Bilingual,
+    /// How iCub shows it (required: the tutor demonstrates every pose).
+    pub icub: Option<IcubPose>,
+}
+
+/// ctpService joint targets per part (`left_arm = [...]`), reached in `time_s`.
+#[derive(Debug, Clone, Deserialize)]
+pub struct IcubPose {
+    pub time_s: f64,
+    #[serde(flatten)]
+    pub parts: BTreeMap<String, Vec<f64>>,
+}
+
+impl IcubPose {
+    pub fn moves(&self) -> Vec<crate::robot::PartMove> {
+        self.parts
+            .iter()
+            .map(|(part, positions)| crate::robot::PartMove {
+                part: part.clone(),
+                time_s: self.time_s,
+                positions: positions.clone(),
+            })
+            .collect()
+    }
 }
 
 impl PoseSpec {
@@ -195,6 +218,21 @@ impl PoseLibrary {
 fn validate(p: &PoseSpec) -> Result<(), String> {
     if !(1..=3).contains(&p.level) {
         return Err(format!("level {} is not 1, 2 or 3", p.level));
+    }
+    let Some(icub) = &p.icub else {
+        return Err("[icub] is missing: the joint targets the robot shows the pose with".into());
+    };
+    if !(0.5..=10.0).contains(&icub.time_s) {
+        return Err(format!(
+            "icub.time_s = {} is not within 0.5..10 s",
+            icub.time_s
+        ));
+    }
+    if icub.parts.is_empty() {
+        return Err("[icub] names no part".into());
+    }
+    for (part, pos) in &icub.parts {
+        crate::robot::icub::check(part, pos).map_err(|e| format!("icub: {e}"))?;
     }
     for j in Joint::ALL {
         if !p.targets.contains_key(j.name()) {

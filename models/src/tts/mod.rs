@@ -1,4 +1,8 @@
-//! Text to speech on local models. Piper here; the speaking side of the
-//! robot (sentence streaming, the sound card, the fallback) is issue 6's.
+//! Text to speech on local models, behind the engine's `voice` traits:
+//! Piper (ONNX, phonemes from espeak-ng), espeak-ng itself as the fallback,
+//! and the sinks: a WAV file or the sound card.
 
+pub mod card;
+pub mod espeak;
 pub mod piper;
+pub mod wav;

@@ -136,6 +136,23 @@ impl Piper {
     }
 }
 
+impl tutor_engine::voice::Synthesizer for Piper {
+    fn name(&self) -> String {
+        format!("piper ({})", self.voice)
+    }
+
+    fn sample_rate(&self) -> u32 {
+        self.sample_rate
+    }
+
+    fn synthesize(&mut self, sentence: &str) -> Result<Vec<f32>, tutor_engine::voice::VoiceError> {
+        Piper::synthesize(self, sentence).map_err(|e| tutor_engine::voice::VoiceError::Synth {
+            voice: "piper".into(),
+            message: e.to_string(),
+        })
+    }
+}
+
 /// Sentences, ending at . ! or ? (kept).
 pub fn split_sentences(text: &str) -> Vec<String> {
     let mut out = vec![];

@@ -1,0 +1,239 @@
+//! The session's body: robot actions and the voice. Stages become actions
+//! (a face, a gaze, a pose shown with the arms and legs), everything the tutor
+//! says is spoken, and what the robot and the voice report goes out as
+//! `robot`, `robot_link` and `speech` events. None of it can stop a session.
+
+use super::{Runner, SessionError};
+use crate::robot::{icub, Action, Expression, Gaze, LinkState, RobotDriver, RobotReport};
+use crate::tools::Tool;
+use crate::voice::{Speaker, SpeechEvent};
+use serde_json::{json, Value};
+use std::time::Duration;
+
+#[derive(Default)]
+pub(crate) struct Body {
+    pub robot: Option<Box<dyn RobotDriver>>,
+    pub speaker: Option<Speaker>,
+    /// The robot speaks for itself (iSpeak, `SAY`): replies go to it as text.
+    pub robot_speaks: bool,
+    pub tally: BodyTally,
+}
+
+#[derive(Default, serde::Serialize)]
+pub(crate) struct BodyTally {
+    pub done: usize,
+    pub refused: usize,
+    pub skipped: usize,
+    pub link_changes: usize,
+    pub utterances: usize,
+    pub first_audio_ms: Vec<f64>,
+    pub audio_s: f64,
+    pub speech_errors: usize,
+}
+
+impl<'a> Runner<'a> {
+    /// Drive a robot: every stage acts on it from now on.
+    pub fn with_robot(mut self, robot: Box<dyn RobotDriver>) -> Self {
+        self.body.robot = Some(robot);
+        self
+    }
+
+    /// Speak through `speaker` (Piper or espeak-ng, to the card or a file).
+    pub fn with_speaker(mut self, speaker: Speaker) -> Self {
+        self.body.speaker = Some(speaker);
+        self
+    }
+
+    /// Let the robot speak for itself: the text goes to it as an action.
+    pub fn robot_speaks(mut self) -> Self {
+        self.body.robot_speaks = true;
+        self
+    }
+
+    pub fn robot_link(&self) -> Option<LinkState> {
+        self.body.robot.as_ref().map(|r| r.link())
+    }
+
+    pub(crate) fn act(&mut self, a: Action) {
+        if let Some(r) = self.body.robot.as_mut() {
+            r.act(a);
+        }
+    }
+
+    /// Speak a whole text the tutor says outside a turn (pose instructions,
+    /// corrections, results).
+    pub(crate) fn speak(&mut self, text: &str) {
+        if self.body.robot_speaks {
+            self.act(Action::Speak { text: text.into() });
+        } else if let Some(s) = self.body.speaker.as_mut() {
+            s.say(text);
+        }
+    }
+
+    pub(crate) fn announce_body(&mut self) -> Result<(), SessionError> {
+        let robot = self
+            .body
+            .robot
+            .as_ref()
+            .map(|r| json!({"kind": r.kind(), "at": r.describe()}));
+        let voice = self.body.speaker.as_ref().map(|s| s.describe());
+        if robot.is_some() || voice.is_some() || self.body.robot_speaks {
+            self.out(json!({"event": "body", "robot": robot, "voice": voice, "robot_speaks": self.body.robot_speaks}))?;
+        }
+        self.act(Action::Rest {
+            moves: icub::home(2.0),
+        });
+        self.act(Action::Look { gaze: Gaze::USER });
+        self.act(Action::Expression {
+            expression: Expression::Neutral,
+        });
+        self.body_events()
+    }
+
+    /// What a turn's stage does to the face and the gaze.
+    pub(crate) fn stage_acts(&mut self, stage: Tool) {
+        let face = match stage {
+            Tool::Identify | Tool::Goodbye => Some(Expression::Happy),
+            Tool::Feedback => Some(Expression::Neutral),
+            _ => None,
+        };
+        if let Some(expression) = face {
+            self.act(Action::Expression { expression });
+        }
+        if stage != Tool::ShowPose {
+            self.act(Action::Look { gaze: Gaze::USER });
+        }
+        if stage == Tool::Goodbye {
+            self.act(Action::Rest {
+                moves: icub::home(2.0),
+            });
+        }
+    }
+
+    pub(crate) fn show_pose_acts(&mut self, spec: &crate::trainer::PoseSpec) {
+        self.act(Action::Look { gaze: Gaze::DEMO });
+        if let Some(icub) = &spec.icub {
+            self.act(Action::ShowPose {
+                pose: spec.name.clone(),
+                moves: icub.moves(),
+            });
+        }
+        self.act(Action::Look { gaze: Gaze::USER });
+    }
+
+    pub(crate) fn pose_end_acts(&mut self, success: bool) {
+        self.act(Action::Expression {
+            expression: if success {
+                Expression::Happy
+            } else {
+                Expression::Shy
+            },
+        });
+        self.act(Action::Rest {
+            moves: icub::home(2.0),
+        });
+    }
+
+    fn robot_event(&mut self, r: RobotReport) -> Result<(), SessionError> {
+        let t = &mut self.body.tally;
+        let event = match &r {
+            RobotReport::Done { .. } | RobotReport::Restored { .. } => {
+                t.done += 1;
+                "robot"
+            }
+            RobotReport::Refused { .. } => {
+                t.refused += 1;
+                "robot_refused"
+            }
+            RobotReport::Skipped { .. } => {
+                t.skipped += 1;
+                "robot_skipped"
+            }
+            RobotReport::Link { .. } => {
+                t.link_changes += 1;
+                "robot_link"
+            }
+        };
+        let mut v = serde_json::to_value(&r).unwrap_or(Value::Null);
+        if let Value::Object(m) = &mut v {
+            m.insert("event".into(), json!(event));
+            m.insert("clock".into(), json!((self.clock * 100.0).round() / 100.0));
+        }
+        self.out(v)
+    }
+
+    fn speech_event(&mut self, e: SpeechEvent) -> Result<(), SessionError> {
+        let t = &mut self.body.tally;
+        match &e {
+            SpeechEvent::Started { first_audio_ms, .. } => t.first_audio_ms.push(*first_audio_ms),
+            SpeechEvent::Finished { audio_s, .. } => {
+                t.utterances += 1;
+                t.audio_s += audio_s;
+            }
+            SpeechEvent::Error { .. } => t.speech_errors += 1,
+        }
+        let mut v = serde_json::to_value(&e).unwrap_or(Value::Null);
+        if let Value::Object(m) = &mut v {
+            m.insert("event".into(), json!("speech"));
+        }
+        self.out(v)
+    }
+
+    /// Report what the robot and the voice did since the last call.
+    pub(crate) fn body_events(&mut self) -> Result<(), SessionError> {
+        let reports = self
+            .body
+            .robot
+            .as_mut()
+            .map(|r| r.poll())
+            .unwrap_or_default();
+        for r in reports {
+            self.robot_event(r)?;
+        }
+        let speech = self
+            .body
+            .speaker
+            .as_mut()
+            .map(|s| s.poll())
+            .unwrap_or_default();
+        for e in speech {
+            self.speech_event(e)?;
+        }
+        Ok(())
+    }
+
+    /// At the end: let the robot finish its queue and the voice its words.
+    pub(crate) fn settle_body(&mut self) -> Result<Option<Value>, SessionError> {
+        if self.body.robot.is_none() && self.body.speaker.is_none() {
+            return Ok(None);
+        }
+        let reports = self
+            .body
+            .robot
+            .as_mut()
+            .map(|r| r.flush(Duration::from_secs(5)))
+            .unwrap_or_default();
+        for r in reports {
+            self.robot_event(r)?;
+        }
+        let speech = self
+            .body
+            .speaker
+            .as_mut()
+            .map(|s| s.wait(Duration::from_secs(120)))
+            .unwrap_or_default();
+        for e in speech {
+            self.speech_event(e)?;
+        }
+        let t = &self.body.tally;
+        let link = self.robot_link();
+        Ok(Some(json!({
+            "robot": self.body.robot.as_ref().map(|r| r.kind().to_string()),
+            "actions_done": t.done, "refused": t.refused, "skipped": t.skipped,
+            "link_changes": t.link_changes, "link": link,
+            "utterances": t.utterances, "audio_s": (t.audio_s * 100.0).round() / 100.0,
+            "first_audio_ms": crate::timing::Percentiles::of(&t.first_audio_ms),
+            "speech_errors": t.speech_errors,
+        })))
+    }
+}

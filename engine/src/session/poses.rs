@@ -1,0 +1,152 @@
+//! Poses in a session: showing one, scoring the frames against it, and
+//! ending it (held, or out of time).
+
+use super::{ActivePose, Runner, SessionError};
+use crate::script::{load_frames_file, FrameSource};
+use crate::trainer::{synth, Coach, CoachEvent, Frame, PoseSpec};
+use serde_json::{json, Value};
+use std::path::Path;
+
+impl<'a> Runner<'a> {
+    pub(super) fn start_pose(&mut self, spec: PoseSpec) -> Result<(), SessionError> {
+        let lang = self.manager.wm.language;
+        let instruction = spec.instruction.get(lang).to_string();
+        self.show_pose_acts(&spec);
+        self.utter(&instruction)?;
+        self.out(json!({"event": "pose_start", "pose": spec.name, "level": spec.level, "utterance": instruction}))?;
+        let coach = Coach::new(spec.clone(), self.cfg.trainer.clone(), lang);
+        self.pose = Some(ActivePose { coach, spec });
+        Ok(())
+    }
+
+    pub(super) fn frames(&mut self, src: &FrameSource, line: usize, path: &Path) -> Result<(), SessionError> {
+        let Some(active) = self.pose.as_ref() else {
+            return self.out(json!({"event": "ignored", "line": line, "reason": "frames arrived with no pose in progress"}));
+        };
+        let event_err = |message: String| SessionError::Event {
+            path: path.into(),
+            line,
+            message,
+        };
+        let mut frames: Vec<Frame> = match src {
+            FrameSource::Inline(f) => f.clone(),
+            FrameSource::Visual(_) => unreachable!("handled by see()"),
+            FrameSource::File(p) => load_frames_file(p)?,
+            FrameSource::Synth(spec) => {
+                let pose = match &spec.pose {
+                    Some(n) => self
+                        .manager
+                        .poses()
+                        .get(n)
+                        .map_err(|e| event_err(e.to_string()))?
+                        .clone(),
+                    None => active.spec.clone(),
+                };
+                synth::frames(&pose, spec, 0.0).map_err(event_err)?
+            }
+        };
+        // Frames keep their spacing but start now on the session clock.
+        let base = frames.first().map(|f| f.t).unwrap_or(0.0);
+        for f in &mut frames {
+            f.t = self.clock + (f.t - base);
+        }
+        for f in frames {
+            if !self.observe_frame(f)? {
+                break;
+            }
+        }
+        self.dataset.flush_frames()?;
+        Ok(())
+    }
+
+    /// Score one frame of keypoints against the pose in progress. False when
+    /// no pose is in progress (it ended on an earlier frame).
+    pub(crate) fn observe_frame(&mut self, f: Frame) -> Result<bool, SessionError> {
+        self.clock = f.t;
+        let Some(active) = self.pose.as_mut() else {
+            return Ok(false);
+        };
+        let score = active.coach.observe(&f);
+        let name = active.spec.name.clone();
+        self.dataset.frame(&name, &score)?;
+        let errors: serde_json::Map<String, Value> = crate::trainer::Joint::ALL
+            .iter()
+            .zip(score.errors)
+            .map(|(j, e)| {
+                (
+                    j.name().to_string(),
+                    e.map(|v| json!((v * 10.0).round() / 10.0))
+                        .unwrap_or(Value::Null),
+                )
+            })
+            .collect();
+        self.out(json!({"event": "frame", "t": (f.t * 100.0).round() / 100.0, "pose": name, "errors": errors,
+            "worst_joint": score.worst, "within": score.within}))?;
+        for ev in score.events {
+            match ev {
+                CoachEvent::Correction {
+                    joint,
+                    error_deg,
+                    text,
+                } => {
+                    self.utter(&text)?;
+                    self.act(crate::robot::Action::Look {
+                        gaze: crate::robot::Gaze::USER,
+                    });
+                    self.out(json!({"event": "correction", "pose": name, "joint": joint, "error_deg": (error_deg * 10.0).round() / 10.0, "utterance": text}))?;
+                }
+                CoachEvent::CantSee { text } => {
+                    self.utter(&text)?;
+                    self.act(crate::robot::Action::Expression {
+                        expression: crate::robot::Expression::Surprised,
+                    });
+                    self.out(json!({"event": "cant_see", "pose": name, "utterance": text}))?;
+                }
+                CoachEvent::Done {
+                    time_to_success_s, ..
+                } => {
+                    let active = self.pose.take().expect("active");
+                    self.end_pose(active, true, Some(time_to_success_s))?;
+                }
+                CoachEvent::Failed { .. } => {
+                    let active = self.pose.take().expect("active");
+                    self.end_pose(active, false, None)?;
+                }
+            }
+        }
+        Ok(true)
+    }
+
+    pub(super) fn end_pose(
+        &mut self,
+        active: ActivePose,
+        success: bool,
+        tts: Option<f64>,
+    ) -> Result<(), SessionError> {
+        let outcome = active.coach.outcome(success, tts);
+        let p = &self
+            .manager
+            .prompts()
+            .lang(self.manager.wm.language)
+            .phrases;
+        let display = active
+            .spec
+            .display
+            .get(self.manager.wm.language)
+            .to_string();
+        let template = if success {
+            &p.pose_done
+        } else {
+            &p.pose_failed
+        };
+        let text = crate::prompts::fill(template, &[("pose", &display)]);
+        self.utter(&text)?;
+        self.pose_end_acts(success);
+        let v = json!({"event": "pose_end", "pose": outcome.pose, "success": success,
+            "time_to_success_s": outcome.time_to_success_s, "held_s": outcome.held_s, "utterance": text});
+        self.poses.push(json!({"pose": outcome.pose, "success": success, "time_to_success_s": outcome.time_to_success_s}));
+        self.manager.pose_finished(&outcome);
+        self.dataset.pose_outcome(outcome)?;
+        self.out(v)
+    }
+}

@@ -1,0 +1,122 @@
+//! Cutting a reply into sentences as it streams in, so the first one can be
+//! spoken while the rest is still being generated. A sentence ends at `.`,
+//! `!`, `?` or `;` followed by a space (so "3.5" stays whole); one that runs
+//! past `max_chars` is cut at its last comma or space, because synthesisers
+//! fail on very long input (the paper's did).
+
+#[derive(Debug, Clone)]
+pub struct Splitter {
+    buf: String,
+    max_chars: usize,
+}
+
+impl Default for Splitter {
+    fn default() -> Self {
+        Self::new(200)
+    }
+}
+
+fn clean(s: &str) -> Option<String> {
+    let t = s.trim().trim_matches('"').trim();
+    (!t.is_empty() && t.chars().any(|c| c.is_alphanumeric())).then(|| t.to_string())
+}
+
+impl Splitter {
+    pub fn new(max_chars: usize) -> Self {
+        Self {
+            buf: String::new(),
+            max_chars: max_chars.max(20),
+        }
+    }
+
+    /// Feed a piece; the sentences it completed.
+    pub fn push(&mut self, piece: &str) -> Vec<String> {
+        self.buf.push_str(piece);
+        let mut out = Vec::new();
+        loop {
+            let cut = {
+                let b = self.buf.as_bytes();
+                (0..b.len().saturating_sub(1))
+                    .find(|&i| {
+                        matches!(b[i], b'.' | b'!' | b'?' | b';') && b[i + 1].is_ascii_whitespace()
+                    })
+                    .map(|i| i + 1)
+            };
+            let cut = match cut {
+                Some(c) if self.buf[..c].chars().count() <= self.max_chars => c,
+                _ if self.buf.chars().count() > self.max_chars => self.long_cut(),
+                _ => break,
+            };
+            let head: String = self.buf.drain(..cut).collect();
+            out.extend(clean(&head));
+        }
+        out
+    }
+
+    /// Where to cut a sentence that is too long: the last comma, else the
+    /// last space, within the limit.
+    fn long_cut(&self) -> usize {
+        let limit = self
+            .buf
+            .char_indices()
+            .nth(self.max_chars)
+            .map(|(i, _)| i)
+            .unwrap_or(self.buf.len());
+        let head = &self.buf[..limit];
+        head.rfind(", ")
+            .map(|i| i + 1)
+            .or_else(|| head.rfind(' '))
+            .filter(|&i| i > 0)
+            .unwrap_or(limit)
+    }
+
+    /// The rest, at the end of the reply.
+    pub fn finish(&mut self) -> Vec<String> {
+        let mut out = self.push(" ");
+        let rest = std::mem::take(&mut self.buf);
+        out.extend(clean(&rest));
+        out
+    }
+}
+
+/// All sentences of a whole text.
+pub fn split(text: &str, max_chars: usize) -> Vec<String> {
+    let mut s = Splitter::new(max_chars);
+    let mut out = s.push(text);
+    out.extend(s.finish());
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sentences_come_out_as_they_complete() {
+        let mut s = Splitter::default();
+        assert!(s.push("Hello there").is_empty());
+        let mut got = s.push(". Hold it for 3.5");
+        assert_eq!(got, ["Hello there."]);
+        got.extend(s.push(" seconds! Now"));
+        got.extend(s.finish());
+        assert_eq!(got, ["Hello there.", "Hold it for 3.5 seconds!", "Now"]);
+    }
+
+    #[test]
+    fn quotes_and_empty_pieces_are_dropped() {
+        assert_eq!(split("\"Great job. \"", 200), ["Great job."]);
+        assert!(split(" \" ", 200).is_empty());
+    }
+
+    #[test]
+    fn long_sentences_are_cut_at_a_comma_or_space() {
+        let long = "one, ".repeat(30) + "end.";
+        let parts = split(&long, 40);
+        assert!(parts.iter().all(|p| p.chars().count() <= 40), "{parts:?}");
+        assert_eq!(parts.join(" ").replace(" ,", ","), long.trim());
+        let words = "word ".repeat(50);
+        assert!(split(&words, 30).iter().all(|p| p.len() <= 30));
+        let nospace = "x".repeat(100);
+        assert_eq!(split(&nospace, 30).concat(), nospace);
+    }
+}
