@@ -46,6 +46,21 @@ pub enum BenchCommand {
         #[command(flatten)]
         senses: crate::senses::SenseArgs,
     },
+    /// YARP rpc round trips on loopback (a real yarpserver and `yarp
+    /// rpcserver --echo`, in a private network namespace)
+    Robot {
+        /// Where yarpserver and yarp are [default: what ./setup-yarp.sh built]
+        #[arg(long)]
+        yarp_bin: Option<PathBuf>,
+        /// Round trips per measurement
+        #[arg(long, default_value_t = 500)]
+        n: usize,
+    },
+    /// Text to speech: time to first audio and real-time factor, Piper and espeak-ng
+    Voice {
+        #[command(flatten)]
+        voice: crate::body::VoiceArgs,
+    },
 }
 
 pub fn run(home: &Home, cmd: BenchCommand) -> Result<()> {
@@ -62,6 +77,21 @@ pub fn run(home: &Home, cmd: BenchCommand) -> Result<()> {
                 .ok();
             return crate::bench_memory::run(users, seed, query.as_deref(), minilm);
         }
+        BenchCommand::Robot { yarp_bin, n } => {
+            let dir = yarp_bin.unwrap_or_else(|| {
+                let cache = std::env::var_os("XDG_CACHE_HOME")
+                    .map(PathBuf::from)
+                    .unwrap_or_else(|| {
+                        PathBuf::from(std::env::var_os("HOME").unwrap_or_default()).join(".cache")
+                    });
+                std::env::var_os("TUTOR_YARP_DIR")
+                    .map(PathBuf::from)
+                    .unwrap_or_else(|| cache.join("tutor/yarp"))
+                    .join("bin")
+            });
+            return crate::bench_robot::robot(&dir, n);
+        }
+        BenchCommand::Voice { voice } => return crate::bench_robot::voice(home, &voice),
         BenchCommand::Perception {
             frames,
             no_speech,

@@ -4,6 +4,7 @@ mod ask_cmd;
 mod bench;
 mod bench_memory;
 mod bench_perception;
+mod bench_robot;
 mod body;
 mod charts;
 mod eval_cmd;

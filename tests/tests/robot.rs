@@ -451,6 +451,17 @@ fn netns_a_lost_port_is_retried_and_the_robot_shows_the_present() {
         r.iter().any(|r| matches!(r, RobotReport::Skipped { .. })),
         "{r:?}"
     );
+    // The gaze controller is still there: its action is not held up.
+    assert!(
+        r.iter().any(|r| matches!(
+            r,
+            RobotReport::Done {
+                action: Action::Look { .. },
+                ..
+            }
+        )),
+        "{r:?}"
+    );
     // The face module comes back: the newest face is replayed.
     y.echo("/icub/face/emotions/in");
     let r = flush_until(&mut d, "the replay", |r| {
@@ -593,6 +604,25 @@ fn a_session_drives_a_serial_robot() {
     let report = last_json(&o);
     assert_eq!(report["body"]["skipped"], 0, "{report}");
     assert_eq!(report["body"]["link"]["state"], "connected", "{report}");
+}
+
+#[test]
+fn a_session_without_a_sound_card_goes_on_silent_and_says_so() {
+    let home = scratch("no-card");
+    let o = fake_session(&home, &["--robot", "sim", "--speak", "card"], &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report = last_json(&o);
+    let e = stderr(&o);
+    // Where a card exists the tutor is heard; where none does, it says so.
+    assert!(
+        e.contains("the tutor will not be heard")
+            || report["body"]["utterances"].as_u64() > Some(0),
+        "{e}"
+    );
+    assert!(
+        !e.contains("ALSA lib"),
+        "ALSA's noise reached the terminal: {e}"
+    );
 }
 
 // ------------------------------------------------------------------ simulator

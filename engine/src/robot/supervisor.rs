@@ -1,7 +1,9 @@
 //! A robot link on its own thread: actions queue in, reports come out, and a
 //! lost peer is retried with exponential backoff while the session goes on.
-//! While the link is down, state actions (face, gaze, posture) are kept, the
-//! newest per slot, and replayed when it comes back.
+//! Peers fail apart: iCub's face module can be gone while its arms still
+//! move, so only the actions for a lost peer wait. Meanwhile its state
+//! actions (face, gaze, posture) are kept, the newest per slot, and replayed
+//! when it comes back.
 
 use super::{Action, LinkState, RobotDriver, RobotError, RobotReport, Sent};
 use std::collections::BTreeMap;
@@ -9,14 +11,22 @@ use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+/// The peer the idle health check is about (a YARP name server).
+pub const HUB: &str = "hub";
+
 /// The wire side of a driver: YARP ports, a serial line.
 pub trait Transport: Send + 'static {
-    /// (Re)establish the link: reach the peer, register our ports.
-    fn connect(&mut self) -> Result<(), RobotError>;
+    /// (Re)establish the link to one peer (or the `HUB`): reach it, register
+    /// our ports.
+    fn connect(&mut self, peer: &str) -> Result<(), RobotError>;
+    /// Which peer carries an action (one for a serial line).
+    fn peer(&self, _action: &Action) -> String {
+        "robot".into()
+    }
     /// Carry out one action; the commands it sent and their replies.
     fn send(&mut self, action: &Action) -> Result<Vec<Sent>, RobotError>;
-    /// Is the link still up? Called when idle (a name server restart is only
-    /// noticed this way). The default trusts the last send.
+    /// Is the hub still there? Called when idle (a name server restart is only
+    /// noticed this way). A failure holds up no action by itself.
     fn check(&mut self) -> Result<(), RobotError> {
         Ok(())
     }
@@ -65,43 +75,101 @@ pub struct Supervised {
     thread: Option<std::thread::JoinHandle<()>>,
 }
 
+/// A peer that is down: which try is next, when, and why.
+struct Down {
+    attempt: u32,
+    at: Instant,
+    error: String,
+    /// Its state actions, the newest per slot.
+    pending: BTreeMap<&'static str, Action>,
+}
+
 struct Worker<T: Transport> {
     t: T,
     backoff: Backoff,
     out: Sender<RobotReport>,
     link: Arc<Mutex<LinkState>>,
-    down: Option<(u32, Instant, String)>,
-    pending: BTreeMap<&'static str, Action>,
+    down: BTreeMap<String, Down>,
 }
 
 impl<T: Transport> Worker<T> {
-    fn set_link(&mut self, l: LinkState) {
+    fn publish(&mut self) {
+        let l = if self.down.is_empty() {
+            LinkState::Connected
+        } else {
+            let error = self
+                .down
+                .iter()
+                .map(|(p, d)| format!("{p}: {}", d.error))
+                .collect::<Vec<_>>()
+                .join("; ");
+            let now = Instant::now();
+            LinkState::Retrying {
+                error,
+                attempt: self.down.values().map(|d| d.attempt).max().unwrap_or(1),
+                retry_in_ms: self
+                    .down
+                    .values()
+                    .map(|d| d.at.saturating_duration_since(now).as_millis() as u64)
+                    .min()
+                    .unwrap_or(0),
+            }
+        };
         let mut cur = self.link.lock().expect("link lock");
-        if *cur != l {
+        let changed = match (&*cur, &l) {
+            (
+                LinkState::Retrying {
+                    error: a,
+                    attempt: x,
+                    ..
+                },
+                LinkState::Retrying {
+                    error: b,
+                    attempt: y,
+                    ..
+                },
+            ) => a != b || x != y,
+            (a, b) => a != b,
+        };
+        if changed {
             *cur = l.clone();
             drop(cur);
             let _ = self.out.send(RobotReport::Link { link: l });
         }
     }
 
-    fn lost(&mut self, error: String) {
-        let attempt = self.down.as_ref().map(|d| d.0 + 1).unwrap_or(1);
+    fn lost(&mut self, peer: &str, error: String) {
+        let attempt = self.down.get(peer).map(|d| d.attempt + 1).unwrap_or(1);
         let wait = self.backoff.delay(attempt);
-        tracing::warn!(%error, attempt, "robot link lost");
-        self.down = Some((attempt, Instant::now() + wait, error.clone()));
-        self.set_link(LinkState::Retrying {
-            error,
-            attempt,
-            retry_in_ms: wait.as_millis() as u64,
-        });
+        tracing::warn!(%error, peer, attempt, "robot link lost");
+        let pending = self
+            .down
+            .remove(peer)
+            .map(|d| d.pending)
+            .unwrap_or_default();
+        self.down.insert(
+            peer.to_string(),
+            Down {
+                attempt,
+                at: Instant::now() + wait,
+                error,
+                pending,
+            },
+        );
+        self.publish();
+    }
+
+    fn keep(&mut self, peer: &str, a: &Action) {
+        if let (true, Some(d)) = (a.is_state(), self.down.get_mut(peer)) {
+            d.pending.insert(a.slot(), a.clone());
+        }
     }
 
     fn act(&mut self, a: Action) {
-        if let Some((_, _, error)) = &self.down {
-            let reason = format!("link down: {error}");
-            if a.is_state() {
-                self.pending.insert(a.slot(), a.clone());
-            }
+        let peer = self.t.peer(&a);
+        if let Some(d) = self.down.get(&peer) {
+            let reason = format!("link down: {}", d.error);
+            self.keep(&peer, &a);
             let _ = self.out.send(RobotReport::Skipped { action: a, reason });
             return;
         }
@@ -124,53 +192,58 @@ impl<T: Transport> Worker<T> {
             }
             Err(e) => {
                 let reason = e.to_string();
-                if a.is_state() {
-                    self.pending.insert(a.slot(), a.clone());
-                }
-                let _ = self.out.send(RobotReport::Skipped {
-                    action: a,
-                    reason: reason.clone(),
-                });
-                self.lost(reason);
+                self.lost(&peer, reason.clone());
+                self.keep(&peer, &a);
+                let _ = self.out.send(RobotReport::Skipped { action: a, reason });
             }
         }
     }
 
-    fn retry(&mut self) {
-        match self.t.connect() {
-            Ok(()) => {
-                self.down = None;
-                self.set_link(LinkState::Connected);
-                let replay = std::mem::take(&mut self.pending);
-                let n = replay.len();
-                for (_, a) in replay {
-                    self.act(a);
+    /// Try every peer whose time has come.
+    fn retry_due(&mut self) {
+        let now = Instant::now();
+        let due: Vec<String> = self
+            .down
+            .iter()
+            .filter(|(_, d)| d.at <= now)
+            .map(|(p, _)| p.clone())
+            .collect();
+        for peer in due {
+            match self.t.connect(&peer) {
+                Ok(()) => {
+                    let d = self.down.remove(&peer).expect("down");
+                    self.publish();
+                    let n = d.pending.len();
+                    for (_, a) in d.pending {
+                        self.act(a);
+                    }
+                    if n > 0 && !self.down.contains_key(&peer) {
+                        let _ = self.out.send(RobotReport::Restored { actions: n });
+                    }
                 }
-                if n > 0 && self.down.is_none() {
-                    let _ = self.out.send(RobotReport::Restored { actions: n });
-                }
+                Err(e) => self.lost(&peer, e.to_string()),
             }
-            Err(e) => self.lost(e.to_string()),
         }
     }
 
     fn run(mut self, rx: Receiver<Cmd>) {
-        match self.t.connect() {
-            Ok(()) => self.set_link(LinkState::Connected),
-            Err(e) => self.lost(e.to_string()),
+        match self.t.connect(HUB) {
+            Ok(()) => self.publish(),
+            Err(e) => self.lost(HUB, e.to_string()),
         }
         let mut next_check = Instant::now() + self.backoff.check_every;
         loop {
-            let wake = match &self.down {
-                Some((_, at, _)) => *at,
-                None => next_check,
-            };
+            let wake = self
+                .down
+                .values()
+                .map(|d| d.at)
+                .min()
+                .unwrap_or(next_check)
+                .min(next_check);
             let timeout = wake.saturating_duration_since(Instant::now());
             match rx.recv_timeout(timeout) {
                 Ok(Cmd::Act(a)) => {
-                    if self.down.as_ref().is_some_and(|d| Instant::now() >= d.1) {
-                        self.retry();
-                    }
+                    self.retry_due();
                     self.act(a)
                 }
                 Ok(Cmd::Flush(done)) => {
@@ -178,11 +251,12 @@ impl<T: Transport> Worker<T> {
                 }
                 Ok(Cmd::Quit) | Err(RecvTimeoutError::Disconnected) => break,
                 Err(RecvTimeoutError::Timeout) => {
-                    if self.down.is_some() {
-                        self.retry();
-                    } else {
-                        if let Err(e) = self.t.check() {
-                            self.lost(e.to_string());
+                    self.retry_due();
+                    if Instant::now() >= next_check {
+                        if !self.down.contains_key(HUB) {
+                            if let Err(e) = self.t.check() {
+                                self.lost(HUB, e.to_string());
+                            }
                         }
                         next_check = Instant::now() + self.backoff.check_every;
                     }
@@ -190,7 +264,10 @@ impl<T: Transport> Worker<T> {
             }
         }
         self.t.close();
-        self.set_link(LinkState::Closed);
+        *self.link.lock().expect("link lock") = LinkState::Closed;
+        let _ = self.out.send(RobotReport::Link {
+            link: LinkState::Closed,
+        });
     }
 }
 
@@ -208,8 +285,7 @@ impl Supervised {
             backoff,
             out,
             link: link.clone(),
-            down: None,
-            pending: BTreeMap::new(),
+            down: BTreeMap::new(),
         };
         let thread = std::thread::Builder::new()
             .name(format!("robot-{kind}"))
@@ -278,15 +354,23 @@ mod tests {
     }
 
     impl Transport for Flaky {
-        fn connect(&mut self) -> Result<(), RobotError> {
-            if self.up.load(Ordering::SeqCst) {
-                Ok(())
-            } else {
+        fn connect(&mut self, peer: &str) -> Result<(), RobotError> {
+            if peer == "face" && !self.up.load(Ordering::SeqCst) {
                 Err(RobotError::Link("peer is off".into()))
+            } else {
+                Ok(())
+            }
+        }
+        /// Faces go to one module that can fail; everything else to another.
+        fn peer(&self, a: &Action) -> String {
+            match a {
+                Action::Expression { .. } => "face".into(),
+                _ => "body".into(),
             }
         }
         fn send(&mut self, a: &Action) -> Result<Vec<Sent>, RobotError> {
-            self.connect()?;
+            let p = self.peer(a);
+            self.connect(&p)?;
             self.got.lock().unwrap().push(a.label());
             Ok(vec![])
         }
@@ -316,6 +400,7 @@ mod tests {
         up.store(false, Ordering::SeqCst);
         d.act(face(Expression::Sad));
         d.act(face(Expression::Shy));
+        // The other peer is not held up.
         d.act(Action::Speak { text: "hi".into() });
         let r = d.flush(Duration::from_secs(1));
         assert!(matches!(d.link(), LinkState::Retrying { .. }), "{r:?}");
@@ -323,7 +408,7 @@ mod tests {
             r.iter()
                 .filter(|r| matches!(r, RobotReport::Skipped { .. }))
                 .count(),
-            3
+            2
         );
         up.store(true, Ordering::SeqCst);
         let t0 = Instant::now();
@@ -333,8 +418,11 @@ mod tests {
         let r = d.flush(Duration::from_secs(1));
         assert_eq!(d.link(), LinkState::Connected);
         assert!(r.contains(&RobotReport::Restored { actions: 1 }), "{r:?}");
-        // The face now is the last one asked for; the speech is not replayed.
-        assert_eq!(*got.lock().unwrap(), ["expression hap", "expression shy"]);
+        // The face now is the last one asked for; the sad one was never shown.
+        assert_eq!(
+            *got.lock().unwrap(),
+            ["expression hap", "speak \"hi\"", "expression shy"]
+        );
     }
 
     #[test]

@@ -19,7 +19,12 @@ impl<'a> Runner<'a> {
         Ok(())
     }
 
-    pub(super) fn frames(&mut self, src: &FrameSource, line: usize, path: &Path) -> Result<(), SessionError> {
+    pub(super) fn frames(
+        &mut self,
+        src: &FrameSource,
+        line: usize,
+        path: &Path,
+    ) -> Result<(), SessionError> {
         let Some(active) = self.pose.as_ref() else {
             return self.out(json!({"event": "ignored", "line": line, "reason": "frames arrived with no pose in progress"}));
         };

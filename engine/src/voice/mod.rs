@@ -128,6 +128,7 @@ pub struct Speaker {
     open: Option<(u64, sentences::Splitter, Instant)>,
     busy: std::sync::Arc<std::sync::atomic::AtomicUsize>,
     threads: Vec<std::thread::JoinHandle<()>>,
+    first_clause: bool,
 }
 
 impl Speaker {
@@ -231,7 +232,15 @@ impl Speaker {
             open: None,
             busy,
             threads: vec![synth_thread, play_thread],
+            first_clause: true,
         }
+    }
+
+    /// Speak the first clause of each utterance on its own (the default), so
+    /// the first audio comes sooner; off: whole sentences only.
+    pub fn first_clause(mut self, on: bool) -> Self {
+        self.first_clause = on;
+        self
     }
 
     pub fn describe(&self) -> String {
@@ -251,7 +260,8 @@ impl Speaker {
         }
         self.next += 1;
         self.busy.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-        self.open = Some((self.next, sentences::Splitter::default(), Instant::now()));
+        let split = sentences::Splitter::default().first_clause(self.first_clause);
+        self.open = Some((self.next, split, Instant::now()));
         self.next
     }
 

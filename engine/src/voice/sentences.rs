@@ -8,6 +8,10 @@
 pub struct Splitter {
     buf: String,
     max_chars: usize,
+    /// Cut the first piece at its first clause (`, ` after 3 words), so the
+    /// first audio comes sooner; the rest go by whole sentences.
+    first_clause: bool,
+    emitted: bool,
 }
 
 impl Default for Splitter {
@@ -26,7 +30,20 @@ impl Splitter {
         Self {
             buf: String::new(),
             max_chars: max_chars.max(20),
+            first_clause: false,
+            emitted: false,
         }
+    }
+
+    pub fn first_clause(mut self, on: bool) -> Self {
+        self.first_clause = on;
+        self
+    }
+
+    /// Where the first clause ends, when it is long enough to stand alone.
+    fn clause_cut(&self) -> Option<usize> {
+        let i = self.buf.find(", ")?;
+        (self.buf[..i].split_whitespace().count() >= 3).then_some(i + 1)
     }
 
     /// Feed a piece; the sentences it completed.
@@ -42,13 +59,20 @@ impl Splitter {
                     })
                     .map(|i| i + 1)
             };
-            let cut = match cut {
+            let clause = match (self.first_clause && !self.emitted, self.clause_cut()) {
+                (true, Some(c)) if cut.is_none_or(|s| c < s) => Some(c),
+                _ => None,
+            };
+            let cut = match clause.or(cut) {
                 Some(c) if self.buf[..c].chars().count() <= self.max_chars => c,
                 _ if self.buf.chars().count() > self.max_chars => self.long_cut(),
                 _ => break,
             };
             let head: String = self.buf.drain(..cut).collect();
-            out.extend(clean(&head));
+            if let Some(h) = clean(&head) {
+                self.emitted = true;
+                out.push(h);
+            }
         }
         out
     }
@@ -100,6 +124,22 @@ mod tests {
         got.extend(s.push(" seconds! Now"));
         got.extend(s.finish());
         assert_eq!(got, ["Hello there.", "Hold it for 3.5 seconds!", "Now"]);
+    }
+
+    #[test]
+    fn the_first_clause_can_go_first() {
+        let mut s = Splitter::default().first_clause(true);
+        let mut got = s.push("Well done Anna, you held it, really. And now, rest.");
+        got.extend(s.finish());
+        assert_eq!(
+            got,
+            ["Well done Anna,", "you held it, really.", "And now, rest."]
+        );
+        let mut s = Splitter::default().first_clause(true);
+        // Too short a clause waits for the sentence.
+        let mut got = s.push("Yes, good. Next");
+        got.extend(s.finish());
+        assert_eq!(got, ["Yes, good.", "Next"]);
     }
 
     #[test]

@@ -137,7 +137,7 @@ impl SerialTransport {
 }
 
 impl Transport for SerialTransport {
-    fn connect(&mut self) -> Result<(), RobotError> {
+    fn connect(&mut self, _peer: &str) -> Result<(), RobotError> {
         let port = serialport::new(&self.path, self.baud)
             .timeout(Duration::from_millis(20))
             .open()
@@ -151,7 +151,7 @@ impl Transport for SerialTransport {
 
     fn send(&mut self, action: &Action) -> Result<Vec<Sent>, RobotError> {
         if self.port.is_none() {
-            self.connect()?;
+            self.connect("robot")?;
         }
         match action {
             Action::Expression { expression } => {

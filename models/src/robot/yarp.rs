@@ -12,7 +12,11 @@
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::time::Duration;
+use tutor_engine::robot::supervisor::HUB;
 use tutor_engine::robot::{Action, PartMove, RobotError, Sent, Transport};
+
+/// The peer that carries poses: every ctpService part.
+const BODY: &str = "body (ctpService)";
 use tutor_yarp::{Bottle, Carrier, Connection, Dialect, InputPort, NameServer, Value, YarpError};
 
 #[derive(Debug, Clone, Deserialize)]
@@ -26,7 +30,8 @@ pub struct YarpConfig {
     pub prefix: String,
     /// `text`, `tcp` (YARP 3 floats) or `tcp4` (YARP 4 floats).
     pub carrier: String,
-    /// Port names; `{robot}` and `{part}` are filled in.
+    /// Port names; `{robot}` and `{part}` are filled in. An empty name
+    /// leaves that module out (a robot without a gaze controller).
     pub face: String,
     pub gaze: String,
     pub ctp: String,
@@ -91,8 +96,9 @@ pub struct YarpTransport {
     /// Our ports, by role (`face`, `gaze`, `ctp/left_arm`, `speech`).
     ours: BTreeMap<String, InputPort>,
     conns: BTreeMap<String, Connection>,
-    /// Every robot port used so far: the link is up when each is reachable.
-    used: std::collections::BTreeSet<String>,
+    /// Every robot port used so far, by peer: a peer is back when each of
+    /// its ports is reachable.
+    used: BTreeMap<String, std::collections::BTreeSet<String>>,
 }
 
 fn link(e: YarpError) -> RobotError {
@@ -130,7 +136,15 @@ impl YarpTransport {
     }
 
     fn connection(&mut self, role: &str, target: &str) -> Result<&mut Connection, RobotError> {
-        self.used.insert(target.to_string());
+        let peer = if role.starts_with("ctp/") {
+            BODY
+        } else {
+            target
+        };
+        self.used
+            .entry(peer.to_string())
+            .or_default()
+            .insert(target.to_string());
         if !self.conns.contains_key(target) {
             let from = self.our_port(role)?;
             let reg = self.ns.query(target).map_err(link)?;
@@ -232,22 +246,34 @@ pub fn ctpq(m: &PartMove) -> Bottle {
 }
 
 impl Transport for YarpTransport {
-    fn connect(&mut self) -> Result<(), RobotError> {
-        // Reach the name server, and put our ports back if it lost them.
-        self.ns.list().map_err(link)?;
-        for p in self.ours.values() {
-            if !p.registered().map_err(link)? {
-                p.reregister(&self.cfg.ip).map_err(link)?;
+    fn connect(&mut self, peer: &str) -> Result<(), RobotError> {
+        if peer == HUB {
+            // Reach the name server, and put our ports back if it lost them.
+            self.ns.list().map_err(link)?;
+            for p in self.ours.values() {
+                if !p.registered().map_err(link)? {
+                    p.reregister(&self.cfg.ip).map_err(link)?;
+                }
             }
+            return Ok(());
         }
         // Connections that still work are kept (a name server restart does
-        // not break them); the robot's other ports must be findable again.
-        for t in &self.used {
+        // not break them); the peer's other ports must be findable again.
+        for t in self.used.get(peer).into_iter().flatten() {
             if !self.conns.contains_key(t) {
                 self.ns.query(t).map_err(link)?;
             }
         }
         Ok(())
+    }
+
+    fn peer(&self, action: &Action) -> String {
+        match action {
+            Action::Expression { .. } => self.cfg.fill(&self.cfg.face, ""),
+            Action::Look { .. } => self.cfg.gaze.clone(),
+            Action::ShowPose { .. } | Action::Rest { .. } => BODY.into(),
+            Action::Speak { .. } => self.cfg.speech.clone(),
+        }
     }
 
     fn check(&mut self) -> Result<(), RobotError> {
@@ -265,6 +291,17 @@ impl Transport for YarpTransport {
     }
 
     fn send(&mut self, action: &Action) -> Result<Vec<Sent>, RobotError> {
+        // A module the robot does not run is configured away with an empty
+        // port name: its actions are left out, the rest go on.
+        let port = match action {
+            Action::Expression { .. } => &self.cfg.face,
+            Action::Look { .. } => &self.cfg.gaze,
+            Action::ShowPose { .. } | Action::Rest { .. } => &self.cfg.ctp,
+            Action::Speak { .. } => &self.cfg.speech,
+        };
+        if port.is_empty() {
+            return Ok(vec![]);
+        }
         match action {
             Action::Expression { expression } => {
                 let target = self.cfg.fill(&self.cfg.face, "");

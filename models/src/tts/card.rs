@@ -23,6 +23,26 @@ fn err(message: String) -> VoiceError {
     }
 }
 
+/// ALSA prints its own complaints to stderr when there is no card, over
+/// whatever the terminal shows (the TUI, a prompt): while the device is
+/// opened, stderr goes to /dev/null. The error cpal returns says enough.
+fn quiet_stderr<T>(f: impl FnOnce() -> T) -> T {
+    // SAFETY: plain fd juggling on fd 2; every descriptor opened is closed.
+    unsafe {
+        let saved = libc::dup(2);
+        let null = libc::open(c"/dev/null".as_ptr(), libc::O_WRONLY);
+        if saved < 0 || null < 0 {
+            return f();
+        }
+        libc::dup2(null, 2);
+        let r = f();
+        libc::dup2(saved, 2);
+        libc::close(null);
+        libc::close(saved);
+        r
+    }
+}
+
 impl CardSink {
     /// The default output, or the first whose name contains `device`.
     pub fn open(device: Option<&str>) -> Result<Self, VoiceError> {
@@ -46,7 +66,9 @@ impl CardSink {
                     }
                     .ok_or_else(|| "no sound card (no output device)".to_string())?;
                     let name = dev.name().unwrap_or_else(|_| "output".into());
-                    let cfg = dev.default_output_config().map_err(|e| e.to_string())?;
+                    let cfg = dev
+                        .default_output_config()
+                        .map_err(|e| format!("cannot use output {name:?}: {e}"))?;
                     let channels = cfg.channels() as usize;
                     let rate = cfg.sample_rate().0;
                     let stream = dev
@@ -66,7 +88,7 @@ impl CardSink {
                     stream.play().map_err(|e| e.to_string())?;
                     Ok((stream, name, rate))
                 };
-                match start() {
+                match quiet_stderr(start) {
                     Ok((stream, name, rate)) => {
                         let _ = ready_tx.send(Ok((name, rate)));
                         let _ = stopped.recv();

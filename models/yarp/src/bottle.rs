@@ -328,7 +328,7 @@ fn tag_of(v: &Value, d: Dialect) -> i32 {
         Value::Int64(_) => TAG_INT64,
         Value::Float(_) => d.float64(),
         Value::String(_) => TAG_STRING,
-        Value::Vocab(s) if s.len() > 4 => TAG_VOCAB64,
+        Value::Vocab(s) if s.chars().count() > 4 => TAG_VOCAB64,
         Value::Vocab(_) => TAG_VOCAB32,
         Value::Blob(_) => TAG_BLOB,
         Value::List(_) => TAG_LIST,
@@ -341,14 +341,21 @@ fn put_body(out: &mut Vec<u8>, v: &Value, d: Dialect) {
         Value::Int64(i) => out.extend_from_slice(&i.to_le_bytes()),
         Value::Float(f) => out.extend_from_slice(&f.to_le_bytes()),
         Value::String(s) => {
-            put_i32(out, s.len() as i32);
+            // Readers drop one trailing NUL (old senders added one), so a
+            // string that really ends in NUL gets one more.
+            let extra = s.ends_with('\0') as usize;
+            put_i32(out, (s.len() + extra) as i32);
             out.extend_from_slice(s.as_bytes());
+            if extra == 1 {
+                out.push(0);
+            }
         }
         Value::Vocab(s) => {
-            let n = if s.len() > 4 { 8 } else { 4 };
+            // One byte a character (Latin-1), as the reader maps them.
+            let n = if s.chars().count() > 4 { 8 } else { 4 };
             let mut b = [0u8; 8];
-            for (i, c) in s.bytes().take(n).enumerate() {
-                b[i] = c;
+            for (i, c) in s.chars().take(n).enumerate() {
+                b[i] = u8::try_from(c as u32).unwrap_or(b'?');
             }
             out.extend_from_slice(&b[..n]);
         }
@@ -608,6 +615,16 @@ mod tests {
     fn a_trailing_nul_in_a_string_is_dropped() {
         let b = hex("00 01 00 00 01 00 00 00 04 00 00 00 03 00 00 00 68 69 00");
         assert_eq!(from_binary(&b, Dialect::Yarp3).unwrap(), vec![s("hi")]);
+    }
+
+    #[test]
+    fn strings_ending_in_nul_survive_a_round_trip() {
+        // Found by the fuzzer: "he\0\0" came back as "he\0".
+        let b = vec![s("he\0\0"), Value::Float(5.9e-44)];
+        assert_eq!(
+            from_binary(&to_binary(&b, Dialect::Yarp3), Dialect::Yarp3).unwrap(),
+            b
+        );
     }
 
     #[test]
