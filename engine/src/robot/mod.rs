@@ -207,6 +207,30 @@ pub enum RobotError {
     Config(String),
 }
 
+impl RobotError {
+    /// A refusal in the middle of a multi-command action also reports the
+    /// commands that went through before it.
+    pub fn after(self, mut earlier: Vec<Sent>) -> Self {
+        match self {
+            RobotError::Refused {
+                target,
+                command,
+                reply,
+                sent,
+            } => {
+                earlier.extend(sent);
+                RobotError::Refused {
+                    target,
+                    command,
+                    reply,
+                    sent: earlier,
+                }
+            }
+            e => e,
+        }
+    }
+}
+
 /// A robot the session can drive. Implementations queue and return at once.
 pub trait RobotDriver: Send {
     /// `yarp`, `serial`, `sim`.

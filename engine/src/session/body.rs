@@ -181,21 +181,25 @@ impl<'a> Runner<'a> {
 
     /// Report what the robot and the voice did since the last call.
     pub(crate) fn body_events(&mut self) -> Result<(), SessionError> {
-        let reports = self
-            .body
-            .robot
-            .as_mut()
-            .map(|r| r.poll())
-            .unwrap_or_default();
+        self.gather(false)
+    }
+
+    /// Emit the robot's and the voice's reports; with `settle`, first let the
+    /// robot finish its queue and the voice its words.
+    fn gather(&mut self, settle: bool) -> Result<(), SessionError> {
+        let reports = match self.body.robot.as_mut() {
+            Some(r) if settle => r.flush(Duration::from_secs(5)),
+            Some(r) => r.poll(),
+            None => vec![],
+        };
         for r in reports {
             self.robot_event(r)?;
         }
-        let speech = self
-            .body
-            .speaker
-            .as_mut()
-            .map(|s| s.poll())
-            .unwrap_or_default();
+        let speech = match self.body.speaker.as_mut() {
+            Some(s) if settle => s.wait(Duration::from_secs(120)),
+            Some(s) => s.poll(),
+            None => vec![],
+        };
         for e in speech {
             self.speech_event(e)?;
         }
@@ -207,24 +211,7 @@ impl<'a> Runner<'a> {
         if self.body.robot.is_none() && self.body.speaker.is_none() {
             return Ok(None);
         }
-        let reports = self
-            .body
-            .robot
-            .as_mut()
-            .map(|r| r.flush(Duration::from_secs(5)))
-            .unwrap_or_default();
-        for r in reports {
-            self.robot_event(r)?;
-        }
-        let speech = self
-            .body
-            .speaker
-            .as_mut()
-            .map(|s| s.wait(Duration::from_secs(120)))
-            .unwrap_or_default();
-        for e in speech {
-            self.speech_event(e)?;
-        }
+        self.gather(true)?;
         let t = &self.body.tally;
         let link = self.robot_link();
         Ok(Some(json!({

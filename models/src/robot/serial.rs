@@ -115,21 +115,7 @@ impl SerialTransport {
             }
             match self.command(&line) {
                 Ok(s) => all.push(s),
-                Err(RobotError::Refused {
-                    target,
-                    command,
-                    reply,
-                    sent: mut s,
-                }) => {
-                    all.append(&mut s);
-                    return Err(RobotError::Refused {
-                        target,
-                        command,
-                        reply,
-                        sent: all,
-                    });
-                }
-                Err(e) => return Err(e),
+                Err(e) => return Err(e.after(all)),
             }
         }
         Ok(all)

@@ -207,21 +207,7 @@ impl YarpTransport {
             let cmd = ctpq(m);
             match self.rpc(&format!("ctp/{}", m.part), &target, cmd) {
                 Ok(s) => sent.push(s),
-                Err(RobotError::Refused {
-                    target,
-                    command,
-                    reply,
-                    sent: mut s,
-                }) => {
-                    sent.append(&mut s);
-                    return Err(RobotError::Refused {
-                        target,
-                        command,
-                        reply,
-                        sent,
-                    });
-                }
-                Err(e) => return Err(e),
+                Err(e) => return Err(e.after(sent)),
             }
         }
         Ok(sent)
