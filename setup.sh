@@ -23,6 +23,8 @@ command -v pkg-config >/dev/null 2>&1 || need+=(pkg-config)
 # private network namespace (unshare from util-linux, ip from iproute2); the
 # YARP build needs ninja and YCM (setup-yarp.sh).
 command -v socat >/dev/null 2>&1 || need+=(socat)
+# The console's end-to-end tests drive it inside tmux.
+command -v tmux >/dev/null 2>&1 || need+=(tmux)
 command -v ip >/dev/null 2>&1 || need+=(iproute2)
 command -v ninja >/dev/null 2>&1 || need+=(ninja-build)
 dpkg -s ycm-cmake-modules >/dev/null 2>&1 || need+=(ycm-cmake-modules)

@@ -207,10 +207,21 @@ pub fn speech(home: &Home, args: &BodyArgs) -> Result<Speech> {
 pub fn equip<'a>(
     home: &Home,
     args: &BodyArgs,
+    runner: tutor_engine::session::Runner<'a>,
+) -> Result<tutor_engine::session::Runner<'a>> {
+    equip_with(home, args, runner, |r| r)
+}
+
+/// As [`equip`], with the robot driver wrapped first (the console's approve
+/// mode).
+pub fn equip_with<'a>(
+    home: &Home,
+    args: &BodyArgs,
     mut runner: tutor_engine::session::Runner<'a>,
+    wrap: impl FnOnce(Box<dyn RobotDriver>) -> Box<dyn RobotDriver>,
 ) -> Result<tutor_engine::session::Runner<'a>> {
     if let Some(r) = robot(args)? {
-        runner = runner.with_robot(r);
+        runner = runner.with_robot(wrap(r));
     }
     Ok(match speech(home, args)? {
         Speech::Off => runner,

@@ -20,6 +20,7 @@ mod perceive_cmd;
 mod say_cmd;
 mod senses;
 mod session_cmd;
+mod tui;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -79,6 +80,8 @@ enum Command {
         #[command(subcommand)]
         command: face_cmd::FaceCommand,
     },
+    /// The operator's console: run and steer a session in the terminal
+    Tui(tui::TuiArgs),
     /// Benchmarks that print figures
     Bench {
         #[command(subcommand)]
@@ -109,6 +112,7 @@ fn main() -> std::process::ExitCode {
         Command::Pose(args) => perceive_cmd::pose(&home, args),
         Command::Face { command } => face_cmd::run(&home, command),
         Command::Say(args) => say_cmd::run(&home, args),
+        Command::Tui(args) => tui::run(&home, args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -218,7 +218,7 @@ pub fn run_script(
     Ok(runner.with_senses(senses).run(&script)?)
 }
 
-fn new_runner<'a>(
+pub fn new_runner<'a>(
     home: &Home,
     args: &EngineArgs,
     llm: Box<dyn LanguageModel>,

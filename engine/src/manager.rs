@@ -241,6 +241,46 @@ impl Manager {
         user_text: &str,
         on_say: &mut dyn FnMut(&str),
     ) -> Result<TurnResult, ManagerError> {
+        Ok(self
+            .turn(user_text, None, on_say)?
+            .expect("unforced turns fall back instead of refusing"))
+    }
+
+    /// A turn the operator forces onto `tool`. The stage rules still apply:
+    /// a tool that is not legal now, or a call the rules refuse, comes back
+    /// as the refusal and changes nothing.
+    pub fn forced_turn(
+        &mut self,
+        tool: Tool,
+        on_say: &mut dyn FnMut(&str),
+    ) -> Result<Result<TurnResult, stage::Refusal>, ManagerError> {
+        if self.wm.status == Status::Closed {
+            return Err(ManagerError::Closed);
+        }
+        let legal = stage::legal_tools(&self.wm);
+        if !legal.contains(&tool) {
+            return Ok(Err(stage::Refusal::NotLegal {
+                tool,
+                allowed: legal
+                    .iter()
+                    .map(|t| t.name())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            }));
+        }
+        let note = fill(
+            &self.prompts.lang(self.wm.language).phrases.operator,
+            &[("tool", tool.name())],
+        );
+        self.turn(&note, Some(tool), on_say)
+    }
+
+    fn turn(
+        &mut self,
+        user_text: &str,
+        forced: Option<Tool>,
+        on_say: &mut dyn FnMut(&str),
+    ) -> Result<Result<TurnResult, stage::Refusal>, ManagerError> {
         if self.wm.status == Status::Closed {
             return Err(ManagerError::Closed);
         }
@@ -252,7 +292,10 @@ impl Manager {
                 self.refresh_goal();
             }
         }
-        let mut legal = stage::legal_tools(&self.wm);
+        let mut legal = match forced {
+            Some(t) => vec![t],
+            None => stage::legal_tools(&self.wm),
+        };
         let mut refusals: Vec<String> = Vec::new();
         let mut evaluated = 0;
         let mut chosen: Option<(ToolCall, PromptStats)> = None;
@@ -275,6 +318,7 @@ impl Manager {
                     chosen = Some((call, stats));
                     break;
                 }
+                Err(r) if forced.is_some() => return Ok(Err(r)),
                 Err(r) => {
                     tracing::info!(refusal = %r, "tool call refused");
                     legal.retain(|t| *t != call.tool());
@@ -344,7 +388,7 @@ impl Manager {
         self.transcript
             .push_str(&format!("{who}: {user_text}\ntutor: {}\n", reply.say));
         self.refresh_goal();
-        Ok(TurnResult {
+        Ok(Ok(TurnResult {
             reply,
             legal: stage::legal_tools(&self.wm),
             refusals,
@@ -355,7 +399,7 @@ impl Manager {
             latency_ms,
             first_sentence_ms,
             effect,
-        })
+        }))
     }
 
     /// Sample the tool and its arguments on the open reply.
@@ -476,6 +520,13 @@ impl Manager {
                 Effect::Closed
             }
         })
+    }
+
+    /// The operator shows a pose again: it is in progress once more.
+    pub fn pose_again(&mut self, name: &str) {
+        self.wm.current_pose = Some(name.to_string());
+        self.wm.status = Status::PoseInProgress;
+        self.refresh_goal();
     }
 
     /// A pose attempt ended (held, timed out, or cut short).

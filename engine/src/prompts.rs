@@ -58,6 +58,9 @@ pub struct Phrases {
     pub memory_intro: String,
     pub user_says: String,
     pub allowed: String,
+    /// The words of a turn the operator forces (`{tool}`): what the model
+    /// reads in place of the user's.
+    pub operator: String,
 }
 
 #[derive(Debug, Clone)]

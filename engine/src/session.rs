@@ -13,6 +13,7 @@ use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 
 mod body;
+mod operator;
 mod poses;
 mod senses;
 
@@ -131,6 +132,9 @@ fn ingest_dir(
     mem.ingest(&[dir], &mut ex, emb, &mut |_| {})
 }
 
+/// A console's view into a running session (reply pieces, frames).
+type Hook<'a, T> = Box<dyn FnMut(&T) + 'a>;
+
 pub struct Runner<'a> {
     ingest: Option<IngestTarget>,
     manager: Manager,
@@ -149,6 +153,8 @@ pub struct Runner<'a> {
     senses: crate::perception::Senses,
     sight: senses::Sight,
     body: body::Body,
+    on_piece: Option<Hook<'a, str>>,
+    on_frame: Option<Hook<'a, crate::trainer::Frame>>,
 }
 
 /// Per-turn figures gathered while the session runs.
@@ -192,6 +198,8 @@ impl<'a> Runner<'a> {
             senses: Default::default(),
             sight: Default::default(),
             body: Default::default(),
+            on_piece: None,
+            on_frame: None,
         })
     }
 
@@ -361,21 +369,51 @@ impl<'a> Runner<'a> {
         let oracle = self
             .oracle
             .then(|| crate::eval::oracle::expected(&self.manager.wm, text));
-        // The reply is spoken as it streams: the first sentence plays while
-        // the LLM writes the next.
-        let speaker = match self.body.robot_speaks {
+        let r = self.run_turn(|m, on_say| m.user_turn(text, on_say))?;
+        self.after_turn(line, text, expect, oracle, r)
+    }
+
+    /// Run one LLM turn with its reply streamed: spoken as it comes (the
+    /// first sentence plays while the LLM writes the next) and handed to the
+    /// stream hook (the console's transcript).
+    pub(crate) fn run_turn<T>(
+        &mut self,
+        f: impl FnOnce(&mut Manager, &mut dyn FnMut(&str)) -> Result<T, ManagerError>,
+    ) -> Result<T, SessionError> {
+        let mut hook = self.on_piece.take();
+        let mut speaker = match self.body.robot_speaks {
             true => None,
             false => self.body.speaker.as_mut(),
         };
-        let r = match speaker {
-            Some(sp) => {
-                sp.begin();
-                let r = self.manager.user_turn(text, &mut |piece| sp.feed(piece));
-                sp.end();
-                r?
-            }
-            None => self.manager.user_turn(text, &mut |_| {})?,
+        if let Some(sp) = speaker.as_mut() {
+            sp.begin();
+        }
+        let r = {
+            let mut sink = |piece: &str| {
+                if let Some(h) = hook.as_mut() {
+                    h(piece);
+                }
+                if let Some(sp) = speaker.as_mut() {
+                    sp.feed(piece);
+                }
+            };
+            f(&mut self.manager, &mut sink)
         };
+        if let Some(sp) = speaker {
+            sp.end();
+        }
+        self.on_piece = hook;
+        Ok(r?)
+    }
+
+    pub(crate) fn after_turn(
+        &mut self,
+        line: usize,
+        text: &str,
+        expect: Option<Tool>,
+        oracle: Option<Vec<Tool>>,
+        r: crate::manager::TurnResult,
+    ) -> Result<(), SessionError> {
         if self.body.robot_speaks {
             self.act(crate::robot::Action::Speak {
                 text: r.reply.say.clone(),
@@ -408,13 +446,21 @@ impl<'a> Runner<'a> {
             json!({"event": "turn", "turn": turns, "line": line, "user": text,
             "stage": stage, "tool": r.reply.call, "expected": expect, "match": hit,
             "oracle": oracle, "oracle_match": oracle_hit,
-            "utterance": r.reply.say, "refusals": r.refusals, "latency_ms": r.latency_ms,
+            "utterance": r.reply.say, "refusals": r.refusals, "legal": r.legal, "latency_ms": r.latency_ms,
             "first_sentence_ms": r.first_sentence_ms, "prompt_tokens": r.prompt.total,
+            "clock": (self.clock * 100.0).round() / 100.0,
             "prompt_tokens_evaluated": r.prompt.evaluated, "working_memory": wm}),
         )?;
         self.stage_acts(stage);
         match r.effect {
-            Effect::Identified(name) => self.dataset.assign_user(&name)?,
+            Effect::Identified(name) => {
+                self.dataset.assign_user(&name)?;
+                // What memory gave the greeting and the plan, for the console.
+                let recalled = self.manager.recollection().map(|r| {
+                    json!({"user": r.user, "sessions": r.sessions, "facts": r.facts, "level": r.level})
+                });
+                self.out(json!({"event": "recalled", "name": name, "recollection": recalled}))?;
+            }
             Effect::StartPose(spec) => self.start_pose(*spec)?,
             Effect::Closed | Effect::None => {}
         }

@@ -7,6 +7,7 @@
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
 
+pub mod approve;
 pub mod icub;
 pub mod sim;
 pub mod supervisor;

@@ -75,7 +75,7 @@ impl<'a> Runner<'a> {
             .body
             .robot
             .as_ref()
-            .map(|r| json!({"kind": r.kind(), "at": r.describe()}));
+            .map(|r| json!({"kind": r.kind(), "at": r.describe(), "link": r.link()}));
         let voice = self.body.speaker.as_ref().map(|s| s.describe());
         if robot.is_some() || voice.is_some() || self.body.robot_speaks {
             self.out(json!({"event": "body", "robot": robot, "voice": voice, "robot_speaks": self.body.robot_speaks}))?;

@@ -25,8 +25,30 @@ impl<'a> Runner<'a> {
         line: usize,
         path: &Path,
     ) -> Result<(), SessionError> {
+        let Some(frames) = self.frames_for(src, line, path)? else {
+            return Ok(());
+        };
+        for f in frames {
+            if !self.observe_frame(f)? {
+                break;
+            }
+        }
+        self.dataset.flush_frames()?;
+        Ok(())
+    }
+
+    /// The frames of a keypoint source, timed from now on the session clock;
+    /// `None` (and an `ignored` event) when no pose is in progress. A console
+    /// that paces a script feeds them to [`Runner::observe`] one by one.
+    pub fn frames_for(
+        &mut self,
+        src: &FrameSource,
+        line: usize,
+        path: &Path,
+    ) -> Result<Option<Vec<Frame>>, SessionError> {
         let Some(active) = self.pose.as_ref() else {
-            return self.out(json!({"event": "ignored", "line": line, "reason": "frames arrived with no pose in progress"}));
+            self.out(json!({"event": "ignored", "line": line, "reason": "frames arrived with no pose in progress"}))?;
+            return Ok(None);
         };
         let event_err = |message: String| SessionError::Event {
             path: path.into(),
@@ -35,7 +57,11 @@ impl<'a> Runner<'a> {
         };
         let mut frames: Vec<Frame> = match src {
             FrameSource::Inline(f) => f.clone(),
-            FrameSource::Visual(_) => unreachable!("handled by see()"),
+            FrameSource::Visual(_) => {
+                return Err(event_err(
+                    "frames from pixels go through the pose model, not frames_for".into(),
+                ))
+            }
             FrameSource::File(p) => load_frames_file(p)?,
             FrameSource::Synth(spec) => {
                 let pose = match &spec.pose {
@@ -55,13 +81,7 @@ impl<'a> Runner<'a> {
         for f in &mut frames {
             f.t = self.clock + (f.t - base);
         }
-        for f in frames {
-            if !self.observe_frame(f)? {
-                break;
-            }
-        }
-        self.dataset.flush_frames()?;
-        Ok(())
+        Ok(Some(frames))
     }
 
     /// Score one frame of keypoints against the pose in progress. False when
@@ -72,6 +92,9 @@ impl<'a> Runner<'a> {
             return Ok(false);
         };
         let score = active.coach.observe(&f);
+        if let Some(hook) = self.on_frame.as_mut() {
+            hook(&f);
+        }
         let name = active.spec.name.clone();
         self.dataset.frame(&name, &score)?;
         let errors: serde_json::Map<String, Value> = crate::trainer::Joint::ALL
@@ -86,7 +109,8 @@ impl<'a> Runner<'a> {
             })
             .collect();
         self.out(json!({"event": "frame", "t": (f.t * 100.0).round() / 100.0, "pose": name, "errors": errors,
-            "worst_joint": score.worst, "within": score.within}))?;
+            "worst_joint": score.worst, "within": score.within,
+            "held_s": (score.held_s * 100.0).round() / 100.0, "elapsed_s": (score.elapsed_s * 100.0).round() / 100.0}))?;
         for ev in score.events {
             match ev {
                 CoachEvent::Correction {

@@ -70,6 +70,10 @@ pub struct FrameScore {
     pub worst: Option<Joint>,
     pub done: bool,
     pub events: Vec<CoachEvent>,
+    /// How long the pose has been held so far, and since the attempt began:
+    /// the console's hold timer and time limit.
+    pub held_s: f64,
+    pub elapsed_s: f64,
 }
 
 /// The trainer for one pose attempt.
@@ -167,6 +171,8 @@ impl Coach {
                 worst: worst.map(|w| w.0),
                 done: true,
                 events,
+                held_s: 0.0,
+                elapsed_s: elapsed,
             };
         }
         if within {
@@ -218,6 +224,8 @@ impl Coach {
             worst: worst.map(|w| w.0),
             done,
             events,
+            held_s: self.hold_since.map(|s| frame.t - s).unwrap_or(0.0),
+            elapsed_s: elapsed,
         }
     }
 

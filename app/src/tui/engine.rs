@@ -1,0 +1,334 @@
+//! The engine side of the console: the whole session (model, memory, robot,
+//! voice) on its own thread. The UI sends [`Command`]s and gets [`ToUi`]
+//! messages back, so it never waits on the LLM. A script is replayed at real
+//! speed: waits and frames take their time, and the operator's commands are
+//! taken between any two frames.
+
+use crate::home::Home;
+use anyhow::{Context, Result};
+use serde_json::{json, Value};
+use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender};
+use std::time::{Duration, Instant};
+use tutor_engine::robot::approve::{Approval, ApprovalHandle};
+use tutor_engine::script::{Event, FrameSource, Script, ScriptLine};
+use tutor_engine::session::{IngestTarget, Runner};
+use tutor_engine::tools::Tool;
+
+/// What the operator asks of the session.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Command {
+    Say(String),
+    Pause,
+    Resume,
+    SkipPose,
+    RepeatPose,
+    Force(Tool),
+    Mark(String),
+    /// Approve mode on or off (logged; the gate itself is the handle's).
+    ApproveMode(bool),
+    End,
+}
+
+/// What the session tells the UI.
+pub enum ToUi {
+    /// One of the session's JSON events (the same ones headless mode prints).
+    Event(Value),
+    /// A piece of the reply the LLM is writing.
+    Piece(String),
+    /// The keypoints of the frame just scored (x, y, score).
+    Keypoints(Vec<[f64; 3]>),
+    /// The words the user said (typed, or the script's), before the turn.
+    User(String),
+    Approval(ApprovalHandle),
+    /// Where the session's log and lines of progress go.
+    Status(String),
+    ScriptDone,
+    Report(Value),
+    Failed(String),
+}
+
+/// The UI's end of the channel: the engine's messages go in with the keys.
+#[derive(Clone)]
+pub struct Ui(pub Sender<super::Msg>);
+
+impl Ui {
+    pub fn send(&self, m: ToUi) -> Result<(), ()> {
+        self.0.send(super::Msg::Engine(m)).map_err(|_| ())
+    }
+}
+
+/// Everything the engine thread needs to build the session.
+pub struct Setup {
+    pub home: Home,
+    pub engine: crate::session_cmd::EngineArgs,
+    pub senses: crate::senses::SenseArgs,
+    pub body: crate::body::BodyArgs,
+    pub embed: crate::memory_cmd::EmbedArgs,
+    pub script: Option<PathBuf>,
+    pub ingest: bool,
+    /// Seconds between a script's utterances, for the reader.
+    pub gap_s: f64,
+}
+
+pub fn spawn(setup: Setup, tx: Ui, rx: Receiver<Command>) -> std::thread::JoinHandle<()> {
+    std::thread::Builder::new()
+        .name("engine".into())
+        .spawn(move || {
+            let done = match run(setup, &tx, rx) {
+                Ok(report) => ToUi::Report(report),
+                Err(e) => {
+                    tracing::error!("session failed: {e:#}");
+                    ToUi::Failed(format!("{e:#}"))
+                }
+            };
+            let _ = tx.send(done);
+        })
+        .expect("spawn the engine thread")
+}
+
+fn run(setup: Setup, tx: &Ui, rx: Receiver<Command>) -> Result<Value> {
+    let send = |m: ToUi| {
+        let _ = tx.send(m);
+    };
+    send(ToUi::Status("loading the model…".into()));
+    let llm = crate::session_cmd::load_llm(&setup.home, &setup.engine)?;
+    let script = setup.script.as_deref().map(Script::load).transpose()?;
+    let ingest = setup.ingest.then(|| {
+        let embedder = match crate::memory_cmd::load_embedder(&setup.home, &setup.embed) {
+            Ok(e) => Some(e),
+            Err(e) => {
+                tracing::warn!("the RAG index will not be updated: {e:#}");
+                None
+            }
+        };
+        IngestTarget {
+            home: setup.home.root.clone(),
+            embedder,
+        }
+    });
+    let senses = match &script {
+        Some(s) => crate::senses::for_script(&setup.home, &setup.senses, s, setup.engine.lang)?,
+        None => Default::default(),
+    };
+    let (lang, seed) = match &script {
+        Some(s) => (s.meta.lang.or(setup.engine.lang), s.meta.memories.clone()),
+        None => (setup.engine.lang, None),
+    };
+    let events = tx.clone();
+    let mut emit = move |v: &Value| {
+        let _ = events.send(ToUi::Event(v.clone()));
+    };
+    let runner = crate::session_cmd::new_runner(
+        &setup.home,
+        &setup.engine,
+        llm,
+        ingest,
+        lang,
+        seed.as_deref(),
+        &mut emit,
+    )?;
+    let approvals = tx.clone();
+    let runner = crate::body::equip_with(&setup.home, &setup.body, runner, |r| {
+        let (gate, handle) = Approval::new(r);
+        let _ = approvals.send(ToUi::Approval(handle));
+        Box::new(gate)
+    })?;
+    let pieces = tx.clone();
+    let frames = tx.clone();
+    let mut runner = runner
+        .with_senses(senses)
+        .with_stream(move |p| {
+            let _ = pieces.send(ToUi::Piece(p.to_string()));
+        })
+        .with_frame_hook(move |f| {
+            let kp = f.keypoints.iter().map(|k| [k.x, k.y, k.score]).collect();
+            let _ = frames.send(ToUi::Keypoints(kp));
+        });
+    let mut ctl = Control {
+        rx,
+        tx: tx.clone(),
+        paused: false,
+        held: VecDeque::new(),
+        ended: false,
+        paused_total: Duration::ZERO,
+        gap: Duration::from_secs_f64(setup.gap_s.max(0.0)),
+    };
+    match &script {
+        Some(s) => {
+            runner.begin(&s.path.display().to_string(), s.meta.title.as_deref())?;
+            for sl in &s.events {
+                if ctl.ended || runner.closed() {
+                    break;
+                }
+                ctl.play(&mut runner, sl, &s.path)?;
+            }
+            send(ToUi::ScriptDone);
+        }
+        None => runner.begin("console", None)?,
+    }
+    // Live, and after a script: typed utterances and commands until the
+    // operator ends the session or the tutor says goodbye.
+    while !ctl.ended && !runner.closed() {
+        ctl.wait(&mut runner, Instant::now() + Duration::from_millis(100))?;
+    }
+    send(ToUi::Status(
+        "writing the memory dataset and ingesting it…".into(),
+    ));
+    let report = runner.finish()?;
+    Ok(serde_json::to_value(report)?)
+}
+
+/// Whether a stream of frames goes on after the commands taken while waiting.
+enum Flow {
+    Go,
+    Stop,
+}
+
+struct Control {
+    rx: Receiver<Command>,
+    tx: Ui,
+    paused: bool,
+    /// Commands that wait for resume (the agent is paused).
+    held: VecDeque<Command>,
+    ended: bool,
+    /// All the time spent paused: paced frames are shifted by it.
+    paused_total: Duration,
+    gap: Duration,
+}
+
+impl Control {
+    fn play(&mut self, runner: &mut Runner<'_>, sl: &ScriptLine, path: &Path) -> Result<()> {
+        match &sl.event {
+            Event::Wait { seconds } => {
+                let until = Instant::now() + Duration::from_secs_f64(seconds.max(0.0));
+                self.until(runner, until)?;
+                runner.handle(sl, path)?;
+            }
+            Event::Frames(src) if !matches!(src, FrameSource::Visual(_)) => {
+                let Some(frames) = runner.frames_for(src, sl.line, path)? else {
+                    return Ok(());
+                };
+                let t0 = frames.first().map(|f| f.t).unwrap_or(0.0);
+                let start = Instant::now();
+                let paused_before = self.paused_total;
+                for f in frames {
+                    let due = start
+                        + (self.paused_total - paused_before)
+                        + Duration::from_secs_f64((f.t - t0).max(0.0));
+                    if let Flow::Stop = self.until(runner, due)? {
+                        break;
+                    }
+                    if !runner.observe(f)? {
+                        break;
+                    }
+                }
+            }
+            Event::Say { text, .. } => {
+                self.until(runner, Instant::now() + self.gap)?;
+                if self.ended {
+                    return Ok(());
+                }
+                let _ = self.tx.send(ToUi::User(text.clone()));
+                runner.handle(sl, path)?;
+            }
+            _ => runner
+                .handle(sl, path)
+                .with_context(|| format!("{}:{}", path.display(), sl.line))?,
+        }
+        Ok(())
+    }
+
+    /// Take commands and report the body until `due` (and while paused).
+    /// Stop when a command ended the pose or the session.
+    fn until(&mut self, runner: &mut Runner<'_>, mut due: Instant) -> Result<Flow> {
+        loop {
+            if self.ended {
+                return Ok(Flow::Stop);
+            }
+            let now = Instant::now();
+            if now >= due && !self.paused {
+                return Ok(Flow::Go);
+            }
+            let pose_before = runner.active_pose().map(|p| p.name.clone());
+            let slice = if self.paused {
+                Duration::from_millis(100)
+            } else {
+                (due - now).min(Duration::from_millis(100))
+            };
+            let t = Instant::now();
+            self.wait(runner, t + slice)?;
+            if self.paused {
+                let d = t.elapsed();
+                self.paused_total += d;
+                due += d;
+            }
+            let pose_after = runner.active_pose().map(|p| p.name.clone());
+            if pose_before.is_some() && pose_after.is_none() {
+                return Ok(Flow::Stop);
+            }
+        }
+    }
+
+    /// Wait for one command until `until`, run it, and report the body.
+    fn wait(&mut self, runner: &mut Runner<'_>, until: Instant) -> Result<()> {
+        let left = until.saturating_duration_since(Instant::now());
+        match self.rx.recv_timeout(left) {
+            Ok(cmd) => self.exec(runner, cmd)?,
+            Err(RecvTimeoutError::Timeout) => {}
+            // The UI is gone: end the session cleanly.
+            Err(RecvTimeoutError::Disconnected) => self.ended = true,
+        }
+        runner.poll_body()?;
+        Ok(())
+    }
+
+    fn exec(&mut self, runner: &mut Runner<'_>, cmd: Command) -> Result<()> {
+        match cmd {
+            Command::Pause => {
+                self.paused = true;
+                runner.log_operator("pause")?;
+            }
+            Command::Resume => {
+                self.paused = false;
+                runner.log_operator("resume")?;
+                while let Some(c) = self.held.pop_front() {
+                    self.exec(runner, c)?;
+                }
+            }
+            Command::End => {
+                runner.log_operator("end")?;
+                self.ended = true;
+            }
+            Command::Mark(note) => runner.mark(&note)?,
+            Command::ApproveMode(on) => {
+                runner.log_operator(if on { "approve_on" } else { "approve_off" })?
+            }
+            c if self.paused => {
+                let _ = self.tx.send(ToUi::Event(
+                    json!({"event": "held", "reason": "paused: runs on resume", "command": format!("{c:?}")}),
+                ));
+                self.held.push_back(c);
+            }
+            Command::Say(text) => {
+                let _ = self.tx.send(ToUi::User(text.clone()));
+                let sl = ScriptLine {
+                    line: 0,
+                    event: Event::Say { text, expect: None },
+                };
+                runner.handle(&sl, Path::new("console"))?;
+            }
+            Command::SkipPose => {
+                runner.skip_pose()?;
+            }
+            Command::RepeatPose => {
+                runner.repeat_pose()?;
+            }
+            Command::Force(tool) => {
+                runner.force_stage(tool)?;
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,320 @@
+//! The operator's console in a real terminal: `tutor tui` inside tmux, keys
+//! sent with `send-keys`, the screen read with `capture-pane`.
+
+mod common;
+
+use common::*;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+/// A private tmux server (its own socket) with one window.
+struct Tmux {
+    socket: String,
+}
+
+impl Tmux {
+    fn start(name: &str, cmd: &str, w: u16, h: u16) -> Tmux {
+        let t = Tmux {
+            socket: format!("tutor-{name}-{}", std::process::id()),
+        };
+        let ok = t
+            .cmd(&[
+                "new-session",
+                "-d",
+                "-s",
+                "main",
+                "-x",
+                &w.to_string(),
+                "-y",
+                &h.to_string(),
+                cmd,
+            ])
+            .status()
+            .expect("tmux runs (./setup.sh installs it)")
+            .success();
+        assert!(ok, "tmux new-session failed");
+        t
+    }
+
+    fn cmd(&self, args: &[&str]) -> Command {
+        let mut c = Command::new("tmux");
+        c.args(["-L", &self.socket, "-f", "/dev/null"]).args(args);
+        c
+    }
+
+    fn screen(&self) -> String {
+        let o = self
+            .cmd(&["capture-pane", "-p", "-t", "main"])
+            .output()
+            .expect("capture-pane");
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    }
+
+    /// Keys as tmux names them (`Enter`, `Escape`, `C-c`) or literal text.
+    fn keys(&self, keys: &[&str]) {
+        for k in keys {
+            let ok = self
+                .cmd(&["send-keys", "-t", "main", k])
+                .status()
+                .unwrap()
+                .success();
+            assert!(ok, "send-keys {k}");
+            std::thread::sleep(Duration::from_millis(60));
+        }
+    }
+
+    fn text(&self, text: &str) {
+        let ok = self
+            .cmd(&["send-keys", "-t", "main", "-l", text])
+            .status()
+            .unwrap()
+            .success();
+        assert!(ok);
+    }
+
+    /// Wait until the screen satisfies `ok`; the last screen on timeout.
+    fn until(&self, what: &str, secs: u64, ok: impl Fn(&str) -> bool) -> String {
+        let end = Instant::now() + Duration::from_secs(secs);
+        loop {
+            let s = self.screen();
+            if ok(&s) {
+                return s;
+            }
+            assert!(
+                Instant::now() < end,
+                "timed out waiting for {what}; the screen:\n{s}"
+            );
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+
+    fn shows(&self, text: &str, secs: u64) -> String {
+        self.until(text, secs, |s| s.contains(text))
+    }
+}
+
+impl Drop for Tmux {
+    fn drop(&mut self) {
+        let _ = self.cmd(&["kill-server"]).status();
+    }
+}
+
+fn console(home: &Path, args: &str) -> String {
+    format!(
+        "cd {} && TUTOR_HOME={} {} tui {args} --log {}/tui.log; echo exit=$?; sleep 600",
+        repo().display(),
+        home.display(),
+        tutor_bin().display(),
+        home.display()
+    )
+}
+
+fn session_dir(home: &Path, user: &str) -> PathBuf {
+    let dir = home.join("memories").join(user);
+    let mut sessions: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .map(|e| e.unwrap().path())
+        .collect();
+    sessions.sort();
+    sessions.pop().expect("a session")
+}
+
+fn log_events(dir: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(dir.join("session.log"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+/// The hold line's seconds since the pose began ("hold 0.0/10 s · 12/60 s").
+fn pose_seconds(screen: &str) -> Option<u32> {
+    let l = screen.lines().find(|l| l.contains("hold "))?;
+    let after = l.split(" · ").nth(1)?;
+    after.split('/').next()?.trim().parse().ok()
+}
+
+#[test]
+fn an_operator_steers_a_scripted_session() {
+    let home = scratch("tui-script");
+    let t = Tmux::start(
+        "script",
+        &console(
+            &home,
+            "--script data/fixtures/tui/session.jsonl --fake-llm data/fixtures/tui/replies.jsonl \
+             --robot sim --no-ingest --gap 0.3",
+        ),
+        100,
+        30,
+    );
+    t.shows("Pose: tree", 30);
+    assert!(
+        !t.screen().contains("FAKE model"),
+        "stderr stays off the screen"
+    );
+    // Help overlay, closed by any key.
+    t.keys(&["?"]);
+    t.shows("Keys (any key closes)", 5);
+    t.keys(&["x"]);
+    t.until("the help to close", 5, |s| {
+        !s.contains("Keys (any key closes)")
+    });
+    // Pause: the pose's clock stops; resume: it goes on.
+    t.keys(&["p"]);
+    let paused = t.shows("PAUSED", 5);
+    let at = pose_seconds(&paused).expect("the hold line");
+    std::thread::sleep(Duration::from_millis(2500));
+    let still = t.screen();
+    assert_eq!(
+        pose_seconds(&still),
+        Some(at),
+        "paused, the pose waits:\n{still}"
+    );
+    t.keys(&["p"]);
+    t.until("the pose to go on", 10, |s| {
+        !s.contains("PAUSED") && pose_seconds(s) > Some(at + 1)
+    });
+    // Forcing goodbye during a pose: the stage rules refuse it, and say why.
+    t.keys(&["f"]);
+    t.shows("Force a stage", 5);
+    t.keys(&["7"]);
+    t.shows("force goodbye refused: goodbye is not allowed now", 5);
+    // A marked moment.
+    t.keys(&["m"]);
+    t.text("knee wobbles");
+    t.keys(&["Enter"]);
+    t.shows("mark knee wobbles", 5);
+    // Approve mode holds the robot's actions; repeating the pose queues its moves.
+    t.keys(&["a"]);
+    t.shows("APPROVE 0 waiting", 5);
+    t.keys(&["r"]);
+    t.shows("repeat tree", 5);
+    t.until("actions waiting", 5, |s| {
+        s.contains("APPROVE") && !s.contains("APPROVE 0 waiting")
+    });
+    t.keys(&["y"]);
+    t.shows("approved: look", 5);
+    t.keys(&["n"]);
+    t.shows("rejected: show pose tree", 5);
+    t.keys(&["a"]);
+    t.until("approve mode off", 5, |s| !s.contains("APPROVE"));
+    // Skip: the script goes on to feedback and goodbye, and the session ends.
+    t.keys(&["s"]);
+    t.shows("skip tree", 5);
+    let end = t.shows("session ended", 30);
+    assert!(end.contains("→ goodbye"), "{end}");
+    t.keys(&["q"]);
+    let out = t.shows("exit=0", 10);
+    assert!(
+        out.contains("\"summary_written\":true"),
+        "the report is printed after the screen is restored:\n{out}"
+    );
+    let dir = session_dir(&home, "ada");
+    let ev = log_events(&dir);
+    let has = |f: &dyn Fn(&serde_json::Value) -> bool| ev.iter().any(f);
+    assert!(has(&|e| e["event"] == "operator" && e["action"] == "pause"));
+    assert!(has(&|e| e["event"] == "operator" && e["action"] == "resume"));
+    assert!(has(&|e| e["event"] == "mark" && e["note"] == "knee wobbles"));
+    assert!(has(
+        &|e| e["event"] == "force_refused" && e["tool"] == "goodbye"
+    ));
+    assert!(has(&|e| e["event"] == "pose_repeat"));
+    assert!(has(&|e| e["event"] == "pose_skipped"));
+    assert!(has(
+        &|e| e["event"] == "robot_skipped" && e["reason"] == "rejected by the operator"
+    ));
+    assert!(dir.join("Summary.txt").exists());
+    let log = std::fs::read_to_string(home.join("tui.log")).unwrap();
+    assert!(
+        log.contains("scripted FAKE model"),
+        "notes go to the log: {log}"
+    );
+}
+
+#[test]
+fn a_small_terminal_gets_a_message_and_ctrl_c_ends_cleanly() {
+    let home = scratch("tui-small");
+    let t = Tmux::start(
+        "small",
+        &console(
+            &home,
+            "--script data/fixtures/tui/session.jsonl --fake-llm data/fixtures/tui/replies.jsonl --no-ingest",
+        ),
+        70,
+        20,
+    );
+    t.shows("needs at least 80×24; this terminal is 70×20", 30);
+    t.cmd(&["resize-window", "-t", "main", "-x", "80", "-y", "24"])
+        .status()
+        .unwrap();
+    t.shows("Transcript", 10);
+    t.keys(&["C-c"]);
+    let out = t.shows("exit=0", 30);
+    assert!(
+        out.contains("\"turns\""),
+        "ended cleanly with a report:\n{out}"
+    );
+    // The terminal is back to normal: the shell's output is on the main screen.
+    assert!(!out.contains("Transcript"), "{out}");
+}
+
+#[test]
+fn a_live_typed_session_with_the_real_model() {
+    let _lock = real_model_lock();
+    let home = scratch("tui-live");
+    link_models(&home);
+    let m = model("qwen2.5-coder-0.5b-instruct-q4_k_m.gguf");
+    let t = Tmux::start(
+        "live",
+        &console(&home, &format!("--model {} --robot sim", m.display())),
+        100,
+        30,
+    );
+    t.until("the model to load", 120, |s| {
+        s.contains(" threads") && s.contains("running")
+    });
+    t.keys(&["t"]);
+    t.text("Hello, I am Ada.");
+    t.keys(&["Enter"]);
+    t.shows("you   Hello, I am Ada.", 10);
+    let s = t.until("the tutor's reply", 180, |s| {
+        s.lines()
+            .any(|l| l.contains("tutor ") && !l.contains(" tutor  "))
+            && s.contains("latency ")
+            && !s.contains("▌")
+    });
+    assert!(s.contains("→ "), "the stage is marked:\n{s}");
+    t.keys(&["t"]);
+    t.text("I like swimming and I have never done yoga.");
+    t.keys(&["Enter"]);
+    t.until("the second reply", 180, |s| {
+        s.matches("tutor ").count() >= 3 && !s.contains("▌")
+    });
+    t.keys(&["e"]);
+    t.shows("session ended", 400);
+    t.keys(&["q"]);
+    t.shows("exit=0", 10);
+    let users: Vec<_> = std::fs::read_dir(home.join("memories"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| !n.starts_with('.'))
+        .collect();
+    assert_eq!(users.len(), 1, "one user's dataset: {users:?}");
+    let dir = session_dir(&home, &users[0]);
+    let chat = std::fs::read_to_string(dir.join("Raw_Chat.txt")).unwrap();
+    assert!(chat.contains("Hello, I am Ada."), "{chat}");
+    assert!(chat.contains("I like swimming"), "{chat}");
+    let ev = log_events(&dir);
+    assert!(
+        ev.iter().any(|e| e["event"] == "summary"),
+        "the summary was written"
+    );
+    assert!(
+        ev.iter().any(|e| e["event"] == "ingest"),
+        "the session was ingested: {:?}",
+        ev.iter()
+            .filter(|e| e["event"].as_str().is_some_and(|s| s.contains("ingest")))
+            .collect::<Vec<_>>()
+    );
+}
