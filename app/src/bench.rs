@@ -61,6 +61,12 @@ pub enum BenchCommand {
         #[command(flatten)]
         voice: crate::body::VoiceArgs,
     },
+    /// The console: milliseconds to draw one frame at 200x60, 100x30, 80x24
+    Tui {
+        /// Frames to time per size
+        #[arg(long, default_value_t = 300)]
+        frames: usize,
+    },
 }
 
 pub fn run(home: &Home, cmd: BenchCommand) -> Result<()> {
@@ -92,6 +98,7 @@ pub fn run(home: &Home, cmd: BenchCommand) -> Result<()> {
             return crate::bench_robot::robot(&dir, n);
         }
         BenchCommand::Voice { voice } => return crate::bench_robot::voice(home, &voice),
+        BenchCommand::Tui { frames } => return crate::bench_tui::run(frames),
         BenchCommand::Perception {
             frames,
             no_speech,

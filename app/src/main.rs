@@ -5,6 +5,7 @@ mod bench;
 mod bench_memory;
 mod bench_perception;
 mod bench_robot;
+mod bench_tui;
 mod body;
 mod charts;
 mod eval_cmd;

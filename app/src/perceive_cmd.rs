@@ -54,7 +54,7 @@ fn progress(json: bool) -> impl FnMut(&HearingEvent) {
             HearingEvent::Restarted { reason } => {
                 eprintln!("(the speech process restarted: {reason})")
             }
-            HearingEvent::SpeechStart { .. } => {}
+            HearingEvent::SpeechStart { .. } | HearingEvent::Level { .. } => {}
         }
     }
 }

@@ -9,6 +9,7 @@ pub use crate::timing::{new_session_id, Percentiles};
 use crate::tools::Tool;
 use crate::trainer::{Coach, PoseSpec, TrainerConfig};
 use crate::working_memory::Status;
+pub use senses::hearing_json;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 

@@ -318,3 +318,31 @@ fn a_live_typed_session_with_the_real_model() {
             .collect::<Vec<_>>()
     );
 }
+
+#[test]
+fn without_a_microphone_the_operator_types() {
+    let home = scratch("tui-mic");
+    link_models(&home);
+    let t = Tmux::start(
+        "mic",
+        &console(
+            &home,
+            "--mic --fake-llm data/fixtures/tui/replies.jsonl --robot sim --no-ingest",
+        ),
+        100,
+        30,
+    );
+    // This machine has no sound card; a machine with one listens instead.
+    let s = t.until("the microphone's state", 60, |s| {
+        s.contains("type instead") || s.contains("mic listening")
+    });
+    if s.contains("mic listening") {
+        eprintln!("a microphone is listening here; typing is tested alone");
+    }
+    t.keys(&["t"]);
+    t.text("Hello, I am Ada.");
+    t.keys(&["Enter"]);
+    t.shows("tutor Hello Ada, nice to meet you.", 20);
+    t.keys(&["C-c"]);
+    t.shows("exit=0", 30);
+}

@@ -9,8 +9,11 @@ use anyhow::{Context, Result};
 use serde_json::{json, Value};
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
+use tutor_engine::perception::PerceptionError;
 use tutor_engine::robot::approve::{Approval, ApprovalHandle};
 use tutor_engine::script::{Event, FrameSource, Script, ScriptLine};
 use tutor_engine::session::{IngestTarget, Runner};
@@ -26,6 +29,8 @@ pub enum Command {
     RepeatPose,
     Force(Tool),
     Mark(String),
+    /// What the microphone heard (the mic thread's).
+    Heard(Box<tutor_engine::perception::Transcript>),
     /// Approve mode on or off (logged; the gate itself is the handle's).
     ApproveMode(bool),
     End,
@@ -70,13 +75,69 @@ pub struct Setup {
     pub ingest: bool,
     /// Seconds between a script's utterances, for the reader.
     pub gap_s: f64,
+    /// Live: listen on the microphone (this input device, a part of its name).
+    pub mic: Option<Option<String>>,
 }
 
-pub fn spawn(setup: Setup, tx: Ui, rx: Receiver<Command>) -> std::thread::JoinHandle<()> {
+/// The microphone on its own thread: one utterance at a time while the
+/// engine is not in a turn, each sent as [`Command::Heard`]. No speech to
+/// text or no microphone says so once; the operator types instead.
+pub fn spawn_mic(
+    setup: &Setup,
+    device: Option<String>,
+    ui: Ui,
+    cmds: Sender<Command>,
+    busy: Arc<AtomicBool>,
+) {
+    let (home, senses, lang) = (setup.home.clone(), setup.senses.clone(), setup.engine.lang);
+    let off = move |ui: &Ui, reason: String| {
+        let _ = ui.send(ToUi::Event(json!({"event": "mic_off", "reason": reason})));
+    };
+    std::thread::Builder::new()
+        .name("mic".into())
+        .spawn(move || {
+            let mut ears = match crate::senses::ears(&home, &senses, lang) {
+                Ok(e) => e,
+                Err(e) => return off(&ui, format!("no speech to text: type instead ({e:#})")),
+            };
+            let code = lang.map(|l| l.code());
+            loop {
+                if busy.load(Ordering::SeqCst) {
+                    std::thread::sleep(Duration::from_millis(100));
+                    continue;
+                }
+                let r = ears.listen(device.as_deref(), code, 8.0, &mut |e| {
+                    let _ = ui.send(ToUi::Event(tutor_engine::session::hearing_json(e, 0)));
+                });
+                match r {
+                    Ok(t) => {
+                        if cmds.send(Command::Heard(Box::new(t))).is_err() {
+                            return;
+                        }
+                    }
+                    Err(PerceptionError::NoSpeech(_)) => {}
+                    Err(PerceptionError::NoDevice(why)) => {
+                        return off(&ui, format!("no microphone: type instead ({why})"))
+                    }
+                    Err(e) => {
+                        return off(&ui, format!("the microphone stopped: type instead ({e})"))
+                    }
+                }
+            }
+        })
+        .expect("spawn the microphone thread");
+}
+
+pub fn spawn(
+    setup: Setup,
+    tx: Ui,
+    rx: Receiver<Command>,
+    cmds: Sender<Command>,
+) -> std::thread::JoinHandle<()> {
     std::thread::Builder::new()
         .name("engine".into())
         .spawn(move || {
-            let done = match run(setup, &tx, rx) {
+            let done = match run(setup, &tx, rx, cmds) {
                 Ok(report) => ToUi::Report(report),
                 Err(e) => {
                     tracing::error!("session failed: {e:#}");
@@ -88,7 +149,7 @@ pub fn spawn(setup: Setup, tx: Ui, rx: Receiver<Command>) -> std::thread::JoinHa
         .expect("spawn the engine thread")
 }
 
-fn run(setup: Setup, tx: &Ui, rx: Receiver<Command>) -> Result<Value> {
+fn run(setup: Setup, tx: &Ui, rx: Receiver<Command>, cmds: Sender<Command>) -> Result<Value> {
     let send = |m: ToUi| {
         let _ = tx.send(m);
     };
@@ -154,6 +215,7 @@ fn run(setup: Setup, tx: &Ui, rx: Receiver<Command>) -> Result<Value> {
         ended: false,
         paused_total: Duration::ZERO,
         gap: Duration::from_secs_f64(setup.gap_s.max(0.0)),
+        busy: Arc::new(AtomicBool::new(false)),
     };
     match &script {
         Some(s) => {
@@ -166,7 +228,12 @@ fn run(setup: Setup, tx: &Ui, rx: Receiver<Command>) -> Result<Value> {
             }
             send(ToUi::ScriptDone);
         }
-        None => runner.begin("console", None)?,
+        None => {
+            runner.begin("console", None)?;
+            if let Some(device) = setup.mic.clone() {
+                spawn_mic(&setup, device, tx.clone(), cmds, ctl.busy.clone());
+            }
+        }
     }
     // Live, and after a script: typed utterances and commands until the
     // operator ends the session or the tutor says goodbye.
@@ -196,6 +263,8 @@ struct Control {
     /// All the time spent paused: paced frames are shifted by it.
     paused_total: Duration,
     gap: Duration,
+    /// In a turn: the microphone waits.
+    busy: Arc<AtomicBool>,
 }
 
 impl Control {
@@ -317,7 +386,16 @@ impl Control {
                     line: 0,
                     event: Event::Say { text, expect: None },
                 };
-                runner.handle(&sl, Path::new("console"))?;
+                self.busy.store(true, Ordering::SeqCst);
+                let r = runner.handle(&sl, Path::new("console"));
+                self.busy.store(false, Ordering::SeqCst);
+                r?;
+            }
+            Command::Heard(t) => {
+                self.busy.store(true, Ordering::SeqCst);
+                let r = runner.heard(0, Ok(*t), None, Path::new("microphone"));
+                self.busy.store(false, Ordering::SeqCst);
+                r?;
             }
             Command::SkipPose => {
                 runner.skip_pose()?;

@@ -3,6 +3,7 @@
 //! messages; this loop merges both with a tick, updates the [`view::View`]
 //! and redraws it. Nothing here waits on the LLM.
 
+pub mod demo;
 pub mod draw;
 pub mod engine;
 pub mod input;
@@ -45,6 +46,12 @@ pub struct TuiArgs {
     /// Seconds between a script's utterances, for whoever watches
     #[arg(long, default_value_t = 1.0)]
     pub gap: f64,
+    /// Live: listen on the microphone (else, or when there is none, type)
+    #[arg(long, conflicts_with = "script")]
+    pub mic: bool,
+    /// Input device (a part of its name) for --mic
+    #[arg(long, requires = "mic")]
+    pub device: Option<String>,
     /// Do not ingest the finished session into the knowledge graph and the RAG index
     #[arg(long)]
     pub no_ingest: bool,
@@ -179,8 +186,9 @@ pub fn run(home: &Home, args: TuiArgs) -> Result<()> {
         script: args.script.clone(),
         ingest: !args.no_ingest,
         gap_s: args.gap,
+        mic: args.mic.then(|| args.device.clone()),
     };
-    let _engine = engine::spawn(setup, engine::Ui(tx.clone()), cmd_rx);
+    let _engine = engine::spawn(setup, engine::Ui(tx.clone()), cmd_rx, cmd_tx.clone());
     let report = {
         enable_raw_mode().context("the console needs a terminal")?;
         let _guard = TerminalGuard;
@@ -312,4 +320,57 @@ pub fn run_loop<B: ratatui::backend::Backend>(
         }
     }
     Ok(view.report.clone())
+}
+
+#[cfg(test)]
+mod loop_tests {
+    use super::*;
+    use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
+    use ratatui::backend::TestBackend;
+
+    /// The engine is busy in a long LLM turn (it sends nothing); keys still
+    /// act at once and the screen still changes.
+    #[test]
+    fn keys_act_while_the_engine_is_busy() {
+        let (tx, rx) = mpsc::channel::<Msg>();
+        let (cmd_tx, cmd_rx) = mpsc::channel::<Command>();
+        let busy = std::thread::spawn(move || {
+            let ev = |v: serde_json::Value| Msg::Engine(ToUi::Event(v));
+            tx.send(ev(serde_json::json!({"event": "session_start", "model": "m", "threads": 2, "script": "s"})))
+                .unwrap();
+            tx.send(ev(serde_json::json!({"event": "thinking"})))
+                .unwrap();
+            std::thread::sleep(Duration::from_millis(300));
+            let key = |c| Msg::Key(KeyEvent::new(KeyCode::Char(c), KeyModifiers::NONE));
+            let sent = Instant::now();
+            tx.send(key('p')).unwrap();
+            let cmd = cmd_rx.recv_timeout(Duration::from_secs(5)).unwrap();
+            let took = sent.elapsed();
+            std::thread::sleep(Duration::from_millis(200));
+            let cc = Msg::Key(KeyEvent::new(KeyCode::Char('c'), KeyModifiers::CONTROL));
+            tx.send(cc).unwrap();
+            let cc = Msg::Key(KeyEvent::new(KeyCode::Char('c'), KeyModifiers::CONTROL));
+            tx.send(cc).unwrap();
+            // The session never answers: a real LLM could still be writing.
+            std::thread::sleep(Duration::from_millis(500));
+            (cmd, took)
+        });
+        let mut term = Terminal::new(TestBackend::new(100, 30)).unwrap();
+        let limits = view::Limits {
+            tolerance: 30.0,
+            hold_s: 10.0,
+            time_limit_s: 60.0,
+        };
+        let report = run_loop(&mut term, rx, cmd_tx, &keys::Keymap::default(), limits).unwrap();
+        assert!(report.is_none());
+        let (cmd, took) = busy.join().unwrap();
+        assert_eq!(cmd, Command::Pause);
+        assert!(took < Duration::from_millis(500), "the pause took {took:?}");
+        let screen = format!("{}", term.backend());
+        assert!(screen.contains("PAUSED"), "{screen}");
+        assert!(
+            screen.contains("tutor …▌"),
+            "the reply is still being written: {screen}"
+        );
+    }
 }

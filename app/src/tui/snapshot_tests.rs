@@ -1,88 +1,13 @@
-//! Whole screens as text snapshots: a recorded session's events (the fake
-//! model's, from `data/fixtures/tui/events.jsonl`) fed to the view, drawn on
-//! a `TestBackend`.
+//! Whole screens as text snapshots: the recorded session's view
+//! ([`super::demo`]) drawn on a `TestBackend` at 100×30 and 80×24.
 
+use super::demo::{figure, view_at};
 use super::draw;
 use super::engine::ToUi;
 use super::keys::Keymap;
-use super::view::{Input, Limits, View};
+use super::view::{Input, View};
 use ratatui::backend::TestBackend;
 use ratatui::Terminal;
-use serde_json::Value;
-
-fn events() -> Vec<Value> {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../data/fixtures/tui/events.jsonl"
-    );
-    std::fs::read_to_string(path)
-        .expect("the recorded events")
-        .lines()
-        .map(|l| serde_json::from_str(l).expect("JSON"))
-        .collect()
-}
-
-/// A standing trainee with the left foot raised (COCO-17, pixels).
-pub fn figure() -> Vec<[f64; 3]> {
-    [
-        (50.0, 10.0),
-        (48.0, 8.0),
-        (52.0, 8.0),
-        (46.0, 9.0),
-        (54.0, 9.0),
-        (40.0, 25.0),
-        (60.0, 25.0),
-        (38.0, 8.0),
-        (62.0, 8.0),
-        (48.0, 0.0),
-        (52.0, 0.0),
-        (44.0, 60.0),
-        (56.0, 60.0),
-        (30.0, 72.0),
-        (56.0, 80.0),
-        (50.0, 82.0),
-        (56.0, 100.0),
-    ]
-    .iter()
-    .map(|(x, y)| [*x, *y, 0.9])
-    .collect()
-}
-
-/// The view after the recorded session up to its `frames`-th frame.
-pub fn view_at(frames: usize) -> View {
-    let mut v = View::new(Limits {
-        tolerance: 30.0,
-        hold_s: 10.0,
-        time_limit_s: 8.0,
-    });
-    let mut seen = 0;
-    for (i, e) in events().into_iter().enumerate() {
-        if e["event"] == "frame" {
-            seen += 1;
-            if seen > frames {
-                break;
-            }
-        }
-        if e["event"] == "thinking" {
-            // The user's words reach the view before the turn.
-            let line = e["line"].as_u64().unwrap_or(0) as usize;
-            let script = include_str!("../../../data/fixtures/tui/session.jsonl");
-            if let Some(text) = script
-                .lines()
-                .nth(line - 1)
-                .and_then(|l| serde_json::from_str::<Value>(l).ok())
-                .and_then(|l| l["say"].as_str().map(String::from))
-            {
-                v.apply(ToUi::User(text), i as f64 * 0.2);
-            }
-        }
-        v.event(&e, i as f64 * 0.2);
-        if e["event"] == "pose_start" {
-            v.apply(ToUi::Keypoints(figure()), 0.0);
-        }
-    }
-    v
-}
 
 fn screen(v: &View, w: u16, h: u16) -> TestBackend {
     let mut t = Terminal::new(TestBackend::new(w, h)).unwrap();

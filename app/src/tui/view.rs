@@ -116,6 +116,8 @@ pub struct View {
     pub prompt_tokens: Vec<u64>,
     pub clock: f64,
     pub mic: String,
+    /// The microphone's loudness (dBFS), while it listens.
+    pub mic_level: Option<f64>,
     /// Wall seconds of the recent frames, for frames per second.
     frame_times: VecDeque<f64>,
     pub fps: f64,
@@ -169,6 +171,7 @@ impl View {
             prompt_tokens: Vec::new(),
             clock: 0.0,
             mic: "off (type with t)".into(),
+            mic_level: None,
             frame_times: VecDeque::new(),
             fps: 0.0,
             face: None,
@@ -373,6 +376,12 @@ impl View {
                 }
             }
             "listening" => self.mic = "listening".into(),
+            "mic_level" => self.mic_level = v["dbfs"].as_f64(),
+            "mic_off" => {
+                self.mic = "none".into();
+                self.mic_level = None;
+                self.note(text(v, "reason"));
+            }
             "partial" => self.mic = format!("hearing \"{}\"", text(v, "text")),
             "heard" => {
                 self.mic = "heard".into();

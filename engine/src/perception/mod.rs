@@ -209,6 +209,10 @@ pub enum HearingEvent {
     Partial {
         text: String,
     },
+    /// The microphone's loudness (dBFS) while listening.
+    Level {
+        dbfs: f64,
+    },
     Thinking {
         t: f64,
     },

@@ -253,6 +253,9 @@ impl SttChild {
                 Some("listening") => on(&HearingEvent::Listening),
                 Some("speech_start") => on(&HearingEvent::SpeechStart { t }),
                 Some("thinking") => on(&HearingEvent::Thinking { t }),
+                Some("level") => on(&HearingEvent::Level {
+                    dbfs: v["dbfs"].as_f64().unwrap_or(-120.0),
+                }),
                 Some("partial") => on(&HearingEvent::Partial {
                     text: v["text"].as_str().unwrap_or("").into(),
                 }),

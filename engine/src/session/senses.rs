@@ -23,11 +23,13 @@ pub(super) struct Sight {
     known: Option<String>,
 }
 
-fn hearing_json(e: &HearingEvent, line: usize) -> Value {
+/// A hearing event as the session's JSON event.
+pub fn hearing_json(e: &HearingEvent, line: usize) -> Value {
     match e {
         HearingEvent::Listening => json!({"event": "listening", "line": line}),
         HearingEvent::SpeechStart { t } => json!({"event": "speech_start", "line": line, "t": t}),
         HearingEvent::Partial { text } => json!({"event": "partial", "line": line, "text": text}),
+        HearingEvent::Level { dbfs } => json!({"event": "mic_level", "dbfs": dbfs}),
         HearingEvent::Thinking { t } => {
             json!({"event": "thinking", "line": line, "stage": "transcribing", "t": t})
         }

@@ -89,9 +89,52 @@ pub fn resample(x: &[f32], from: u32, to: u32) -> Vec<f32> {
         .collect()
 }
 
+/// RMS loudness in dBFS over windows of `window` samples (1600 at 16 kHz
+/// is 100 ms): one figure per full window.
+pub struct Meter {
+    window: usize,
+    sum: f64,
+    n: usize,
+}
+
+impl Meter {
+    pub fn new(window: usize) -> Self {
+        Meter {
+            window: window.max(1),
+            sum: 0.0,
+            n: 0,
+        }
+    }
+
+    /// The level of the last window this block completed, if any.
+    pub fn push(&mut self, block: &[f32]) -> Option<f64> {
+        let mut last = None;
+        for s in block {
+            self.sum += (*s as f64) * (*s as f64);
+            self.n += 1;
+            if self.n == self.window {
+                let rms = (self.sum / self.n as f64).sqrt();
+                last = Some((20.0 * rms.max(1e-6).log10() * 10.0).round() / 10.0);
+                self.sum = 0.0;
+                self.n = 0;
+            }
+        }
+        last
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_meter_reads_dbfs_per_window() {
+        let mut m = Meter::new(4);
+        assert_eq!(m.push(&[0.5, -0.5]), None);
+        assert_eq!(m.push(&[0.5, -0.5, 0.0]), Some(-6.0));
+        let quiet = m.push(&[0.0; 7]);
+        assert_eq!(quiet, Some(-120.0), "silence is the floor");
+    }
 
     #[test]
     fn resampling_keeps_duration_and_a_low_tone() {

@@ -250,9 +250,15 @@ fn listen(
     let started = Instant::now();
     emit(Event::Listening { id });
     let mut u = stream::Utterances::new(whisper, vad, lang, id, true);
+    let mut meter = audio::Meter::new(1600);
     while !u.done {
         match capture.rx.recv_timeout(Duration::from_millis(500)) {
-            Ok(block) => u.push(&block, &mut emit).map_err(|e| ("model", e))?,
+            Ok(block) => {
+                if let Some(dbfs) = meter.push(&block) {
+                    emit(Event::Level { id, dbfs });
+                }
+                u.push(&block, &mut emit).map_err(|e| ("model", e))?
+            }
             Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
             Err(_) => return Err(("device", "the audio stream stopped".into())),
         }

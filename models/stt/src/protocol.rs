@@ -65,6 +65,12 @@ pub enum Event {
         id: u64,
         t: f64,
     },
+    /// The microphone's loudness while listening (dBFS, RMS over ~100 ms),
+    /// for a level meter.
+    Level {
+        id: u64,
+        dbfs: f64,
+    },
     Partial {
         id: u64,
         text: String,

@@ -9,6 +9,13 @@ use ratatui::style::{Color, Modifier, Style};
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Paragraph, Widget};
 
+/// A five-step meter from -60 to 0 dBFS, and the figure.
+fn level(dbfs: Option<f64>) -> String {
+    let Some(db) = dbfs else { return String::new() };
+    let steps = (((db + 60.0) / 12.0).clamp(0.0, 5.0)).round() as usize;
+    format!(" {}{} {db:.0} dB", "▮".repeat(steps), "▯".repeat(5 - steps))
+}
+
 pub fn render(view: &View, area: Rect, buf: &mut Buffer) {
     let b = block(" Status ");
     let inner = b.inner(area);
@@ -93,7 +100,11 @@ pub fn render(view: &View, area: Rect, buf: &mut Buffer) {
         row(
             "senses",
             vec![Span::raw(cut(
-                &format!("mic {} · camera {camera}", view.mic),
+                &format!(
+                    "mic {}{} · camera {camera}",
+                    view.mic,
+                    level(view.mic_level)
+                ),
                 w.saturating_sub(8),
             ))],
         ),
@@ -129,12 +140,15 @@ mod tests {
         v.event(&json!({"event": "robot_link", "link": {"state": "retrying", "error": "refused", "attempt": 3, "retry_in_ms": 1000}}), 0.0);
         v.event(&json!({"event": "speech", "speech": "started", "utterance": 1, "first_audio_ms": 170.0}), 0.0);
         v.event(&json!({"event": "face", "name": "Ada", "known": true}), 0.0);
+        v.event(&json!({"event": "listening"}), 0.0);
+        v.event(&json!({"event": "mic_level", "dbfs": -24.0}), 0.0);
         let mut buf = Buffer::empty(Rect::new(0, 0, 60, 8));
         render(&v, buf.area, &mut buf);
         let r = rows(&buf);
         assert!(r[1].contains("smollm2 · 2 threads · en"), "{r:#?}");
         assert!(r[2].contains("▂▄█ 1600 ms"), "{r:#?}");
         assert!(r[3].contains("1000 tok"), "{r:#?}");
+        assert!(r[4].contains("mic listening ▮▮▮▯▯ -24 dB"), "{r:#?}");
         assert!(r[5].contains("Ada (known) · voice speaking"), "{r:#?}");
         assert!(
             r[6].contains("sim simulator retrying (try 3, 1000 ms): refused"),

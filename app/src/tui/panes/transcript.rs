@@ -19,59 +19,72 @@ pub fn render(view: &View, area: Rect, buf: &mut Buffer) {
     let inner = b.inner(area);
     b.render(area, buf);
     let width = inner.width as usize;
-    let mut lines: Vec<Line> = Vec::new();
-    let mut push = |who: Who, text: &str, live: bool| {
-        let (label, style) = match who {
-            Who::User => ("you   ", Style::default().fg(Color::Cyan)),
-            Who::Tutor => ("tutor ", Style::default().fg(Color::Green)),
-            Who::Stage => ("", Style::default().fg(Color::Yellow)),
-            Who::Note => (
-                "",
-                Style::default()
-                    .fg(Color::DarkGray)
-                    .add_modifier(Modifier::ITALIC),
-            ),
-        };
-        let indent = label.chars().count();
-        let body = if live {
-            format!("{text}▌")
-        } else {
-            text.to_string()
-        };
-        for (i, l) in wrap(&body, width.saturating_sub(indent))
-            .into_iter()
-            .enumerate()
-        {
-            let head = if i == 0 {
-                label.to_string()
-            } else {
-                " ".repeat(indent)
-            };
-            lines.push(Line::from(vec![
-                Span::styled(head, style.add_modifier(Modifier::BOLD)),
-                Span::styled(
-                    l,
-                    if who == Who::Tutor {
-                        Style::default()
-                    } else {
-                        style
-                    },
-                ),
-            ]));
-        }
-    };
-    for e in &view.transcript {
-        push(e.who, &e.text, false);
-    }
-    if let Some(s) = &view.streaming {
-        push(Who::Tutor, if s.is_empty() { "…" } else { s }, true);
-    }
     let h = inner.height as usize;
+    // Only the entries that reach the screen are wrapped: newest first,
+    // until the pane (and the scroll-back) is full.
+    let need = h + view.scroll;
+    let mut newest_first: Vec<Vec<Line>> = Vec::new();
+    let mut count = 0;
+    if let Some(s) = &view.streaming {
+        let l = entry(Who::Tutor, if s.is_empty() { "…" } else { s }, true, width);
+        count += l.len();
+        newest_first.push(l);
+    }
+    for e in view.transcript.iter().rev() {
+        if count >= need {
+            break;
+        }
+        let l = entry(e.who, &e.text, false, width);
+        count += l.len();
+        newest_first.push(l);
+    }
+    let lines: Vec<Line> = newest_first.into_iter().rev().flatten().collect();
     let end = lines
         .len()
         .saturating_sub(view.scroll.min(lines.len().saturating_sub(h)));
     let start = end.saturating_sub(h);
     Paragraph::new(lines[start..end].to_vec()).render(inner, buf);
+}
+
+/// One transcript entry, wrapped, with its speaker.
+fn entry(who: Who, text: &str, live: bool, width: usize) -> Vec<Line<'static>> {
+    let (label, style) = match who {
+        Who::User => ("you   ", Style::default().fg(Color::Cyan)),
+        Who::Tutor => ("tutor ", Style::default().fg(Color::Green)),
+        Who::Stage => ("", Style::default().fg(Color::Yellow)),
+        Who::Note => (
+            "",
+            Style::default()
+                .fg(Color::DarkGray)
+                .add_modifier(Modifier::ITALIC),
+        ),
+    };
+    let indent = label.chars().count();
+    let body = if live {
+        format!("{text}▌")
+    } else {
+        text.to_string()
+    };
+    let text_style = if who == Who::Tutor {
+        Style::default()
+    } else {
+        style
+    };
+    wrap(&body, width.saturating_sub(indent))
+        .into_iter()
+        .enumerate()
+        .map(|(i, l)| {
+            let head = if i == 0 {
+                label.to_string()
+            } else {
+                " ".repeat(indent)
+            };
+            Line::from(vec![
+                Span::styled(head, style.add_modifier(Modifier::BOLD)),
+                Span::styled(l, text_style),
+            ])
+        })
+        .collect()
 }
 
 #[cfg(test)]
