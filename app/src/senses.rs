@@ -153,6 +153,15 @@ pub fn face_db(home: &Home, args: &SenseArgs) -> Result<FaceDb> {
 }
 
 /// Only the senses a script uses, so a typed-text script needs no models.
+/// A live camera's senses: the frame reader and the pose model.
+pub fn for_camera(home: &Home, args: &SenseArgs) -> Result<Senses> {
+    Ok(Senses {
+        frames: Some(Box::new(FrameFiles)),
+        pose: Some(Box::new(pose_model(home, args)?)),
+        ..Default::default()
+    })
+}
+
 pub fn for_script(
     home: &Home,
     args: &SenseArgs,

@@ -342,6 +342,9 @@ impl<'a> Runner<'a> {
                 }
                 let recalled = self.manager.recollection().map(|r| r.facts.clone());
                 self.out(json!({"event": "face", "line": sl.line, "name": name, "known": known, "recalled": recalled}))?;
+                if known {
+                    self.recalled_event(name.as_deref().unwrap_or(""))?;
+                }
             }
             Event::Wait { seconds } => {
                 self.clock += seconds;
@@ -456,16 +459,20 @@ impl<'a> Runner<'a> {
         match r.effect {
             Effect::Identified(name) => {
                 self.dataset.assign_user(&name)?;
-                // What memory gave the greeting and the plan, for the console.
-                let recalled = self.manager.recollection().map(|r| {
-                    json!({"user": r.user, "sessions": r.sessions, "facts": r.facts, "level": r.level})
-                });
-                self.out(json!({"event": "recalled", "name": name, "recollection": recalled}))?;
+                self.recalled_event(&name)?;
             }
             Effect::StartPose(spec) => self.start_pose(*spec)?,
             Effect::Closed | Effect::None => {}
         }
         Ok(())
+    }
+
+    /// What memory gave the greeting and the plan, for the console.
+    fn recalled_event(&mut self, name: &str) -> Result<(), SessionError> {
+        let recalled = self.manager.recollection().map(
+            |r| json!({"user": r.user, "sessions": r.sessions, "facts": r.facts, "level": r.level}),
+        );
+        self.out(json!({"event": "recalled", "name": name, "recollection": recalled}))
     }
 
     /// End the session: close a pose cut short, write the summary, ingest.

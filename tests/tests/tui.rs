@@ -346,3 +346,65 @@ fn without_a_microphone_the_operator_types() {
     t.keys(&["C-c"]);
     t.shows("exit=0", 30);
 }
+
+/// A video through the real pose model, paced at its own frame rate, and a
+/// photo through the face models; the stranger is enrolled at the end.
+#[test]
+fn pixels_come_at_their_own_pace() {
+    let home = scratch("tui-video");
+    link_models(&home);
+    kick_clip(&home);
+    let (script, fake) = barack_session(&home);
+    let args = format!(
+        "--script {} --fake-llm {} --no-ingest --gap 0.2",
+        script.display(),
+        fake.display()
+    );
+    let t = Tmux::start("video", &console(&home, &args), 100, 30);
+    t.shows("a stranger (new)", 60);
+    let s = t.until("frames at about 4 a second", 60, |s| {
+        s.contains("Pose: mountain") && (s.contains("camera 3.") || s.contains("camera 4."))
+    });
+    assert!(s.contains("L kne"), "{s}");
+    t.shows("the script is done", 30);
+    t.keys(&["e"]);
+    t.shows("face of Barack enrolled", 60);
+    t.shows("session ended", 60);
+    t.keys(&["q"]);
+    t.shows("exit=0", 10);
+    let ev = log_events(&session_dir(&home, "barack"));
+    let frames: Vec<f64> = ev
+        .iter()
+        .filter(|e| e["event"] == "frame")
+        .filter_map(|e| e["t"].as_f64())
+        .collect();
+    assert_eq!(frames.len(), 12, "every frame of the clip was scored");
+    assert!(
+        (frames[11] - frames[0] - 2.75).abs() < 0.05,
+        "the clip's own times: {frames:?}"
+    );
+}
+
+#[test]
+fn a_missing_camera_is_reported_and_the_session_goes_on() {
+    let home = scratch("tui-camera");
+    link_models(&home);
+    let fake = barack_replies(&home);
+    let args = format!(
+        "--camera /dev/video-none --fake-llm {} --no-ingest",
+        fake.display()
+    );
+    let t = Tmux::start("camera", &console(&home, &args), 100, 30);
+    t.until("the session to start", 60, |s| s.contains("running"));
+    for said in ["I am Barack", "swim", "go", "ready"] {
+        t.keys(&["t"]);
+        t.text(said);
+        t.keys(&["Enter"]);
+        t.shows(&format!("you   {said}"), 10);
+    }
+    t.shows("the camera stopped: type on", 30);
+    t.keys(&["s"]);
+    t.shows("skip mountain", 10);
+    t.keys(&["C-c"]);
+    t.shows("exit=0", 30);
+}

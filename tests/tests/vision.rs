@@ -120,44 +120,8 @@ fn the_same_person_matches_and_another_does_not() {
 #[test]
 fn a_session_sees_video_frames_and_remembers_a_face() {
     let dir = scratch("see-session");
-    let clip = dir.join("clip.mp4");
-    let o = std::process::Command::new("ffmpeg")
-        .args(["-v", "error", "-loop", "1", "-i"])
-        .arg(model("photo-messi5.jpg"))
-        .args([
-            "-t",
-            "3",
-            "-r",
-            "4",
-            "-pix_fmt",
-            "yuv420p",
-            "-vf",
-            "scale=548:342",
-        ])
-        .arg(&clip)
-        .output()
-        .expect("ffmpeg (./setup.sh installs it)");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let script = dir.join("s.jsonl");
-    std::fs::write(
-        &script,
-        format!(
-            "{{\"face\": {{\"image\": \"{}\"}}}}\n{{\"say\": \"I am Barack\"}}\n{{\"say\": \"swim\"}}\n{{\"say\": \"go\"}}\n{{\"say\": \"ready\"}}\n{{\"frames\": {{\"video\": \"clip.mp4\"}}}}\n",
-            model("photo-obama.jpg").display()
-        ),
-    )
-    .unwrap();
-    let fake = dir.join("replies.jsonl");
-    std::fs::write(
-        &fake,
-        concat!(
-            "{\"tool\":\"identify\",\"name\":\"Barack\",\"say\":\"Hi Barack\"}\n",
-            "{\"tool\":\"profile\",\"say\":\"Sports?\"}\n",
-            "{\"tool\":\"plan\",\"level\":1,\"say\":\"Level one\"}\n",
-            "{\"tool\":\"show_pose\",\"pose\":\"mountain\",\"say\":\"Mountain\"}\n"
-        ),
-    )
-    .unwrap();
+    kick_clip(&dir);
+    let (script, fake) = barack_session(&dir);
     let home = scratch("see-session-home");
     link_models(&home);
     let session = |script: &std::path::Path| {

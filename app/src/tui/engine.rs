@@ -13,7 +13,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use tutor_engine::perception::PerceptionError;
+use tutor_engine::perception::{PerceptionError, VisualSource};
 use tutor_engine::robot::approve::{Approval, ApprovalHandle};
 use tutor_engine::script::{Event, FrameSource, Script, ScriptLine};
 use tutor_engine::session::{IngestTarget, Runner};
@@ -77,6 +77,9 @@ pub struct Setup {
     pub gap_s: f64,
     /// Live: listen on the microphone (this input device, a part of its name).
     pub mic: Option<Option<String>>,
+    /// Live: watch poses through this camera (/dev/videoN), at `camera_fps`.
+    pub camera: Option<String>,
+    pub camera_fps: f64,
 }
 
 /// The microphone on its own thread: one utterance at a time while the
@@ -137,11 +140,24 @@ pub fn spawn(
     std::thread::Builder::new()
         .name("engine".into())
         .spawn(move || {
-            let done = match run(setup, &tx, rx, cmds) {
-                Ok(report) => ToUi::Report(report),
-                Err(e) => {
+            // A panic here must reach the operator as a failure, not freeze
+            // the screen (every finished turn is already on disk).
+            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                run(setup, &tx, rx, cmds)
+            }));
+            let done = match r {
+                Ok(Ok(report)) => ToUi::Report(report),
+                Ok(Err(e)) => {
                     tracing::error!("session failed: {e:#}");
                     ToUi::Failed(format!("{e:#}"))
+                }
+                Err(p) => {
+                    let what = p
+                        .downcast_ref::<String>()
+                        .cloned()
+                        .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                        .unwrap_or_else(|| "a panic".into());
+                    ToUi::Failed(format!("the engine panicked: {what}"))
                 }
             };
             let _ = tx.send(done);
@@ -169,9 +185,12 @@ fn run(setup: Setup, tx: &Ui, rx: Receiver<Command>, cmds: Sender<Command>) -> R
             embedder,
         }
     });
-    let senses = match &script {
-        Some(s) => crate::senses::for_script(&setup.home, &setup.senses, s, setup.engine.lang)?,
-        None => Default::default(),
+    let senses = match (&script, &setup.camera) {
+        (Some(s), _) => {
+            crate::senses::for_script(&setup.home, &setup.senses, s, setup.engine.lang)?
+        }
+        (None, Some(_)) => crate::senses::for_camera(&setup.home, &setup.senses)?,
+        (None, None) => Default::default(),
     };
     let (lang, seed) = match &script {
         Some(s) => (s.meta.lang.or(setup.engine.lang), s.meta.memories.clone()),
@@ -237,8 +256,26 @@ fn run(setup: Setup, tx: &Ui, rx: Receiver<Command>, cmds: Sender<Command>) -> R
     }
     // Live, and after a script: typed utterances and commands until the
     // operator ends the session or the tutor says goodbye.
+    let mut camera = setup.camera.clone();
     while !ctl.ended && !runner.closed() {
         ctl.wait(&mut runner, Instant::now() + Duration::from_millis(100))?;
+        // A pose in progress is watched through the camera until it ends.
+        if let (Some(device), Some(_)) = (&camera, runner.active_pose()) {
+            let src = VisualSource::Camera {
+                device: device.clone(),
+                seconds: setup.engine.time_limit + 5.0,
+                fps: setup.camera_fps,
+            };
+            let r = runner
+                .open_visual(&src)
+                .map_err(|e| e.to_string())
+                .and_then(|frames| ctl.pace_pixels(&mut runner, frames));
+            if let Err(e) = r {
+                send(ToUi::Event(json!({"event": "camera_off",
+                    "reason": format!("the camera stopped: type on ({e})")})));
+                camera = None;
+            }
+        }
     }
     send(ToUi::Status(
         "writing the memory dataset and ingesting it…".into(),
@@ -294,6 +331,11 @@ impl Control {
                     }
                 }
             }
+            Event::Frames(FrameSource::Visual(src)) if runner.active_pose().is_some() => {
+                let at = |e: String| anyhow::anyhow!("{}:{}: {e}", path.display(), sl.line);
+                let frames = runner.open_visual(src).map_err(|e| at(e.to_string()))?;
+                self.pace_pixels(runner, frames).map_err(at)?;
+            }
             Event::Say { text, .. } => {
                 self.until(runner, Instant::now() + self.gap)?;
                 if self.ended {
@@ -305,6 +347,36 @@ impl Control {
             _ => runner
                 .handle(sl, path)
                 .with_context(|| format!("{}:{}", path.display(), sl.line))?,
+        }
+        Ok(())
+    }
+
+    /// Frames of pixels at their own pace (a camera's, or a file's at real
+    /// speed), commands taken between them. A frame that cannot be read
+    /// ends the stream with its error.
+    fn pace_pixels(
+        &mut self,
+        runner: &mut Runner<'_>,
+        frames: tutor_engine::perception::Frames,
+    ) -> std::result::Result<(), String> {
+        let base = runner.clock();
+        let start = Instant::now();
+        let paused_before = self.paused_total;
+        for (n, fr) in frames.enumerate() {
+            let fr = fr.map_err(|e| e.to_string())?;
+            let due = start
+                + (self.paused_total - paused_before)
+                + Duration::from_secs_f64(fr.t.max(0.0));
+            match self.until(runner, due) {
+                Ok(Flow::Go) => {}
+                Ok(Flow::Stop) => break,
+                Err(e) => return Err(format!("{e:#}")),
+            }
+            match runner.see_frame(&fr.image, base + fr.t, n) {
+                Ok(true) => {}
+                Ok(false) => break,
+                Err(e) => return Err(e.to_string()),
+            }
         }
         Ok(())
     }
@@ -350,6 +422,8 @@ impl Control {
             Err(RecvTimeoutError::Disconnected) => self.ended = true,
         }
         runner.poll_body()?;
+        // The microphone waits while the tutor talks, so it does not hear itself.
+        self.busy.store(runner.speaking(), Ordering::SeqCst);
         Ok(())
     }
 
@@ -388,13 +462,13 @@ impl Control {
                 };
                 self.busy.store(true, Ordering::SeqCst);
                 let r = runner.handle(&sl, Path::new("console"));
-                self.busy.store(false, Ordering::SeqCst);
+                self.busy.store(runner.speaking(), Ordering::SeqCst);
                 r?;
             }
             Command::Heard(t) => {
                 self.busy.store(true, Ordering::SeqCst);
                 let r = runner.heard(0, Ok(*t), None, Path::new("microphone"));
-                self.busy.store(false, Ordering::SeqCst);
+                self.busy.store(runner.speaking(), Ordering::SeqCst);
                 r?;
             }
             Command::SkipPose => {
@@ -404,7 +478,10 @@ impl Control {
                 runner.repeat_pose()?;
             }
             Command::Force(tool) => {
-                runner.force_stage(tool)?;
+                self.busy.store(true, Ordering::SeqCst);
+                let r = runner.force_stage(tool);
+                self.busy.store(runner.speaking(), Ordering::SeqCst);
+                r?;
             }
         }
         Ok(())

@@ -52,6 +52,12 @@ pub struct TuiArgs {
     /// Input device (a part of its name) for --mic
     #[arg(long, requires = "mic")]
     pub device: Option<String>,
+    /// Live: watch each pose through this camera (/dev/videoN)
+    #[arg(long, conflicts_with = "script")]
+    pub camera: Option<String>,
+    /// Frames a second from --camera
+    #[arg(long, default_value_t = 10.0)]
+    pub camera_fps: f64,
     /// Do not ingest the finished session into the knowledge graph and the RAG index
     #[arg(long)]
     pub no_ingest: bool,
@@ -172,8 +178,13 @@ pub fn run(home: &Home, args: TuiArgs) -> Result<()> {
     let saved = stderr.saved;
     let prev = std::panic::take_hook();
     std::panic::set_hook(Box::new(move |info| {
-        restore_terminal();
-        StderrToLog::restore(saved);
+        // The UI thread's panic ends the program: give the terminal back
+        // first. Another thread's goes to the log, and the engine's reaches
+        // the screen as a failed session.
+        if std::thread::current().name() == Some("main") {
+            restore_terminal();
+            StderrToLog::restore(saved);
+        }
         prev(info);
     }));
     tracing::info!(log = %log_file.display(), "console started");
@@ -187,6 +198,8 @@ pub fn run(home: &Home, args: TuiArgs) -> Result<()> {
         ingest: !args.no_ingest,
         gap_s: args.gap,
         mic: args.mic.then(|| args.device.clone()),
+        camera: args.camera.clone(),
+        camera_fps: args.camera_fps,
     };
     let _engine = engine::spawn(setup, engine::Ui(tx.clone()), cmd_rx, cmd_tx.clone());
     let report = {

@@ -32,6 +32,8 @@ pub enum Kind {
     Pose,
     Operator,
     Robot,
+    /// The camera or the microphone.
+    Sense,
     Memory,
 }
 
@@ -298,6 +300,7 @@ impl View {
             "turn" => self.turn(v),
             "recalled" => {
                 let r = &v["recollection"];
+                let before = self.recalled.clone();
                 self.recalled = r.is_object().then(|| Recalled {
                     user: text(r, "user"),
                     sessions: r["sessions"].as_u64().unwrap_or(0),
@@ -308,12 +311,23 @@ impl View {
                     Some(r) => format!("recalled {} ({} sessions)", r.user, r.sessions),
                     None => format!("no memories of {}", text(v, "name")),
                 };
-                self.moment(Kind::Memory, what);
+                // A face and then the name recall the same person once.
+                if before.is_none() || before != self.recalled {
+                    self.moment(Kind::Memory, what);
+                }
             }
             "face" => {
-                if let Some(n) = v["name"].as_str() {
-                    self.face = Some((n.to_string(), v["known"].as_bool().unwrap_or(false)));
+                let known = v["known"].as_bool().unwrap_or(false);
+                match v["name"].as_str() {
+                    Some(n) => self.face = Some((n.to_string(), known)),
+                    None if v["found"] == true => self.face = Some(("a stranger".into(), false)),
+                    None => {}
                 }
+            }
+            "face_enrolled" => {
+                let n = text(v, "name");
+                self.face = Some((n.clone(), false));
+                self.moment(Kind::Memory, format!("face of {n} enrolled"));
             }
             "pose_start" => {
                 self.pose = Some(PoseView {
@@ -377,6 +391,11 @@ impl View {
             }
             "listening" => self.mic = "listening".into(),
             "mic_level" => self.mic_level = v["dbfs"].as_f64(),
+            "camera_off" | "vision_error" => {
+                let why = v["reason"].as_str().or(v["error"].as_str()).unwrap_or("");
+                self.note(why.to_string());
+                self.moment(Kind::Sense, format!("camera: {why}"));
+            }
             "mic_off" => {
                 self.mic = "none".into();
                 self.mic_level = None;

@@ -28,6 +28,11 @@ impl<'a> Runner<'a> {
         self.body_events()
     }
 
+    /// The voice is still saying something (a microphone should not listen).
+    pub fn speaking(&self) -> bool {
+        self.body.speaker.as_ref().is_some_and(|s| s.speaking())
+    }
+
     /// The session clock in seconds (script time: waits, frames, turns).
     pub fn clock(&self) -> f64 {
         self.clock

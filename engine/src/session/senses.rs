@@ -172,32 +172,13 @@ impl<'a> Runner<'a> {
         for fr in frames {
             let fr = fr.map_err(err)?;
             let t0 = Instant::now();
-            let people = model.estimate(&fr.image).map_err(err)?;
+            let step = self.see_one(&fr.image, base + fr.t, n, model, faces);
             model_s += t0.elapsed().as_secs_f64();
-            most = most.max(people.len());
-            let keypoints = match self.sight.tracker.pick(&people) {
-                Some(p) => p.keypoints,
-                None => {
-                    missing += 1;
-                    [Keypoint {
-                        x: 0.0,
-                        y: 0.0,
-                        score: 0.0,
-                    }; 17]
-                }
-            };
-            if let Some(f) = faces.as_mut() {
-                if self.gathering_faces() && n.is_multiple_of(FACE_EVERY) {
-                    if let Some(o) = f.observe(&fr.image).map_err(err)?.into_iter().next() {
-                        self.sight.candidates.push(o);
-                    }
-                }
-            }
+            let (going, people) = step.map_err(err)?;
+            most = most.max(people);
+            missing += (people == 0) as usize;
             n += 1;
-            if !self.observe_frame(Frame {
-                t: base + fr.t,
-                keypoints,
-            })? {
+            if !going? {
                 break;
             }
         }
@@ -208,6 +189,83 @@ impl<'a> Runner<'a> {
             "fps": if wall > 0.0 { (n as f64 / wall * 10.0).round() / 10.0 } else { 0.0 },
             "model_ms_per_frame": if n > 0 { (model_s * 1000.0 / n as f64 * 10.0).round() / 10.0 } else { 0.0 }}),
         )
+    }
+
+    /// One image through the pose model (and, every few frames, the face
+    /// encoder while a face is wanted), its trainee's keypoints scored.
+    /// Gives whether the pose goes on, and how many people were seen.
+    #[allow(clippy::type_complexity)]
+    fn see_one(
+        &mut self,
+        image: &crate::perception::Image,
+        t: f64,
+        n: usize,
+        model: &mut dyn crate::perception::PoseEstimator,
+        faces: &mut Option<Box<dyn crate::perception::FaceEncoder>>,
+    ) -> Result<(Result<bool, SessionError>, usize), PerceptionError> {
+        let people = model.estimate(image)?;
+        let keypoints = match self.sight.tracker.pick(&people) {
+            Some(p) => p.keypoints,
+            None => {
+                [Keypoint {
+                    x: 0.0,
+                    y: 0.0,
+                    score: 0.0,
+                }; 17]
+            }
+        };
+        if let Some(f) = faces.as_mut() {
+            if self.gathering_faces() && n.is_multiple_of(FACE_EVERY) {
+                if let Some(o) = f.observe(image)?.into_iter().next() {
+                    self.sight.candidates.push(o);
+                }
+            }
+        }
+        Ok((self.observe_frame(Frame { t, keypoints }), people.len()))
+    }
+
+    /// Open a source of pixels (images, a video, a camera) with the
+    /// session's frame reader, for a console that paces it frame by frame.
+    pub fn open_visual(
+        &mut self,
+        src: &VisualSource,
+    ) -> Result<crate::perception::Frames, PerceptionError> {
+        match self.senses.frames.as_mut() {
+            Some(r) => r.open(src),
+            None => Err(PerceptionError::NoDevice(
+                "no frame reader: frames from pixels need the pose model (`tutor models fetch`)"
+                    .into(),
+            )),
+        }
+    }
+
+    /// One frame of pixels at session time `t`: pose model, trainee, score,
+    /// then the body's reports. False once no pose is in progress.
+    pub fn see_frame(
+        &mut self,
+        image: &crate::perception::Image,
+        t: f64,
+        n: usize,
+    ) -> Result<bool, SessionError> {
+        let Some(mut model) = self.senses.pose.take() else {
+            return Ok(false);
+        };
+        let mut faces = self.senses.faces.take();
+        let r = self.see_one(image, t, n, model.as_mut(), &mut faces);
+        self.senses.pose = Some(model);
+        self.senses.faces = faces;
+        let going = match r {
+            Ok((going, _)) => going?,
+            Err(e) => {
+                self.out(json!({"event": "vision_error", "error": e.to_string()}))?;
+                false
+            }
+        };
+        if !going || self.pose.is_none() {
+            self.dataset.flush_frames()?;
+        }
+        self.body_events()?;
+        Ok(going && self.pose.is_some())
     }
 
     fn gathering_faces(&self) -> bool {

@@ -128,3 +128,57 @@ pub fn last_json(o: &Output) -> Value {
         .unwrap_or_else(|| panic!("no output; stderr: {}", stderr(o)));
     serde_json::from_str(last).unwrap_or_else(|e| panic!("last line is not JSON ({e}): {last}"))
 }
+
+/// A three-second clip (4 frames a second) of a footballer mid-kick, made
+/// from a test photo with ffmpeg.
+pub fn kick_clip(dir: &Path) -> PathBuf {
+    let clip = dir.join("clip.mp4");
+    let o = Command::new("ffmpeg")
+        .args(["-v", "error", "-loop", "1", "-i"])
+        .arg(model("photo-messi5.jpg"))
+        .args([
+            "-t",
+            "3",
+            "-r",
+            "4",
+            "-pix_fmt",
+            "yuv420p",
+            "-vf",
+            "scale=548:342",
+        ])
+        .arg(&clip)
+        .output()
+        .expect("ffmpeg (./setup.sh installs it)");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    clip
+}
+
+/// A session that sees a face photo, talks up to a mountain pose and shows
+/// `clip.mp4` (beside it) to the trainer; with the fake replies for it.
+pub fn barack_session(dir: &Path) -> (PathBuf, PathBuf) {
+    let script = dir.join("s.jsonl");
+    std::fs::write(
+        &script,
+        format!(
+            "{{\"face\": {{\"image\": \"{}\"}}}}\n{{\"say\": \"I am Barack\"}}\n{{\"say\": \"swim\"}}\n{{\"say\": \"go\"}}\n{{\"say\": \"ready\"}}\n{{\"frames\": {{\"video\": \"clip.mp4\"}}}}\n",
+            model("photo-obama.jpg").display()
+        ),
+    )
+    .unwrap();
+    (script, barack_replies(dir))
+}
+
+pub fn barack_replies(dir: &Path) -> PathBuf {
+    let fake = dir.join("replies.jsonl");
+    std::fs::write(
+        &fake,
+        concat!(
+            "{\"tool\":\"identify\",\"name\":\"Barack\",\"say\":\"Hi Barack\"}\n",
+            "{\"tool\":\"profile\",\"say\":\"Sports?\"}\n",
+            "{\"tool\":\"plan\",\"level\":1,\"say\":\"Level one\"}\n",
+            "{\"tool\":\"show_pose\",\"pose\":\"mountain\",\"say\":\"Mountain\"}\n"
+        ),
+    )
+    .unwrap();
+    fake
+}

@@ -30,6 +30,7 @@ pub fn render(view: &View, area: Rect, buf: &mut Buffer) {
                         .add_modifier(Modifier::BOLD),
                 ),
                 Kind::Robot => ("!", Style::default().fg(Color::LightRed)),
+                Kind::Sense => ("~", Style::default().fg(Color::LightRed)),
                 Kind::Memory => ("◎", Style::default().fg(Color::Blue)),
             };
             Line::from(vec![

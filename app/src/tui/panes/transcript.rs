@@ -26,6 +26,8 @@ pub fn render(view: &View, area: Rect, buf: &mut Buffer) {
     let mut newest_first: Vec<Vec<Line>> = Vec::new();
     let mut count = 0;
     if let Some(s) = &view.streaming {
+        // The reply streams as the model writes it, closing quote and all.
+        let s = s.trim_end_matches('"');
         let l = entry(Who::Tutor, if s.is_empty() { "…" } else { s }, true, width);
         count += l.len();
         newest_first.push(l);
