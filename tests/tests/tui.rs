@@ -162,8 +162,10 @@ fn an_operator_steers_a_scripted_session() {
     });
     // Pause: the pose's clock stops; resume: it goes on.
     t.keys(&["p"]);
-    let paused = t.shows("PAUSED", 5);
-    let at = pose_seconds(&paused).expect("the hold line");
+    t.shows("PAUSED", 5);
+    // The engine takes the pause between two frames: let one in flight land.
+    std::thread::sleep(Duration::from_millis(600));
+    let at = pose_seconds(&t.screen()).expect("the hold line");
     std::thread::sleep(Duration::from_millis(2500));
     let still = t.screen();
     assert_eq!(
@@ -193,8 +195,18 @@ fn an_operator_steers_a_scripted_session() {
     t.until("actions waiting", 5, |s| {
         s.contains("APPROVE") && !s.contains("APPROVE 0 waiting")
     });
+    // The pose's own moves wait behind its "look down" (and perhaps a
+    // correction's "look at the user"): approve up to the pose itself.
     t.keys(&["y"]);
     t.shows("approved: look", 5);
+    for _ in 0..4 {
+        if t.screen().contains("next: show pose tree") {
+            break;
+        }
+        t.keys(&["y"]);
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    t.shows("next: show pose tree", 5);
     t.keys(&["n"]);
     t.shows("rejected: show pose tree", 5);
     t.keys(&["a"]);
