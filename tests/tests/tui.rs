@@ -420,3 +420,27 @@ fn a_missing_camera_is_reported_and_the_session_goes_on() {
     t.keys(&["C-c"]);
     t.shows("exit=0", 30);
 }
+
+#[test]
+fn without_a_terminal_it_says_so_and_starts_nothing() {
+    let home = scratch("tui-no-tty");
+    let o = run(
+        &[
+            "tui",
+            "--fake-llm",
+            "data/fixtures/tui/replies.jsonl",
+            "--no-ingest",
+        ],
+        &home,
+    );
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(err.contains("the console needs a terminal"), "{err}");
+    assert!(!home.join("memories").exists(), "no session was opened");
+    let o = run(&["tui", "--keys", "/nonexistent/keys.toml"], &home);
+    assert!(
+        stderr(&o).contains("cannot read the keys file /nonexistent/keys.toml"),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -201,8 +201,9 @@ pub fn run(home: &Home, args: TuiArgs) -> Result<()> {
         camera: args.camera.clone(),
         camera_fps: args.camera_fps,
     };
-    let _engine = engine::spawn(setup, engine::Ui(tx.clone()), cmd_rx, cmd_tx.clone());
     let report = {
+        // The terminal first: without one no session starts (and no
+        // dataset is opened).
         enable_raw_mode().context("the console needs a terminal")?;
         let _guard = TerminalGuard;
         crossterm::execute!(
@@ -211,6 +212,7 @@ pub fn run(home: &Home, args: TuiArgs) -> Result<()> {
             crossterm::cursor::Hide
         )?;
         let mut terminal = Terminal::new(CrosstermBackend::new(std::io::stdout()))?;
+        let _engine = engine::spawn(setup, engine::Ui(tx.clone()), cmd_rx, cmd_tx.clone());
         spawn_reader(tx);
         run_loop(&mut terminal, rx, cmd_tx, &keys, limits)?
     };
