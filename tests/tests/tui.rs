@@ -444,3 +444,35 @@ fn without_a_terminal_it_says_so_and_starts_nothing() {
         stderr(&o)
     );
 }
+
+#[test]
+fn a_panic_gives_the_terminal_back() {
+    let home = scratch("tui-panic");
+    let cmd = format!(
+        "cd {} && TUTOR_TUI_PANIC_KEY=Z TUTOR_HOME={} {} tui --script data/fixtures/tui/session.jsonl \
+         --fake-llm data/fixtures/tui/replies.jsonl --no-ingest --log {}/tui.log; echo exit=$?; sleep 600",
+        repo().display(),
+        home.display(),
+        tutor_bin().display(),
+        home.display()
+    );
+    let t = Tmux::start("panic", &cmd, 100, 30);
+    t.shows("Pose: tree", 30);
+    t.keys(&["Z"]);
+    let s = t.shows("exit=101", 10);
+    assert!(
+        s.contains("the console panicked on purpose"),
+        "the panic is on the restored screen:\n{s}"
+    );
+    assert!(
+        !s.contains("Transcript"),
+        "the alternate screen is gone:\n{s}"
+    );
+    // Raw mode is off: the shell's line discipline is back (typed text echoes).
+    t.text("echo typed-after-panic");
+    t.keys(&["Enter"]);
+    t.shows("typed-after-panic", 5);
+    // Every finished turn is on disk.
+    let chat = std::fs::read_to_string(session_dir(&home, "ada").join("Raw_Chat.txt")).unwrap();
+    assert!(chat.contains("Let us try the tree pose."), "{chat}");
+}

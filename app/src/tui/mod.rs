@@ -257,6 +257,11 @@ pub fn run_loop<B: ratatui::backend::Backend>(
     let mut gate: Option<ApprovalHandle> = None;
     let mut quit_after_end = false;
     let mut last_draw: Option<Instant> = None;
+    // Test hook: this key panics the UI thread, to prove the terminal is
+    // given back (tests/tests/tui.rs).
+    let panic_key = std::env::var("TUTOR_TUI_PANIC_KEY")
+        .ok()
+        .and_then(|k| k.chars().next());
     loop {
         let mut urgent = false;
         let mut quit = false;
@@ -282,6 +287,12 @@ pub fn run_loop<B: ratatui::backend::Backend>(
                 }
                 Msg::Key(k) => {
                     urgent = true;
+                    if let (Some(p), crossterm::event::KeyCode::Char(c)) = (panic_key, k.code) {
+                        assert!(
+                            p != c,
+                            "the console panicked on purpose (TUTOR_TUI_PANIC_KEY)"
+                        );
+                    }
                     for out in input::on_key(&mut view, keys, k) {
                         match out {
                             Out::Send(c) => {
