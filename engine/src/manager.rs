@@ -257,16 +257,8 @@ impl Manager {
         if self.wm.status == Status::Closed {
             return Err(ManagerError::Closed);
         }
-        let legal = stage::legal_tools(&self.wm);
-        if !legal.contains(&tool) {
-            return Ok(Err(stage::Refusal::NotLegal {
-                tool,
-                allowed: legal
-                    .iter()
-                    .map(|t| t.name())
-                    .collect::<Vec<_>>()
-                    .join(", "),
-            }));
+        if let Some(r) = stage::not_legal(tool, &stage::legal_tools(&self.wm)) {
+            return Ok(Err(r));
         }
         let note = fill(
             &self.prompts.lang(self.wm.language).phrases.operator,

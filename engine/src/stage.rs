@@ -71,18 +71,22 @@ pub enum Refusal {
     UnknownPose { pose: String, left: String },
 }
 
+/// The refusal of `tool` when it is not among the `legal` ones now.
+pub fn not_legal(tool: Tool, legal: &[Tool]) -> Option<Refusal> {
+    (!legal.contains(&tool)).then(|| Refusal::NotLegal {
+        tool,
+        allowed: legal
+            .iter()
+            .map(|t| t.name())
+            .collect::<Vec<_>>()
+            .join(", "),
+    })
+}
+
 /// Check a call against the state and what the user just said.
 pub fn check(wm: &WorkingMemory, call: &ToolCall, user_text: &str) -> Result<(), Refusal> {
-    let legal = legal_tools(wm);
-    if !legal.contains(&call.tool()) {
-        return Err(Refusal::NotLegal {
-            tool: call.tool(),
-            allowed: legal
-                .iter()
-                .map(|t| t.name())
-                .collect::<Vec<_>>()
-                .join(", "),
-        });
+    if let Some(r) = not_legal(call.tool(), &legal_tools(wm)) {
+        return Err(r);
     }
     match call {
         ToolCall::Identify { name } => {

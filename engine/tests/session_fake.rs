@@ -198,3 +198,85 @@ fn hidden_key_joints_ask_the_user_to_step_into_view() {
     let (_, events) = run(script, replies, &mem);
     assert!(events.iter().any(|e| e["event"] == "cant_see"));
 }
+
+/// The console's controls on a runner: forced stages under the stage rules,
+/// a pose skipped and repeated, a marked moment, all in the log.
+#[test]
+fn operator_controls_follow_the_stage_rules() {
+    let memories = home("operator");
+    let manager = Manager::new(
+        Box::new(ScriptedLlm::new(vec![
+            json!({"tool": "identify", "name": "Marco", "say": "Hi Marco."}),
+            json!({"tool": "profile", "say": "Do you play sports?"}),
+            json!({"tool": "plan", "level": 1, "say": "Level one then."}),
+            json!({"tool": "show_pose", "pose": "tree", "say": "The tree."}),
+            summary_reply(),
+        ])),
+        Prompts::embedded(),
+        PoseLibrary::embedded(),
+        Box::new(SummaryRecall::new(&memories)),
+        ManagerConfig::default(),
+    );
+    let mut events = Vec::new();
+    let mut emit = |v: &Value| events.push(v.clone());
+    let cfg = SessionConfig {
+        memories: memories.clone(),
+        trainer: TrainerConfig::default(),
+        summary_attempts: 1,
+    };
+    let mut r = Runner::new(manager, cfg, &mut emit).unwrap();
+    r.begin("operator", None).unwrap();
+    use tutor_engine::tools::Tool;
+    // Before the greeting only identify and chat are legal.
+    assert!(!r.force_stage(Tool::Plan).unwrap());
+    let say = |text: &str| tutor_engine::script::ScriptLine {
+        line: 1,
+        event: tutor_engine::script::Event::Say {
+            text: text.into(),
+            expect: None,
+        },
+    };
+    r.handle(&say("Hi, I am Marco."), Path::new("t")).unwrap();
+    // Profiling is legal now: the forced turn runs and the model writes the words.
+    assert!(r.force_stage(Tool::Profile).unwrap());
+    assert!(r.force_stage(Tool::Plan).unwrap());
+    assert!(r.force_stage(Tool::ShowPose).unwrap());
+    assert_eq!(r.active_pose().map(|p| p.name.as_str()), Some("tree"));
+    assert!(!r.force_stage(Tool::Goodbye).unwrap(), "not during a pose");
+    r.mark("wobbly knee").unwrap();
+    assert!(r.repeat_pose().unwrap());
+    assert!(r.skip_pose().unwrap());
+    assert!(r.active_pose().is_none());
+    assert!(!r.skip_pose().unwrap(), "nothing left to skip");
+    let report = r.finish().unwrap();
+    assert_eq!(report.turns, 4);
+    assert_eq!(report.poses.len(), 1);
+    assert_eq!(
+        report.poses[0]["success"], false,
+        "a skipped pose is not held"
+    );
+    let refused: Vec<String> = events
+        .iter()
+        .filter(|e| e["event"] == "force_refused")
+        .map(|e| e["reason"].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(
+        refused,
+        vec![
+            "plan is not allowed now; allowed: identify, chat",
+            "goodbye is not allowed now; allowed: chat, feedback"
+        ]
+    );
+    let stages: Vec<&str> = events
+        .iter()
+        .filter(|e| e["event"] == "turn")
+        .filter_map(|e| e["stage"].as_str())
+        .collect();
+    assert_eq!(stages, vec!["identify", "profile", "plan", "show_pose"]);
+    let kinds: Vec<&str> = events.iter().filter_map(|e| e["event"].as_str()).collect();
+    for k in ["mark", "pose_repeat", "pose_skipped", "force"] {
+        assert!(kinds.contains(&k), "{k} in {kinds:?}");
+    }
+    let starts = kinds.iter().filter(|k| **k == "pose_start").count();
+    assert_eq!(starts, 2, "the repeat showed the pose again");
+}

@@ -101,8 +101,14 @@ impl Drop for Tmux {
 }
 
 fn console(home: &Path, args: &str) -> String {
+    console_with(home, "", args)
+}
+
+/// `tutor tui ARGS` with environment assignments `env` before it; the
+/// exit status is printed after it, and the pane stays.
+fn console_with(home: &Path, env: &str, args: &str) -> String {
     format!(
-        "cd {} && TUTOR_HOME={} {} tui {args} --log {}/tui.log; echo exit=$?; sleep 600",
+        "cd {} && {env} TUTOR_HOME={} {} tui {args} --log {}/tui.log; echo exit=$?; sleep 600",
         repo().display(),
         home.display(),
         tutor_bin().display(),
@@ -448,13 +454,10 @@ fn without_a_terminal_it_says_so_and_starts_nothing() {
 #[test]
 fn a_panic_gives_the_terminal_back() {
     let home = scratch("tui-panic");
-    let cmd = format!(
-        "cd {} && TUTOR_TUI_PANIC_KEY=Z TUTOR_HOME={} {} tui --script data/fixtures/tui/session.jsonl \
-         --fake-llm data/fixtures/tui/replies.jsonl --no-ingest --log {}/tui.log; echo exit=$?; sleep 600",
-        repo().display(),
-        home.display(),
-        tutor_bin().display(),
-        home.display()
+    let cmd = console_with(
+        &home,
+        "TUTOR_TUI_PANIC_KEY=Z",
+        "--script data/fixtures/tui/session.jsonl --fake-llm data/fixtures/tui/replies.jsonl --no-ingest",
     );
     let t = Tmux::start("panic", &cmd, 100, 30);
     t.shows("Pose: tree", 30);

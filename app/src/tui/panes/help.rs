@@ -21,6 +21,16 @@ fn centered(area: Rect, w: u16, h: u16) -> Rect {
     }
 }
 
+/// A bordered box of `lines`, `w` wide, over the middle of `area`.
+fn overlay(title: &str, lines: Vec<Line>, w: u16, area: Rect, buf: &mut Buffer) {
+    let r = centered(area, w, lines.len() as u16 + 2);
+    Clear.render(r, buf);
+    let b = block(title);
+    let inner = b.inner(r);
+    b.render(r, buf);
+    Paragraph::new(lines).render(inner, buf);
+}
+
 pub fn render_help(keys: &Keymap, area: Rect, buf: &mut Buffer) {
     let lines: Vec<Line> = Action::ALL
         .iter()
@@ -43,12 +53,7 @@ pub fn render_help(keys: &Keymap, area: Rect, buf: &mut Buffer) {
             ),
         ])
         .collect();
-    let r = centered(area, 60, lines.len() as u16 + 2);
-    Clear.render(r, buf);
-    let b = block(" Keys (any key closes) ");
-    let inner = b.inner(r);
-    b.render(r, buf);
-    Paragraph::new(lines).render(inner, buf);
+    overlay(" Keys (any key closes) ", lines, 60, area, buf);
 }
 
 /// The stage picker: a digit forces that stage; those the rules allow now
@@ -74,12 +79,7 @@ pub fn render_force(view: &View, area: Rect, buf: &mut Buffer) {
             ])
         })
         .collect();
-    let r = centered(area, 40, lines.len() as u16 + 2);
-    Clear.render(r, buf);
-    let b = block(" Force a stage (Esc cancels) ");
-    let inner = b.inner(r);
-    b.render(r, buf);
-    Paragraph::new(lines).render(inner, buf);
+    overlay(" Force a stage (Esc cancels) ", lines, 40, area, buf);
 }
 
 #[cfg(test)]

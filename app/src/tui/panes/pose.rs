@@ -245,33 +245,7 @@ mod tests {
             "held_s": 0.0, "elapsed_s": 3.0,
             "errors": {"neck": 2.0, "left_shoulder": 10.0, "right_shoulder": 12.0, "left_elbow": 5.0,
             "right_elbow": 6.0, "left_wrist": 8.0, "right_wrist": 9.0, "left_knee": 55.0, "right_knee": null}}), 0.0);
-        // A standing figure: head, shoulders, hips, knees, ankles.
-        let mut kp = vec![[0.0, 0.0, 0.0]; 17];
-        for (i, (x, y)) in [
-            (50.0, 10.0),
-            (48.0, 8.0),
-            (52.0, 8.0),
-            (46.0, 9.0),
-            (54.0, 9.0),
-            (40.0, 25.0),
-            (60.0, 25.0),
-            (35.0, 40.0),
-            (65.0, 40.0),
-            (33.0, 55.0),
-            (67.0, 55.0),
-            (44.0, 60.0),
-            (56.0, 60.0),
-            (44.0, 80.0),
-            (56.0, 80.0),
-            (44.0, 100.0),
-            (56.0, 100.0),
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            kp[i] = [x, y, 0.9];
-        }
-        v.apply(ToUi::Keypoints(kp), 0.0);
+        v.apply(ToUi::Keypoints(crate::tui::demo::figure()), 0.0);
         let mut buf = Buffer::empty(Rect::new(0, 0, 44, 12));
         render(&v, buf.area, &mut buf);
         let r = rows(&buf);
