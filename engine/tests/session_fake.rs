@@ -22,8 +22,12 @@ fn summary_reply() -> Value {
            "yoga_experience": "never", "difficulties": "balance in the tree pose", "feedback": "liked it", "other": "none"})
 }
 
-fn run(script: &str, replies: Vec<Value>, memories: &Path) -> (SessionReport, Vec<Value>) {
-    let script = Script::parse(Path::new("test.jsonl"), script).unwrap();
+/// A manager on the fake model's `replies` and a session config over `memories`.
+fn fake_session(
+    replies: Vec<Value>,
+    memories: &Path,
+    summary_attempts: u32,
+) -> (Manager, SessionConfig) {
     let manager = Manager::new(
         Box::new(ScriptedLlm::new(replies)),
         Prompts::embedded(),
@@ -31,13 +35,19 @@ fn run(script: &str, replies: Vec<Value>, memories: &Path) -> (SessionReport, Ve
         Box::new(SummaryRecall::new(memories)),
         ManagerConfig::default(),
     );
-    let mut events = Vec::new();
-    let mut emit = |v: &Value| events.push(v.clone());
     let cfg = SessionConfig {
         memories: memories.into(),
         trainer: TrainerConfig::default(),
-        summary_attempts: 2,
+        summary_attempts,
     };
+    (manager, cfg)
+}
+
+fn run(script: &str, replies: Vec<Value>, memories: &Path) -> (SessionReport, Vec<Value>) {
+    let script = Script::parse(Path::new("test.jsonl"), script).unwrap();
+    let (manager, cfg) = fake_session(replies, memories, 2);
+    let mut events = Vec::new();
+    let mut emit = |v: &Value| events.push(v.clone());
     let report = Runner::new(manager, cfg, &mut emit)
         .unwrap()
         .run(&script)
@@ -204,26 +214,16 @@ fn hidden_key_joints_ask_the_user_to_step_into_view() {
 #[test]
 fn operator_controls_follow_the_stage_rules() {
     let memories = home("operator");
-    let manager = Manager::new(
-        Box::new(ScriptedLlm::new(vec![
-            json!({"tool": "identify", "name": "Marco", "say": "Hi Marco."}),
-            json!({"tool": "profile", "say": "Do you play sports?"}),
-            json!({"tool": "plan", "level": 1, "say": "Level one then."}),
-            json!({"tool": "show_pose", "pose": "tree", "say": "The tree."}),
-            summary_reply(),
-        ])),
-        Prompts::embedded(),
-        PoseLibrary::embedded(),
-        Box::new(SummaryRecall::new(&memories)),
-        ManagerConfig::default(),
-    );
+    let replies = vec![
+        json!({"tool": "identify", "name": "Marco", "say": "Hi Marco."}),
+        json!({"tool": "profile", "say": "Do you play sports?"}),
+        json!({"tool": "plan", "level": 1, "say": "Level one then."}),
+        json!({"tool": "show_pose", "pose": "tree", "say": "The tree."}),
+        summary_reply(),
+    ];
+    let (manager, cfg) = fake_session(replies, &memories, 1);
     let mut events = Vec::new();
     let mut emit = |v: &Value| events.push(v.clone());
-    let cfg = SessionConfig {
-        memories: memories.clone(),
-        trainer: TrainerConfig::default(),
-        summary_attempts: 1,
-    };
     let mut r = Runner::new(manager, cfg, &mut emit).unwrap();
     r.begin("operator", None).unwrap();
     use tutor_engine::tools::Tool;

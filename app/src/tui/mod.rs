@@ -320,7 +320,6 @@ pub fn run_loop<B: ratatui::backend::Backend>(
                             Out::EndThenQuit => {
                                 quit_after_end = true;
                                 let _ = cmd.send(Command::End);
-                                quit |= !view.live() && view.phase != view::Phase::Ending;
                             }
                             Out::Quit => quit = true,
                         }
