@@ -5,8 +5,8 @@ use crate::memory_cmd::{load_embedder, EmbedArgs};
 use crate::session_cmd::{load_llm, EngineArgs};
 use anyhow::Result;
 use clap::Args;
+use tutor_engine::memory::qa::{ask, AskOpts, Method};
 use tutor_engine::memory::Memory;
-use tutor_engine::qa::{ask, AskOpts, Method};
 use tutor_engine::trainer::PoseLibrary;
 
 #[derive(Args)]
@@ -57,7 +57,7 @@ pub fn run(home: &Home, args: AskArgs) -> Result<()> {
     };
     let emb = embedder
         .as_mut()
-        .map(|e| e.as_mut() as &mut dyn tutor_engine::embed::Embedder);
+        .map(|e| e.as_mut() as &mut dyn tutor_engine::memory::embed::Embedder);
     let a = ask(llm.as_mut(), &mem, emb, &args.question, &opts)?;
     if args.json {
         println!("{}", serde_json::to_string(&a)?);

@@ -78,7 +78,7 @@ pub fn run(home: &Home, cmd: BenchCommand) -> Result<()> {
         } => (script, keep, engine),
         BenchCommand::Memory { users, seed, query } => {
             let minilm = tutor_models::minilm::MiniLm::load(&home.models())
-                .map(|m| Box::new(m) as Box<dyn tutor_engine::embed::Embedder>)
+                .map(|m| Box::new(m) as Box<dyn tutor_engine::memory::embed::Embedder>)
                 .map_err(|e| eprintln!("note: no MiniLM query embedding timing: {e}"))
                 .ok();
             return crate::bench_memory::run(users, seed, query.as_deref(), minilm);
@@ -116,13 +116,21 @@ pub fn run(home: &Home, cmd: BenchCommand) -> Result<()> {
     };
     // The benchmark's memories go to a scratch home, but the model comes from the real one.
     let mut turns: Vec<(f64, f64, f64, f64)> = Vec::new();
-    let mut emit = |v: &serde_json::Value| {
-        if v["event"] == "turn" {
+    let mut emit = |ev: &tutor_engine::SessionEvent| {
+        if let tutor_engine::SessionEvent::Turn {
+            latency_ms,
+            first_sentence_ms,
+            prompt_tokens_evaluated,
+            prompt_tokens,
+            stage,
+            ..
+        } = ev
+        {
             let t = (
-                v["latency_ms"].as_f64().unwrap_or(0.0),
-                v["first_sentence_ms"].as_f64().unwrap_or(0.0),
-                v["prompt_tokens_evaluated"].as_f64().unwrap_or(0.0),
-                v["prompt_tokens"].as_f64().unwrap_or(0.0),
+                *latency_ms,
+                first_sentence_ms.unwrap_or(0.0),
+                *prompt_tokens_evaluated as f64,
+                *prompt_tokens as f64,
             );
             eprintln!(
                 "turn {:>2}  {:>7.0} ms reply  {:>7.0} ms first sentence  {:>4} of {:>4} prompt tokens evaluated  [{}]",
@@ -131,7 +139,7 @@ pub fn run(home: &Home, cmd: BenchCommand) -> Result<()> {
                 t.1,
                 t.2,
                 t.3,
-                v["stage"].as_str().unwrap_or("")
+                stage
             );
             turns.push(t);
         }

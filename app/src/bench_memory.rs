@@ -8,17 +8,18 @@ use anyhow::Result;
 use serde_json::json;
 use std::collections::BTreeMap;
 use std::time::Instant;
-use tutor_engine::embed::{Embedder, FakeEmbedder};
-use tutor_engine::graph::cypher::{query, QueryOpts};
-use tutor_engine::graph::ingest::{plan, Fact};
-use tutor_engine::graph::model::Props;
-use tutor_engine::graph::render;
-use tutor_engine::graph::resolve::Resolver;
-use tutor_engine::graph::schema::Schema;
-use tutor_engine::graph::sources::{PoseAttempt, SessionDoc};
-use tutor_engine::graph::store::GraphStore;
-use tutor_engine::rag::{chunk, Chunk, RagIndex, CHUNK_CHARS, OVERLAP_CHARS};
+use tutor_engine::memory::embed::Embedder;
+use tutor_engine::memory::graph::cypher::{query, QueryOpts};
+use tutor_engine::memory::graph::ingest::{plan, Fact};
+use tutor_engine::memory::graph::model::Props;
+use tutor_engine::memory::graph::render;
+use tutor_engine::memory::graph::resolve::Resolver;
+use tutor_engine::memory::graph::schema::Schema;
+use tutor_engine::memory::graph::sources::{PoseAttempt, SessionDoc};
+use tutor_engine::memory::graph::store::GraphStore;
+use tutor_engine::memory::rag::{chunk, Chunk, RagIndex, CHUNK_CHARS, OVERLAP_CHARS};
 use tutor_engine::session::Percentiles;
+use tutor_engine::testing::FakeEmbedder;
 use tutor_engine::trainer::PoseLibrary;
 
 const SPORTS: [&str; 20] = [

@@ -34,7 +34,14 @@ pub fn run(frames: usize) -> Result<()> {
         };
         view.transcript.push(e);
     }
-    view.event(&serde_json::json!({"event": "thinking"}), 0.0);
+    view.event(
+        &tutor_engine::SessionEvent::Thinking {
+            line: 0,
+            stage: None,
+            t: None,
+        },
+        0.0,
+    );
     println!("size     frames  median_ms  p95_ms  reference_median_ms  ratio");
     for (w, h) in [(200u16, 60u16), (100, 30), (80, 24)] {
         let mut term = Terminal::new(TestBackend::new(w, h))?;

@@ -136,7 +136,7 @@ pub fn synthesizer(home: &Home, v: &VoiceArgs) -> Result<Box<dyn Synthesizer>> {
         return Ok(espeak);
     }
     let piper = (|| -> Result<Piper> {
-        tutor_models::vision::init_runtime(&model_file(home, "onnxruntime")?)
+        tutor_models::onnx::init_runtime(&model_file(home, "onnxruntime")?)
             .map_err(|e| anyhow!("{e}"))?;
         Piper::load(
             &model_file(home, "piper-joe-medium")?,

@@ -1,4 +1,4 @@
-//! `tutor eval users|study|qa`: the virtual study.
+//! `tutor eval users|study|qa|dialogues`: the virtual study and the dialogue corpus.
 
 use crate::home::Home;
 use crate::session_cmd::{load_llm, EngineArgs};
@@ -19,6 +19,9 @@ pub enum EvalCommand {
     /// Ask the study's questions with each method and write report.md,
     /// results.csv and charts
     Qa(crate::eval_qa::QaArgs),
+    /// Replay an annotated dialogue corpus: stages against the annotation,
+    /// utterance checks, summary field recall and precision, latency
+    Dialogues(crate::eval_dialogues::DialoguesArgs),
 }
 
 #[derive(Args)]
@@ -43,6 +46,7 @@ pub fn run(home: &Home, cmd: EvalCommand) -> Result<()> {
         EvalCommand::Users(a) => users(home, a),
         EvalCommand::Study(a) => crate::eval_study::run(home, a),
         EvalCommand::Qa(a) => crate::eval_qa::run(home, a),
+        EvalCommand::Dialogues(a) => crate::eval_dialogues::run(home, a),
     }
 }
 
@@ -76,7 +80,7 @@ fn users(home: &Home, args: UsersArgs) -> Result<()> {
         let bio = generate::one(llm.as_mut(), &mut rng, &known)
             .map_err(|e| anyhow!("bio {} of {}: {e}", i + 1, args.n))?;
         let path = out.join(bio.file_name());
-        tutor_engine::dataset::write_atomic(&path, bio.to_toml().as_bytes())?;
+        tutor_engine::memory::dataset::write_atomic(&path, bio.to_toml().as_bytes())?;
         eprintln!("wrote {} ({}, {})", path.display(), bio.name, bio.age);
         written.push(path.display().to_string());
         known.push(bio);

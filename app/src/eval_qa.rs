@@ -18,9 +18,10 @@ use tutor_engine::eval::questions::{
 };
 use tutor_engine::eval::report::{self, ReportMeta, ResultRow};
 use tutor_engine::eval::truth::{read_record, Record};
-use tutor_engine::llm::{LanguageModel, Shared};
+use tutor_engine::llm::LanguageModel;
+use tutor_engine::memory::qa::Method;
 use tutor_engine::memory::Memory;
-use tutor_engine::qa::Method;
+use tutor_engine::shared::Shared;
 use tutor_engine::trainer::PoseLibrary;
 
 #[derive(Args)]
@@ -179,7 +180,7 @@ pub fn run(home: &Home, args: QaArgs) -> Result<()> {
         Some(model_path(home, &args.engine)?)
     };
     let answerer = Shared::new(load_llm(home, &args.engine)?);
-    let judge: Option<Shared> = if args.no_judge {
+    let judge: Option<Shared<dyn LanguageModel>> = if args.no_judge {
         None
     } else if args.engine.fake_llm.is_some() {
         Some(answerer.clone())
@@ -204,10 +205,10 @@ pub fn run(home: &Home, args: QaArgs) -> Result<()> {
         }
         let mut mem = Memory::open(&root, embedder.as_deref(), &PoseLibrary::embedded())?;
         let mut llm = answerer.clone();
-        let mut ex = tutor_engine::graph::extract::LlmExtractor { llm: &mut llm };
+        let mut ex = tutor_engine::memory::graph::extract::LlmExtractor { llm: &mut llm };
         let emb = embedder
             .as_mut()
-            .map(|e| e.as_mut() as &mut dyn tutor_engine::embed::Embedder);
+            .map(|e| e.as_mut() as &mut dyn tutor_engine::memory::embed::Embedder);
         let r = mem.ingest(std::slice::from_ref(mem_dir), &mut ex, emb, &mut |_| {})?;
         eprintln!(
             "ingested {} sessions from {} ({} failed)",
@@ -251,7 +252,7 @@ pub fn run(home: &Home, args: QaArgs) -> Result<()> {
         t.elapsed().as_secs_f64(),
     ));
     let qjson = serde_json::to_string_pretty(&questions)?;
-    tutor_engine::dataset::write_atomic(&out.join("questions.json"), qjson.as_bytes())?;
+    tutor_engine::memory::dataset::write_atomic(&out.join("questions.json"), qjson.as_bytes())?;
 
     let total = (questions.len() * methods.len()) as u64;
     let bar = ProgressBar::new(total);
@@ -270,7 +271,7 @@ pub fn run(home: &Home, args: QaArgs) -> Result<()> {
         memory: &memory,
         embedder: embedder
             .as_mut()
-            .map(|e| e.as_mut() as &mut dyn tutor_engine::embed::Embedder),
+            .map(|e| e.as_mut() as &mut dyn tutor_engine::memory::embed::Embedder),
         k: args.k,
         people,
     };
@@ -283,7 +284,7 @@ pub fn run(home: &Home, args: QaArgs) -> Result<()> {
             bar.inc(1);
         }
         // Partial results survive an interrupted run.
-        tutor_engine::dataset::write_atomic(
+        tutor_engine::memory::dataset::write_atomic(
             &out.join("results.csv"),
             report::csv(&rows).as_bytes(),
         )?;
@@ -355,7 +356,7 @@ pub fn run(home: &Home, args: QaArgs) -> Result<()> {
     )?;
     charts.push("accuracy.svg".into());
 
-    let info = |l: &Shared| l.0.borrow().info().name;
+    let info = |l: &Shared<dyn LanguageModel>| l.0.borrow().info().name;
     let mut setup_lines = vec![
         (
             "answer model".to_string(),
@@ -400,8 +401,11 @@ pub fn run(home: &Home, args: QaArgs) -> Result<()> {
         charts,
     };
     let md = report::markdown(&meta, &rows, &methods);
-    tutor_engine::dataset::write_atomic(&out.join("report.md"), md.as_bytes())?;
-    tutor_engine::dataset::write_atomic(&out.join("results.csv"), report::csv(&rows).as_bytes())?;
+    tutor_engine::memory::dataset::write_atomic(&out.join("report.md"), md.as_bytes())?;
+    tutor_engine::memory::dataset::write_atomic(
+        &out.join("results.csv"),
+        report::csv(&rows).as_bytes(),
+    )?;
     let summary: serde_json::Map<String, Value> = agg
         .iter()
         .map(|((m, sc), a)| {

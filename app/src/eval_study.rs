@@ -16,7 +16,9 @@ use std::time::Instant;
 use tutor_engine::eval::bio::{load_dir, Bio};
 use tutor_engine::eval::simulator::UserSimulator;
 use tutor_engine::eval::study::{drive, SimOpts};
+use tutor_engine::memory::graph::ingest::Outcome;
 use tutor_engine::session::{IngestTarget, Percentiles, Runner, SessionConfig};
+use tutor_engine::SessionEvent;
 
 #[derive(Args)]
 pub struct StudyArgs {
@@ -93,17 +95,20 @@ fn failures(
     }
     match &report.ingest {
         None if report.summary_written => f.push("ingest: not run".into()),
-        Some(v) if v["event"] == "ingest_error" => f.push(format!("ingest: {}", v["error"])),
-        Some(v) => {
-            let failed = v["outcomes"]
-                .as_array()
-                .map(|o| o.iter().filter(|x| x["outcome"] == "failed").count())
-                .unwrap_or(0);
+        // The error as a JSON string (quoted), as the study always wrote it.
+        Some(SessionEvent::IngestError { error }) => {
+            f.push(format!("ingest: {}", Value::from(error.as_str())))
+        }
+        Some(SessionEvent::Ingest { outcomes, .. }) => {
+            let failed = outcomes
+                .iter()
+                .filter(|o| matches!(o, Outcome::Failed { .. }))
+                .count();
             if failed > 0 {
                 f.push(format!("ingest: {failed} session(s) failed"));
             }
         }
-        None => {}
+        Some(_) | None => {}
     }
     if sim_errors > 0 {
         f.push(format!("simulator: {sim_errors} failed replies"));
@@ -125,7 +130,7 @@ pub fn run(home: &Home, args: StudyArgs) -> Result<()> {
     std::fs::create_dir_all(&memories)?;
 
     let load_t = Instant::now();
-    let tutor_llm = tutor_engine::llm::Shared::new(crate::eval_cmd::load_llm_seeded(
+    let tutor_llm = tutor_engine::shared::Shared::new(crate::eval_cmd::load_llm_seeded(
         home,
         &args.engine,
         args.seed,
@@ -140,7 +145,7 @@ pub fn run(home: &Home, args: StudyArgs) -> Result<()> {
     } else {
         crate::eval_cmd::load_llm_seeded(home, &sim_args, args.seed.wrapping_add(1))?
     };
-    let embedder = tutor_engine::embed::Shared::new(load_embedder(home, &args.embed)?);
+    let embedder = tutor_engine::shared::Shared::new(load_embedder(home, &args.embed)?);
     let load_s = load_t.elapsed().as_secs_f64();
     let tutor_model = tutor_llm.0.borrow().info().name;
     let sim_model = sim_llm.info().name;
@@ -170,14 +175,11 @@ pub fn run(home: &Home, args: StudyArgs) -> Result<()> {
         let mut turn = 0usize;
         let name = bio.name.clone();
         let bar2 = bar.clone();
-        let mut emit = |v: &Value| {
-            let _ = writeln!(log, "{v}");
-            if v["event"] == "turn" {
+        let mut emit = |ev: &SessionEvent| {
+            let _ = writeln!(log, "{ev}");
+            if let SessionEvent::Turn { stage, .. } = ev {
                 turn += 1;
-                bar2.set_message(format!(
-                    "{name}: turn {turn}, {}",
-                    v["stage"].as_str().unwrap_or("")
-                ));
+                bar2.set_message(format!("{name}: turn {turn}, {stage}"));
             }
         };
         let manager = build_manager(
@@ -221,9 +223,11 @@ pub fn run(home: &Home, args: StudyArgs) -> Result<()> {
                 if let Ok(text) =
                     std::fs::read_to_string(Path::new(&report.session_dir).join("session.log"))
                 {
-                    for l in text.lines().filter(|l| l.contains("\"event\":\"turn\"")) {
-                        if let Ok(v) = serde_json::from_str::<Value>(l) {
-                            all_latency.extend(v["latency_ms"].as_f64());
+                    for l in text.lines() {
+                        if let Ok(SessionEvent::Turn { latency_ms, .. }) =
+                            serde_json::from_str::<SessionEvent>(l)
+                        {
+                            all_latency.push(latency_ms);
                         }
                     }
                 }
@@ -242,7 +246,7 @@ pub fn run(home: &Home, args: StudyArgs) -> Result<()> {
         users.push(entry);
         // What is done survives an interrupted study.
         let partial = json!({"seed": args.seed, "partial": true, "users": users});
-        tutor_engine::dataset::write_atomic(
+        tutor_engine::memory::dataset::write_atomic(
             &out.join("study.partial.json"),
             serde_json::to_string_pretty(&partial)?.as_bytes(),
         )?;
@@ -262,11 +266,14 @@ pub fn run(home: &Home, args: StudyArgs) -> Result<()> {
     let study = json!({"seed": args.seed, "users_dir": args.users.display().to_string(),
         "tutor_model": tutor_model, "simulator_model": sim_model, "threads": args.engine.threads,
         "max_turns": args.max_turns, "summary": summary, "users": users});
-    tutor_engine::dataset::write_atomic(
+    tutor_engine::memory::dataset::write_atomic(
         &out.join("study.json"),
         serde_json::to_string_pretty(&study)?.as_bytes(),
     )?;
-    tutor_engine::dataset::write_atomic(&out.join("study.md"), study_markdown(&study).as_bytes())?;
+    tutor_engine::memory::dataset::write_atomic(
+        &out.join("study.md"),
+        study_markdown(&study).as_bytes(),
+    )?;
     let _ = std::fs::remove_file(out.join("study.partial.json"));
     println!(
         "{}",

@@ -5,10 +5,10 @@ use anyhow::{Context, Result};
 use clap::Subcommand;
 use std::path::PathBuf;
 use std::time::Duration;
-use tutor_engine::graph::cypher::{query, QueryOpts};
-use tutor_engine::graph::export::{export, Format};
-use tutor_engine::graph::schema::Schema;
-use tutor_engine::graph::store::GraphStore;
+use tutor_engine::memory::graph::cypher::{query, QueryOpts};
+use tutor_engine::memory::graph::export::{export, Format};
+use tutor_engine::memory::graph::schema::Schema;
+use tutor_engine::memory::graph::store::GraphStore;
 use tutor_engine::memory::graph_path;
 
 #[derive(Subcommand)]

@@ -9,24 +9,26 @@ use serde_json::Value;
 use std::io::{BufRead, Write};
 use std::path::Path;
 use tutor_engine::perception::{HearingEvent, PerceptionError};
-use tutor_engine::script::{Event, ScriptLine};
+use tutor_engine::session::script::{Event, ScriptLine};
 use tutor_engine::session::{Runner, SessionReport};
+use tutor_engine::SessionEvent;
 
 /// Print an event for a person: the tutor's words, and the ear's states.
-pub fn show(v: &Value) {
-    let ev = v["event"].as_str().unwrap_or("");
+pub fn show(ev: &SessionEvent) {
+    // The error as a JSON string (quoted), as it always was.
+    let failed = |what: &str, error: &str| eprintln!("({what}: {})", Value::from(error));
+    if let Some(u) = ev.utterance() {
+        println!("tutor: {u}");
+    }
     match ev {
-        "turn" | "pose_start" | "correction" | "cant_see" | "pose_end" => {
-            if let Some(u) = v["utterance"].as_str() {
-                println!("tutor: {u}");
-            }
-        }
-        "listening" => eprintln!("(listening…)"),
-        "partial" => eprintln!("… {}", v["text"].as_str().unwrap_or("")),
-        "heard" => eprintln!("you said: {}", v["text"].as_str().unwrap_or("")),
-        "not_heard" => eprintln!("(I heard nothing I could understand)"),
-        "hear_error" | "summary_error" | "ingest_error" => eprintln!("({ev}: {})", v["error"]),
-        "thinking" => eprintln!("(thinking…)"),
+        SessionEvent::Listening { .. } => eprintln!("(listening…)"),
+        SessionEvent::Partial { text, .. } => eprintln!("… {text}"),
+        SessionEvent::Heard { text, .. } => eprintln!("you said: {text}"),
+        SessionEvent::NotHeard { .. } => eprintln!("(I heard nothing I could understand)"),
+        SessionEvent::HearError { error, .. } => failed("hear_error", error),
+        SessionEvent::SummaryError { error, .. } => failed("summary_error", error),
+        SessionEvent::IngestError { error } => failed("ingest_error", error),
+        SessionEvent::Thinking { .. } => eprintln!("(thinking…)"),
         _ => {}
     }
     let _ = std::io::stdout().flush();

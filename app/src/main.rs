@@ -9,6 +9,7 @@ mod bench_tui;
 mod body;
 mod charts;
 mod eval_cmd;
+mod eval_dialogues;
 mod eval_qa;
 mod eval_study;
 mod face_cmd;

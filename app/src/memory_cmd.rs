@@ -6,10 +6,11 @@ use crate::session_cmd::{load_llm, EngineArgs};
 use anyhow::{anyhow, Result};
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
-use tutor_engine::embed::{Embedder, FakeEmbedder};
-use tutor_engine::graph::extract::LlmExtractor;
-use tutor_engine::graph::ingest::{Extractor, NoExtractor, Outcome};
+use tutor_engine::memory::embed::Embedder;
+use tutor_engine::memory::graph::extract::LlmExtractor;
+use tutor_engine::memory::graph::ingest::{Extractor, NoExtractor, Outcome};
 use tutor_engine::memory::Memory;
+use tutor_engine::testing::FakeEmbedder;
 use tutor_engine::trainer::PoseLibrary;
 use tutor_models::minilm::MiniLm;
 

@@ -4,8 +4,8 @@ use crate::home::Home;
 use anyhow::{anyhow, Result};
 use clap::Subcommand;
 use std::path::PathBuf;
+use tutor_models::fetch::manifest::Manifest;
 use tutor_models::fetch::{self, Progress, Status};
-use tutor_models::manifest::Manifest;
 
 #[derive(Subcommand)]
 pub enum ModelsCommand {

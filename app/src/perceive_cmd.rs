@@ -8,7 +8,7 @@ use serde_json::{json, Value};
 use std::io::Write;
 use std::path::PathBuf;
 use std::time::Instant;
-use tutor_engine::lang::Lang;
+use tutor_engine::agent::lang::Lang;
 use tutor_engine::perception::track::Tracker;
 use tutor_engine::perception::{
     FrameReader, HearingEvent, PerceptionError, Person, PoseEstimator, Transcript, VisualSource,

@@ -5,16 +5,15 @@ use crate::home::Home;
 use anyhow::{anyhow, Context, Result};
 use clap::Args;
 use std::path::PathBuf;
-use tutor_engine::lang::Lang;
+use tutor_engine::agent::lang::Lang;
 use tutor_engine::perception::faces::FaceDb;
-use tutor_engine::perception::fakes::ScriptedSpeech;
 use tutor_engine::perception::stt_child::{SttChild, SttCommand};
 use tutor_engine::perception::{Senses, SpeechToText};
-use tutor_engine::script::{Event, FrameSource, Script};
-use tutor_models::manifest::Manifest;
-use tutor_models::vision::{
-    descriptor::FaceNet, frames::FrameFiles, init_runtime, movenet::MoveNet,
-};
+use tutor_engine::session::script::{Event, FrameSource, Script};
+use tutor_engine::testing::FakeSpeech;
+use tutor_models::fetch::manifest::Manifest;
+use tutor_models::onnx::init_runtime;
+use tutor_models::vision::{descriptor::FaceNet, frames::FrameFiles, movenet::MoveNet};
 
 #[derive(Args, Clone, Debug)]
 pub struct SenseArgs {
@@ -106,7 +105,7 @@ pub fn ears(home: &Home, args: &SenseArgs, lang: Option<Lang>) -> Result<Box<dyn
         let text = std::fs::read_to_string(f)
             .with_context(|| format!("reading fake transcripts {}", f.display()))?;
         eprintln!("note: using the FAKE speech to text from {}", f.display());
-        return Ok(Box::new(ScriptedSpeech::new(
+        return Ok(Box::new(FakeSpeech::new(
             text.lines()
                 .filter(|l| !l.trim().is_empty())
                 .map(String::from),

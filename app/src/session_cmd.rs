@@ -5,19 +5,22 @@ use anyhow::{anyhow, Context, Result};
 use clap::Args;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use tutor_engine::fake_llm::ScriptedLlm;
-use tutor_engine::graph::recall::GraphRecall;
-use tutor_engine::lang::Lang;
+use tutor_engine::agent::lang::Lang;
+use tutor_engine::agent::prompts::Prompts;
+use tutor_engine::agent::{Manager, ManagerConfig};
 use tutor_engine::llm::LanguageModel;
-use tutor_engine::manager::{Manager, ManagerConfig};
+use tutor_engine::memory::graph::recall::GraphRecall;
 use tutor_engine::memory::graph_path;
-use tutor_engine::prompts::Prompts;
-use tutor_engine::recall::{FirstOf, SummaryRecall};
-use tutor_engine::script::Script;
-use tutor_engine::session::{seed_memories, IngestTarget, Runner, SessionConfig, SessionReport};
+use tutor_engine::memory::recall::{FirstOf, SummaryRecall};
+use tutor_engine::session::script::Script;
+use tutor_engine::session::{
+    seed_memories, IngestTarget, Observer, Runner, SessionConfig, SessionReport,
+};
+use tutor_engine::testing::FakeLlm;
 use tutor_engine::trainer::{PoseLibrary, TrainerConfig};
+use tutor_engine::SessionEvent;
+use tutor_models::fetch::manifest::Manifest;
 use tutor_models::llama::{LlamaConfig, LlamaLm};
-use tutor_models::manifest::Manifest;
 
 #[derive(Args, Clone)]
 pub struct EngineArgs {
@@ -42,6 +45,11 @@ pub struct EngineArgs {
     /// Sampling temperature for utterances (0 = greedy)
     #[arg(long, default_value_t = 0.3)]
     pub temperature: f32,
+    /// Who decides each turn's stage: `code` reads what the user wants and
+    /// follows the stage rules (the model writes only answers to questions);
+    /// `model` lets the LLM pick among the legal tools (the earlier design)
+    #[arg(long, value_enum, default_value_t = Stages::Code)]
+    pub stages: Stages,
     /// Use the scripted FAKE model: a JSON-lines file of replies. For tests only.
     #[arg(long, value_name = "REPLIES")]
     pub fake_llm: Option<PathBuf>,
@@ -60,6 +68,12 @@ pub struct EngineArgs {
     /// Seconds before a pose counts as failed
     #[arg(long, default_value_t = 60.0)]
     pub time_limit: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Stages {
+    Code,
+    Model,
 }
 
 #[derive(Args)]
@@ -136,7 +150,7 @@ pub fn load_llm(home: &Home, args: &EngineArgs) -> Result<Box<dyn LanguageModel>
             })
             .collect::<Result<Vec<serde_json::Value>>>()?;
         eprintln!("note: using the scripted FAKE model from {}", f.display());
-        return Ok(Box::new(ScriptedLlm::new(replies)));
+        return Ok(Box::new(FakeLlm::new(replies)));
     }
     let path = model_path(home, args)?;
     let cfg = LlamaConfig {
@@ -167,6 +181,10 @@ pub fn build_manager(
         history: args.history,
         temperature: args.temperature,
         lang: args.lang.or(lang),
+        stages: match args.stages {
+            Stages::Code => tutor_engine::agent::StageDecider::Code,
+            Stages::Model => tutor_engine::agent::StageDecider::Model,
+        },
         ..Default::default()
     };
     // The graph knows what was ingested; summaries on disk cover sessions
@@ -195,7 +213,7 @@ pub fn run_script(
     ingest: Option<IngestTarget>,
     // The perception and the robot and voice a live session has.
     devices: Option<(&crate::senses::SenseArgs, &crate::body::BodyArgs)>,
-    emit: &mut dyn FnMut(&serde_json::Value),
+    emit: Observer<'_>,
 ) -> Result<SessionReport> {
     let script = Script::load(script_path)?;
     let senses = match devices {
@@ -225,7 +243,7 @@ pub fn new_runner<'a>(
     ingest: Option<IngestTarget>,
     lang: Option<Lang>,
     seed: Option<&Path>,
-    emit: &'a mut dyn FnMut(&serde_json::Value),
+    emit: Observer<'a>,
 ) -> Result<Runner<'a>> {
     let memories = home.memories();
     std::fs::create_dir_all(&memories)
@@ -260,13 +278,13 @@ pub fn run(home: &Home, args: SessionArgs) -> Result<()> {
     let stdout = std::io::stdout();
     let quiet = args.quiet;
     let interactive = args.interactive;
-    let mut emit = |v: &serde_json::Value| {
+    let mut emit = |ev: &SessionEvent| {
         if interactive {
             // People read this one: what the tutor says, and that it heard.
-            crate::interactive::show(v);
+            crate::interactive::show(ev);
         } else if !quiet {
             let mut out = stdout.lock();
-            let _ = writeln!(out, "{v}");
+            let _ = writeln!(out, "{ev}");
             let _ = out.flush();
         }
     };

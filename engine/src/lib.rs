@@ -1,28 +1,43 @@
-//! The tutor's engine: the interaction manager, trainer, scripts, sessions and
-//! the memory dataset. No UI crate and no native model crate: models come in
-//! through the traits in [`llm`] and [`recall`].
+//! The tutor's engine: no UI crate and no native model crate. Models and
+//! devices come in through the seams (traits) named below; the adapters live
+//! in `tutor-models`.
+//!
+//! | module | owns | seams |
+//! |---|---|---|
+//! | [`agent`] | the interaction manager, the stage machine, tools, working memory, prompts, language | |
+//! | [`llm`] | the language model seam and its grammars | [`llm::LanguageModel`] |
+//! | [`memory`] | long-term memory: the memory dataset, the knowledge graph, RAG, recall, embeddings, questions | [`memory::embed::Embedder`], [`memory::recall::MemoryRecall`] |
+//! | [`session`] | the session runner, scripts, timing, senses, the body, the operator's controls | |
+//! | [`perception`] | speech, faces, tracking | [`perception::SpeechToText`], [`perception::PoseEstimator`], [`perception::FaceEncoder`], [`perception::FrameReader`] |
+//! | [`trainer`] | poses, angles, the coach, synthetic frames | |
+//! | [`robot`] | actions, drivers, the supervised link, the simulator, approval | [`robot::RobotDriver`], [`robot::supervisor::Transport`] |
+//! | [`voice`] | the speaker: sentences, synthesis, sinks | [`voice::Synthesizer`], [`voice::AudioSink`] |
+//! | [`eval`] | synthetic users, the study, questions and scores | |
+//! | [`shared`] | one loaded model lent to several owners ([`shared::Shared`]) | |
+//! | [`testing`] | every FAKE (`Fake*`), and the contract suite of each seam | |
+//! | [`util`] | atomic writes and hashing, used by all | |
+//!
+//! Arrows go one way: `session` → `agent` → `llm`/`memory` → `util`.
 
-pub mod dataset;
-pub mod embed;
+pub mod agent;
 pub mod eval;
-pub mod fake_llm;
-pub mod graph;
-pub mod lang;
 pub mod llm;
-pub mod manager;
 pub mod memory;
 pub mod perception;
-pub mod prompts;
-pub mod qa;
-pub mod rag;
-pub mod recall;
 pub mod robot;
-pub mod script;
 pub mod session;
-pub mod stage;
-pub mod summary;
-pub mod timing;
-pub mod tools;
+pub mod shared;
+pub mod testing;
 pub mod trainer;
+pub mod util;
 pub mod voice;
-pub mod working_memory;
+
+pub use agent::lang::Lang;
+pub use agent::tools::{Reply, Tool, ToolCall};
+pub use agent::working_memory::{Status, WorkingMemory};
+pub use agent::{Manager, ManagerConfig};
+pub use llm::LanguageModel;
+pub use memory::dataset::Dataset;
+pub use session::event::SessionEvent;
+pub use session::script::Script;
+pub use session::Runner;

@@ -3,23 +3,19 @@
 //! Cypher executor, exports, forgetting, and the store's failure modes.
 
 use serde_json::{json, Value};
-use std::path::{Path, PathBuf};
-use tutor_engine::embed::FakeEmbedder;
-use tutor_engine::fake_llm::ScriptedLlm;
-use tutor_engine::graph::cypher::{query, CypherError, QueryOpts};
-use tutor_engine::graph::export::{export, Format};
-use tutor_engine::graph::extract::LlmExtractor;
-use tutor_engine::graph::ingest::Outcome;
-use tutor_engine::graph::schema::Schema;
-use tutor_engine::graph::store::GraphStore;
+use std::path::Path;
+use tutor_engine::memory::graph::cypher::{query, CypherError, QueryOpts};
+use tutor_engine::memory::graph::export::{export, Format};
+use tutor_engine::memory::graph::extract::LlmExtractor;
+use tutor_engine::memory::graph::ingest::Outcome;
+use tutor_engine::memory::graph::schema::Schema;
+use tutor_engine::memory::graph::store::GraphStore;
 use tutor_engine::memory::{graph_path, Memory};
+use tutor_engine::testing::{FakeEmbedder, FakeLlm, Scratch};
 use tutor_engine::trainer::PoseLibrary;
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tutor-graph-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmp(name: &str) -> Scratch {
+    Scratch::new(&format!("graph-{name}"))
 }
 
 fn session(root: &Path, user: &str, id: &str, level: u8, body: &str, meta: Option<&str>) {
@@ -90,14 +86,14 @@ fn fixture(root: &Path) -> Vec<Value> {
     ]
 }
 
-fn build(name: &str) -> (PathBuf, Memory) {
+fn build(name: &str) -> (Scratch, Memory) {
     let home = tmp(name);
     let mem_dir = home.join("memories");
     let replies = fixture(&mem_dir);
     let poses = PoseLibrary::embedded();
     let emb = FakeEmbedder { dim: 64 };
     let mut m = Memory::open(&home, Some(&emb), &poses).unwrap();
-    let mut llm = ScriptedLlm::new(replies);
+    let mut llm = FakeLlm::new(replies);
     let mut ex = LlmExtractor { llm: &mut llm };
     let mut emb = FakeEmbedder { dim: 64 };
     let r = m
@@ -300,7 +296,7 @@ fn bad_queries_say_what_and_where() {
 fn reingest_changes_nothing_and_the_store_survives_reopening() {
     let (home, mut m) = build("idem");
     let before = std::fs::read(graph_path(&home)).unwrap();
-    let mut llm = ScriptedLlm::new([]);
+    let mut llm = FakeLlm::new([]);
     let mut ex = LlmExtractor { llm: &mut llm };
     let mut emb = FakeEmbedder { dim: 64 };
     let r = m
@@ -328,7 +324,7 @@ fn reingest_changes_nothing_and_the_store_survives_reopening() {
     );
 }
 
-fn canonical(g: &tutor_engine::graph::model::Graph) -> (Vec<String>, Vec<String>) {
+fn canonical(g: &tutor_engine::memory::graph::model::Graph) -> (Vec<String>, Vec<String>) {
     let mut n: Vec<String> = g
         .nodes
         .iter()
@@ -403,7 +399,7 @@ fn a_failed_extraction_leaves_the_graph_as_it_was() {
         None,
     );
     // The fake has no reply left: extraction fails for this session.
-    let mut llm = ScriptedLlm::new([]);
+    let mut llm = FakeLlm::new([]);
     let mut ex = LlmExtractor { llm: &mut llm };
     let r = m.ingest(&[extra], &mut ex, None, &mut |_| {}).unwrap();
     assert!(
@@ -466,7 +462,7 @@ fn rag_fuses_bm25_and_dense_ranks_and_filters_by_user() {
     let (_h, m) = build("rag");
     let rag = m.rag.as_ref().unwrap();
     let mut emb = FakeEmbedder { dim: 64 };
-    use tutor_engine::embed::Embedder;
+    use tutor_engine::memory::embed::Embedder;
     let qv = emb
         .embed(&["who likes pottery".to_string()])
         .unwrap()
@@ -505,8 +501,8 @@ fn exports_parse_in_their_formats() {
 
 #[test]
 fn recall_by_identity_renders_the_two_hop_subgraph_and_the_current_level() {
-    use tutor_engine::graph::recall::GraphRecall;
-    use tutor_engine::recall::MemoryRecall;
+    use tutor_engine::memory::graph::recall::GraphRecall;
+    use tutor_engine::memory::recall::MemoryRecall;
     let (home, _m) = build("recall");
     let r = GraphRecall::new(graph_path(&home))
         .recall("giulia")

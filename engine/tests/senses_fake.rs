@@ -3,23 +3,21 @@
 //! face that is enrolled at the end and recognised next time.
 
 use serde_json::{json, Value};
-use std::path::{Path, PathBuf};
-use tutor_engine::fake_llm::ScriptedLlm;
-use tutor_engine::manager::{Manager, ManagerConfig};
+use std::path::Path;
+use tutor_engine::agent::prompts::Prompts;
+use tutor_engine::agent::{Manager, ManagerConfig};
+use tutor_engine::memory::recall::SummaryRecall;
 use tutor_engine::perception::faces::FaceDb;
-use tutor_engine::perception::fakes::{BlankFrames, ScriptedFaces, ScriptedPose, ScriptedSpeech};
 use tutor_engine::perception::{BBox, FaceObservation, FaceQuality, Person, Senses};
-use tutor_engine::prompts::Prompts;
-use tutor_engine::recall::SummaryRecall;
-use tutor_engine::script::Script;
-use tutor_engine::session::{Runner, SessionConfig, SessionReport};
+use tutor_engine::session::event::FaceSeen;
+use tutor_engine::session::script::Script;
+use tutor_engine::session::{Runner, SessionConfig, SessionEvent, SessionReport};
+use tutor_engine::testing::FakeLlm;
+use tutor_engine::testing::{FakeFaces, FakeFrames, FakePose, FakeSpeech, Scratch};
 use tutor_engine::trainer::{synth, PoseLibrary, TrainerConfig};
 
-fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tutor-senses-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn dir(name: &str) -> Scratch {
+    Scratch::new(&format!("senses-{name}"))
 }
 
 fn run(
@@ -27,19 +25,22 @@ fn run(
     script: &str,
     replies: Vec<Value>,
     senses: Senses,
-) -> (SessionReport, Vec<Value>) {
+) -> (SessionReport, Vec<SessionEvent>) {
     let path = dir.join("s.jsonl");
     let script = Script::parse(&path, script).unwrap();
     let memories = dir.join("memories");
     let manager = Manager::new(
-        Box::new(ScriptedLlm::new(replies)),
+        Box::new(FakeLlm::new(replies)),
         Prompts::embedded(),
         PoseLibrary::embedded(),
         Box::new(SummaryRecall::new(&memories)),
-        ManagerConfig::default(),
+        ManagerConfig {
+            stages: tutor_engine::agent::StageDecider::Model,
+            ..Default::default()
+        },
     );
     let mut events = Vec::new();
-    let mut emit = |v: &Value| events.push(v.clone());
+    let mut emit = |ev: &SessionEvent| events.push(ev.clone());
     let cfg = SessionConfig {
         memories,
         trainer: TrainerConfig::default(),
@@ -84,7 +85,7 @@ fn wav_turns_become_user_turns_and_an_empty_one_is_not_a_turn() {
     std::fs::write(d.join("a.wav"), b"x").unwrap();
     std::fs::write(d.join("b.wav"), b"x").unwrap();
     let senses = Senses {
-        ears: Some(Box::new(ScriptedSpeech::new(["Hi, I am Marco.", ""]))),
+        ears: Some(Box::new(FakeSpeech::new(["Hi, I am Marco.", ""]))),
         ..Default::default()
     };
     let (report, events) = run(
@@ -98,27 +99,39 @@ fn wav_turns_become_user_turns_and_an_empty_one_is_not_a_turn() {
     );
     assert_eq!(report.turns, 1);
     assert_eq!(report.matched, 1);
-    let kinds: Vec<&str> = events.iter().filter_map(|e| e["event"].as_str()).collect();
-    let heard = kinds.iter().position(|k| *k == "heard").unwrap();
+    let heard = events
+        .iter()
+        .position(|e| matches!(e, SessionEvent::Heard { .. }))
+        .unwrap();
     assert!(
-        kinds[..heard].contains(&"listening"),
-        "listening is shown before the transcript: {kinds:?}"
+        events[..heard]
+            .iter()
+            .any(|e| matches!(e, SessionEvent::Listening { .. })),
+        "listening is shown before the transcript: {events:?}"
     );
-    assert!(kinds.contains(&"not_heard"), "{kinds:?}");
+    assert!(
+        events
+            .iter()
+            .any(|e| matches!(e, SessionEvent::NotHeard { .. })),
+        "{events:?}"
+    );
     // A missing WAV names the script line.
     let senses = Senses {
-        ears: Some(Box::new(ScriptedSpeech::new(["x"]))),
+        ears: Some(Box::new(FakeSpeech::new(["x"]))),
         ..Default::default()
     };
     let script = Script::parse(&d.join("s.jsonl"), "{\"hear\": \"missing.wav\"}\n").unwrap();
     let manager = Manager::new(
-        Box::new(ScriptedLlm::new(vec![])),
+        Box::new(FakeLlm::new(vec![])),
         Prompts::embedded(),
         PoseLibrary::embedded(),
         Box::new(SummaryRecall::new(&d.join("m2"))),
-        ManagerConfig::default(),
+        ManagerConfig {
+            stages: tutor_engine::agent::StageDecider::Model,
+            ..Default::default()
+        },
     );
-    let mut emit = |_: &Value| {};
+    let mut emit = |_: &SessionEvent| {};
     let cfg = SessionConfig {
         memories: d.join("m2"),
         trainer: TrainerConfig::default(),
@@ -175,8 +188,8 @@ fn frames_through_the_pose_model_follow_the_trainee_and_score_the_pose() {
         })
         .collect();
     let senses = Senses {
-        pose: Some(Box::new(ScriptedPose::new(people))),
-        frames: Some(Box::new(BlankFrames {
+        pose: Some(Box::new(FakePose::new(people))),
+        frames: Some(Box::new(FakeFrames {
             count: frames.len(),
             fps: 2.0,
         })),
@@ -195,14 +208,21 @@ fn frames_through_the_pose_model_follow_the_trainee_and_score_the_pose() {
         senses,
     );
     assert_eq!(report.poses.len(), 1, "{events:?}");
-    assert_eq!(report.poses[0]["success"], true, "{:?}", report.poses);
-    let vision = events
+    assert!(report.poses[0].success, "{:?}", report.poses);
+    let Some(SessionEvent::Vision {
+        trainee_missing,
+        most_people,
+        fps,
+        ..
+    }) = events
         .iter()
-        .find(|e| e["event"] == "vision")
-        .expect("a vision event");
-    assert_eq!(vision["trainee_missing"], 0);
-    assert_eq!(vision["most_people"], 2);
-    assert!(vision["fps"].as_f64().unwrap() > 0.0);
+        .find(|e| matches!(e, SessionEvent::Vision { .. }))
+    else {
+        panic!("no vision event: {events:?}");
+    };
+    assert_eq!(*trainee_missing, 0);
+    assert_eq!(*most_people, 2);
+    assert!(*fps > 0.0);
 }
 
 #[test]
@@ -211,8 +231,8 @@ fn an_unknown_face_is_enrolled_at_the_end_and_known_next_time() {
     std::fs::write(d.join("me.jpg"), b"x").unwrap();
     let faces_dir = d.join("faces");
     let senses = |obs: Vec<Vec<FaceObservation>>| Senses {
-        faces: Some(Box::new(ScriptedFaces::new(obs))),
-        frames: Some(Box::new(BlankFrames { count: 1, fps: 1.0 })),
+        faces: Some(Box::new(FakeFaces::new(obs))),
+        frames: Some(Box::new(FakeFrames { count: 1, fps: 1.0 })),
         face_db: Some(FaceDb::open(&faces_dir, "fake").unwrap()),
         ..Default::default()
     };
@@ -227,18 +247,31 @@ fn an_unknown_face_is_enrolled_at_the_end_and_known_next_time() {
         ],
         senses(vec![vec![face(1.0, 20.0)], vec![face(1.0, 150.0)]]),
     );
-    let first = events.iter().find(|e| e["event"] == "face").unwrap();
-    assert_eq!(first["known"], false);
+    let first = events
+        .iter()
+        .find(|e| matches!(e, SessionEvent::Face { .. }))
+        .unwrap();
+    let SessionEvent::Face {
+        seen: FaceSeen::Stranger { enrol_gate, .. },
+        ..
+    } = first
+    else {
+        panic!("not a stranger: {first}");
+    };
     assert!(
-        first["enrol_gate"].as_str().unwrap().contains("too small"),
+        enrol_gate.as_deref().unwrap().contains("too small"),
         "{first}"
     );
-    let enrolled = events
+    let Some(SessionEvent::FaceEnrolled {
+        name, embeddings, ..
+    }) = events
         .iter()
-        .find(|e| e["event"] == "face_enrolled")
-        .unwrap_or_else(|| panic!("{events:?}"));
-    assert_eq!(enrolled["name"], "Marco");
-    assert_eq!(enrolled["embeddings"], 1);
+        .find(|e| matches!(e, SessionEvent::FaceEnrolled { .. }))
+    else {
+        panic!("{events:?}");
+    };
+    assert_eq!(name, "Marco");
+    assert_eq!(*embeddings, 1);
     // Next session: the face is Marco's, with the distance.
     let (report, events) = run(
         &d,
@@ -246,10 +279,22 @@ fn an_unknown_face_is_enrolled_at_the_end_and_known_next_time() {
         vec![summary()],
         senses(vec![vec![face(1.05, 140.0)]]),
     );
-    let f = events.iter().find(|e| e["event"] == "face").unwrap();
-    assert_eq!(f["name"], "Marco", "{f}");
-    assert!(f["distance"].as_f64().unwrap() < 0.1);
-    assert!(!events.iter().any(|e| e["event"] == "face_enrolled"));
+    let f = events
+        .iter()
+        .find(|e| matches!(e, SessionEvent::Face { .. }))
+        .unwrap();
+    let SessionEvent::Face {
+        seen: FaceSeen::Known { name, distance, .. },
+        ..
+    } = f
+    else {
+        panic!("not known: {f}");
+    };
+    assert_eq!(name, "Marco", "{f}");
+    assert!(*distance < 0.1);
+    assert!(!events
+        .iter()
+        .any(|e| matches!(e, SessionEvent::FaceEnrolled { .. })));
     assert!(
         report.session_dir.contains("marco") || report.session_dir.contains("Marco"),
         "{}",

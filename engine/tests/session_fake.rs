@@ -3,18 +3,18 @@
 
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
-use tutor_engine::fake_llm::ScriptedLlm;
-use tutor_engine::manager::{Manager, ManagerConfig};
-use tutor_engine::prompts::Prompts;
-use tutor_engine::recall::SummaryRecall;
-use tutor_engine::script::Script;
-use tutor_engine::session::{Runner, SessionConfig, SessionReport};
-use tutor_engine::trainer::{PoseLibrary, TrainerConfig};
+use tutor_engine::agent::prompts::Prompts;
+use tutor_engine::agent::{Manager, ManagerConfig};
+use tutor_engine::memory::recall::SummaryRecall;
+use tutor_engine::session::event::FaceSeen;
+use tutor_engine::session::script::Script;
+use tutor_engine::session::{Runner, SessionConfig, SessionEvent, SessionReport};
+use tutor_engine::testing::{FakeLlm, Scratch};
+use tutor_engine::trainer::{Joint, PoseLibrary, TrainerConfig};
 
-fn home(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tutor-engine-test-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d.join("memories")
+/// A fresh memories folder, removed when the test ends.
+fn home(name: &str) -> Scratch {
+    Scratch::new(&format!("engine-test-{name}"))
 }
 
 fn summary_reply() -> Value {
@@ -29,11 +29,14 @@ fn fake_session(
     summary_attempts: u32,
 ) -> (Manager, SessionConfig) {
     let manager = Manager::new(
-        Box::new(ScriptedLlm::new(replies)),
+        Box::new(FakeLlm::new(replies)),
         Prompts::embedded(),
         PoseLibrary::embedded(),
         Box::new(SummaryRecall::new(memories)),
-        ManagerConfig::default(),
+        ManagerConfig {
+            stages: tutor_engine::agent::StageDecider::Model,
+            ..Default::default()
+        },
     );
     let cfg = SessionConfig {
         memories: memories.into(),
@@ -43,11 +46,11 @@ fn fake_session(
     (manager, cfg)
 }
 
-fn run(script: &str, replies: Vec<Value>, memories: &Path) -> (SessionReport, Vec<Value>) {
+fn run(script: &str, replies: Vec<Value>, memories: &Path) -> (SessionReport, Vec<SessionEvent>) {
     let script = Script::parse(Path::new("test.jsonl"), script).unwrap();
     let (manager, cfg) = fake_session(replies, memories, 2);
     let mut events = Vec::new();
-    let mut emit = |v: &Value| events.push(v.clone());
+    let mut emit = |ev: &SessionEvent| events.push(ev.clone());
     let report = Runner::new(manager, cfg, &mut emit)
         .unwrap()
         .run(&script)
@@ -114,12 +117,17 @@ fn a_full_session_writes_the_memory_dataset() {
     );
     assert!(dir.join("session.log").is_file());
     // The worst joint got the spoken correction.
-    assert!(events
-        .iter()
-        .any(|e| e["event"] == "correction" && e["joint"] == "left_elbow"));
-    assert!(events
-        .iter()
-        .any(|e| e["event"] == "pose_end" && e["pose"] == "tree" && e["success"] == false));
+    assert!(events.iter().any(|e| matches!(
+        e,
+        SessionEvent::Correction {
+            joint: Joint::LeftElbow,
+            ..
+        }
+    )));
+    assert!(events.iter().any(|e| matches!(
+        e,
+        SessionEvent::PoseEnd { pose, success: false, .. } if pose == "tree"
+    )));
 }
 
 #[test]
@@ -134,12 +142,18 @@ fn an_illegal_call_is_refused_and_the_model_sees_why() {
     let (report, events) = run(script, replies, &mem);
     assert_eq!(report.refusals, 1);
     assert_eq!(report.interaction_success, 1.0);
-    let turn = events.iter().find(|e| e["event"] == "turn").unwrap();
-    assert_eq!(
-        turn["refusals"][0],
-        "the name \"Bob\" is not in what the user said"
-    );
-    assert_eq!(turn["utterance"], "Hello! What is your name?");
+    let Some(SessionEvent::Turn {
+        refusals,
+        utterance,
+        ..
+    }) = events
+        .iter()
+        .find(|e| matches!(e, SessionEvent::Turn { .. }))
+    else {
+        panic!("no turn: {events:?}");
+    };
+    assert_eq!(refusals[0], "the name \"Bob\" is not in what the user said");
+    assert_eq!(utterance, "Hello! What is your name?");
 }
 
 #[test]
@@ -155,10 +169,20 @@ fn a_returning_user_is_recalled_and_greeted_as_known() {
         summary_reply(),
     ];
     let (report, events) = run(script, replies, &mem);
-    let face = events.iter().find(|e| e["event"] == "face").unwrap();
-    assert_eq!(face["known"], true);
-    assert!(face["recalled"]
-        .as_str()
+    let Some(SessionEvent::Face {
+        seen: FaceSeen::Named {
+            known, recalled, ..
+        },
+        ..
+    }) = events
+        .iter()
+        .find(|e| matches!(e, SessionEvent::Face { .. }))
+    else {
+        panic!("no face: {events:?}");
+    };
+    assert!(*known);
+    assert!(recalled
+        .as_deref()
         .unwrap()
         .contains("football twice a week"));
     assert_eq!(report.interaction_success, 1.0);
@@ -179,7 +203,7 @@ fn a_failing_summary_keeps_the_raw_files() {
     assert_eq!(
         events
             .iter()
-            .filter(|e| e["event"] == "summary_error")
+            .filter(|e| matches!(e, SessionEvent::SummaryError { .. }))
             .count(),
         2
     );
@@ -206,7 +230,9 @@ fn hidden_key_joints_ask_the_user_to_step_into_view() {
         summary_reply(),
     ];
     let (_, events) = run(script, replies, &mem);
-    assert!(events.iter().any(|e| e["event"] == "cant_see"));
+    assert!(events
+        .iter()
+        .any(|e| matches!(e, SessionEvent::CantSee { .. })));
 }
 
 /// The console's controls on a runner: forced stages under the stage rules,
@@ -223,15 +249,15 @@ fn operator_controls_follow_the_stage_rules() {
     ];
     let (manager, cfg) = fake_session(replies, &memories, 1);
     let mut events = Vec::new();
-    let mut emit = |v: &Value| events.push(v.clone());
+    let mut emit = |ev: &SessionEvent| events.push(ev.clone());
     let mut r = Runner::new(manager, cfg, &mut emit).unwrap();
     r.begin("operator", None).unwrap();
-    use tutor_engine::tools::Tool;
+    use tutor_engine::agent::tools::Tool;
     // Before the greeting only identify and chat are legal.
     assert!(!r.force_stage(Tool::Plan).unwrap());
-    let say = |text: &str| tutor_engine::script::ScriptLine {
+    let say = |text: &str| tutor_engine::session::script::ScriptLine {
         line: 1,
-        event: tutor_engine::script::Event::Say {
+        event: tutor_engine::session::script::Event::Say {
             text: text.into(),
             expect: None,
         },
@@ -251,14 +277,13 @@ fn operator_controls_follow_the_stage_rules() {
     let report = r.finish().unwrap();
     assert_eq!(report.turns, 4);
     assert_eq!(report.poses.len(), 1);
-    assert_eq!(
-        report.poses[0]["success"], false,
-        "a skipped pose is not held"
-    );
-    let refused: Vec<String> = events
+    assert!(!report.poses[0].success, "a skipped pose is not held");
+    let refused: Vec<&str> = events
         .iter()
-        .filter(|e| e["event"] == "force_refused")
-        .map(|e| e["reason"].as_str().unwrap().to_string())
+        .filter_map(|e| match e {
+            SessionEvent::ForceRefused { reason, .. } => Some(reason.as_str()),
+            _ => None,
+        })
         .collect();
     assert_eq!(
         refused,
@@ -267,16 +292,103 @@ fn operator_controls_follow_the_stage_rules() {
             "goodbye is not allowed now; allowed: chat, feedback"
         ]
     );
-    let stages: Vec<&str> = events
+    let stages: Vec<Tool> = events
         .iter()
-        .filter(|e| e["event"] == "turn")
-        .filter_map(|e| e["stage"].as_str())
+        .filter_map(|e| match e {
+            SessionEvent::Turn { stage, .. } => Some(*stage),
+            _ => None,
+        })
         .collect();
-    assert_eq!(stages, vec!["identify", "profile", "plan", "show_pose"]);
-    let kinds: Vec<&str> = events.iter().filter_map(|e| e["event"].as_str()).collect();
-    for k in ["mark", "pose_repeat", "pose_skipped", "force"] {
-        assert!(kinds.contains(&k), "{k} in {kinds:?}");
-    }
-    let starts = kinds.iter().filter(|k| **k == "pose_start").count();
+    assert_eq!(
+        stages,
+        vec![Tool::Identify, Tool::Profile, Tool::Plan, Tool::ShowPose]
+    );
+    let has = |f: fn(&SessionEvent) -> bool| events.iter().any(f);
+    assert!(has(
+        |e| matches!(e, SessionEvent::Mark { note, .. } if note == "wobbly knee")
+    ));
+    assert!(has(|e| matches!(e, SessionEvent::PoseRepeat { .. })));
+    assert!(has(|e| matches!(e, SessionEvent::PoseSkipped { .. })));
+    assert!(has(|e| matches!(e, SessionEvent::Force { .. })));
+    let starts = events
+        .iter()
+        .filter(|e| matches!(e, SessionEvent::PoseStart { .. }))
+        .count();
     assert_eq!(starts, 2, "the repeat showed the pose again");
+}
+
+/// Stages decided by code, through the whole runner: a skip during a pose
+/// ends it and shows the next one, a stop during a pose ends it and asks for
+/// feedback, and the summary holds what the user said, under its field.
+#[test]
+fn code_stages_stop_and_skip_during_poses() {
+    let tmp = home("code-stages");
+    let script = Script::parse(
+        Path::new("test.jsonl"),
+        r#"
+{"say": "Hi, I am Marco and I play football twice a week.", "expect": "identify"}
+{"say": "Nice to meet you.", "expect": "profile"}
+{"say": "No, never tried yoga.", "expect": "plan"}
+{"say": "Ready!", "expect": "show_pose"}
+{"frames": {"synth": {"seconds": 4, "fps": 2, "errors": {"left_elbow": 60}, "seed": 1}}}
+{"say": "Skip this one please.", "expect": "show_pose"}
+{"frames": {"synth": {"seconds": 4, "fps": 2, "errors": {"left_knee": 60}, "seed": 2}}}
+{"say": "What is this pose good for?", "expect": "chat"}
+{"frames": {"synth": {"seconds": 4, "fps": 2, "errors": {"left_knee": 60}, "seed": 3}}}
+{"say": "I want to stop, my knee hurts.", "expect": "feedback"}
+{"say": "It was nice but too short.", "expect": "goodbye"}
+"#,
+    )
+    .unwrap();
+    let manager = Manager::new(
+        Box::new(FakeLlm::new(vec![json!(
+            "It builds strength in your legs."
+        )])),
+        Prompts::embedded(),
+        PoseLibrary::embedded(),
+        Box::new(SummaryRecall::new(tmp.path())),
+        ManagerConfig::default(),
+    );
+    let cfg = SessionConfig {
+        memories: tmp.path().into(),
+        trainer: TrainerConfig::default(),
+        summary_attempts: 1,
+    };
+    let mut events = Vec::new();
+    let mut emit = |ev: &SessionEvent| events.push(ev.clone());
+    let report = Runner::new(manager, cfg, &mut emit)
+        .unwrap()
+        .run(&script)
+        .unwrap();
+    assert_eq!(report.matched, report.annotated, "{events:#?}");
+    let skipped = events
+        .iter()
+        .filter(|e| matches!(e, SessionEvent::PoseSkipped { .. }))
+        .count();
+    assert_eq!(skipped, 2, "the skip and the stop each end a pose");
+    let chat = events.iter().find_map(|e| match e {
+        SessionEvent::Turn {
+            stage: tutor_engine::Tool::Chat,
+            utterance,
+            ..
+        } => Some(utterance.clone()),
+        _ => None,
+    });
+    assert!(
+        chat.as_deref()
+            .is_some_and(|c| c.starts_with("It builds strength")),
+        "{chat:?}"
+    );
+    let summary =
+        std::fs::read_to_string(Path::new(&report.session_dir).join("Summary.txt")).unwrap();
+    assert!(
+        summary.contains("Current sports: I play football twice a week"),
+        "{summary}"
+    );
+    assert!(summary.contains("Yoga experience: never"), "{summary}");
+    assert!(summary.contains("my knee hurts"), "{summary}");
+    assert!(
+        summary.contains("Feedback: It was nice, too short"),
+        "{summary}"
+    );
 }

@@ -7,7 +7,7 @@ use candle_nn::VarBuilder;
 use candle_transformers::models::bert::{BertModel, Config};
 use std::path::{Path, PathBuf};
 use tokenizers::{PaddingParams, Tokenizer, TruncationParams};
-use tutor_engine::embed::{normalise, EmbedError, Embedder};
+use tutor_engine::memory::embed::{normalise, EmbedError, Embedder};
 
 pub const WEIGHTS: &str = "all-minilm-l6-v2.safetensors";
 pub const TOKENIZER: &str = "all-minilm-l6-v2.tokenizer.json";

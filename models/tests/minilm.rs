@@ -2,7 +2,7 @@
 //! (fails, not skips, without them: run ./setup.sh).
 
 use std::path::{Path, PathBuf};
-use tutor_engine::embed::Embedder;
+use tutor_engine::memory::embed::Embedder;
 use tutor_models::minilm::MiniLm;
 
 fn models_dir() -> PathBuf {

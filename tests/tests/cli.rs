@@ -8,6 +8,8 @@ use common::*;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use tutor_engine::memory::graph::ingest::Outcome;
+use tutor_engine::SessionEvent;
 
 #[test]
 fn every_command_explains_itself() {
@@ -95,6 +97,8 @@ fn a_malformed_script_names_the_line_and_field() {
             "session",
             "--script",
             script.to_str().unwrap(),
+            "--stages",
+            "model",
             "--fake-llm",
             fake.to_str().unwrap(),
         ],
@@ -136,6 +140,8 @@ fn an_unknown_pose_is_refused_with_the_list_of_poses() {
             "session",
             "--script",
             script.to_str().unwrap(),
+            "--stages",
+            "model",
             "--fake-llm",
             fake.to_str().unwrap(),
         ],
@@ -177,13 +183,93 @@ fn the_tiny_real_model_runs_a_whole_session() {
         assert!(dir.join(f).is_file(), "{f} missing in {}", dir.display());
     }
     assert!(dir.starts_with(home.join("memories")));
-    // Every event line is JSON with an event name.
+    // Every line before the report is a session event.
+    assert!(!events(&o).is_empty());
+}
+
+/// `tutor session` on a shipped script, the fake model answering: every
+/// line it prints before the report reads as a typed event and writes back
+/// as the same bytes.
+#[test]
+fn a_session_prints_typed_events() {
+    let home = scratch("typed");
+    let fake = home.join("replies.jsonl");
+    std::fs::write(
+        &fake,
+        concat!(
+            "{\"tool\":\"identify\",\"name\":\"Marco\",\"say\":\"Hi Marco, nice to meet you.\"}\n",
+            "{\"tool\":\"profile\",\"say\":\"Do you play any sports?\"}\n",
+            "{\"tool\":\"profile\",\"say\":\"Have you done yoga before?\"}\n",
+            "{\"tool\":\"plan\",\"level\":1,\"say\":\"We start at level one.\"}\n",
+            "{\"tool\":\"show_pose\",\"pose\":\"mountain\",\"say\":\"The mountain pose.\"}\n",
+            "{\"tool\":\"show_pose\",\"pose\":\"tree\",\"say\":\"The tree pose.\"}\n",
+            "{\"tool\":\"show_pose\",\"pose\":\"chair\",\"say\":\"The chair pose.\"}\n",
+            "{\"tool\":\"feedback\",\"say\":\"How did you like it?\"}\n",
+            "{\"tool\":\"goodbye\",\"say\":\"Goodbye Marco!\"}\n",
+            "{\"hobbies\":\"cycling\",\"current_sports\":\"football\",\"past_sports\":\"none\",",
+            "\"yoga_experience\":\"none\",\"difficulties\":\"balance\",\"feedback\":\"liked it\",\"other\":\"none\"}\n",
+        ),
+    )
+    .unwrap();
+    let o = run(
+        &[
+            "session",
+            "--script",
+            "data/scripts/new_user.jsonl",
+            "--stages",
+            "model",
+            "--fake-llm",
+            fake.to_str().unwrap(),
+            "--robot",
+            "sim",
+        ],
+        &home,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
     let out = String::from_utf8_lossy(&o.stdout);
     let lines: Vec<&str> = out.lines().collect();
-    for l in &lines[..lines.len() - 1] {
-        let v: Value = serde_json::from_str(l).unwrap();
-        assert!(v["event"].is_string(), "{l}");
+    let events = events(&o);
+    for (ev, line) in events.iter().zip(&lines) {
+        assert_eq!(&ev.to_string(), line);
     }
+    let turns = events
+        .iter()
+        .filter(|e| matches!(e, SessionEvent::Turn { .. }))
+        .count();
+    assert_eq!(turns, 9);
+    for (what, seen) in [
+        (
+            "pose_end",
+            events
+                .iter()
+                .any(|e| matches!(e, SessionEvent::PoseEnd { .. })),
+        ),
+        (
+            "robot",
+            events
+                .iter()
+                .any(|e| matches!(e, SessionEvent::Robot { .. })),
+        ),
+        (
+            "summary",
+            events
+                .iter()
+                .any(|e| matches!(e, SessionEvent::Summary { .. })),
+        ),
+        (
+            "ingest",
+            events.iter().any(|e| {
+                matches!(
+                    e,
+                    SessionEvent::Ingest { .. } | SessionEvent::IngestError { .. }
+                )
+            }),
+        ),
+    ] {
+        assert!(seen, "no {what} event in {out}");
+    }
+    let report = last_json(&o);
+    assert_eq!(report["turns"], 9, "{report}");
 }
 
 #[test]
@@ -217,10 +303,17 @@ fn the_default_model_follows_the_stages_of_a_new_users_session() {
     let meta = std::fs::read_to_string(dir.join("Meta_Performance.csv")).unwrap();
     assert_eq!(meta.lines().count(), 4, "three poses: {meta}");
     // The finished session went into the graph and the RAG index.
-    let ingest = &report["ingest"];
-    assert_eq!(ingest["event"], "ingest", "{report}");
-    assert_eq!(ingest["outcomes"][0]["outcome"], "added", "{ingest}");
-    assert!(ingest["chunks_added"].as_u64().unwrap() >= 1, "{ingest}");
+    let ingest: SessionEvent = serde_json::from_value(report["ingest"].clone()).unwrap();
+    let SessionEvent::Ingest {
+        outcomes,
+        chunks_added,
+        ..
+    } = &ingest
+    else {
+        panic!("not ingested: {report}");
+    };
+    assert!(matches!(outcomes[0], Outcome::Added { .. }), "{ingest}");
+    assert!(*chunks_added >= 1, "{ingest}");
     let o = run(
         &[
             "graph",
@@ -258,9 +351,9 @@ fn a_killed_session_keeps_every_finished_turn() {
     let stdout = child.stdout.take().unwrap();
     let mut turns = Vec::new();
     for line in BufReader::new(stdout).lines() {
-        let v: Value = serde_json::from_str(&line.unwrap()).unwrap();
-        if v["event"] == "turn" {
-            turns.push(v["utterance"].as_str().unwrap().to_string());
+        let ev: SessionEvent = serde_json::from_str(&line.unwrap()).unwrap();
+        if let SessionEvent::Turn { utterance, .. } = ev {
+            turns.push(utterance);
             if turns.len() == 2 {
                 child.kill().unwrap();
                 break;

@@ -2,17 +2,15 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+use tutor_engine::testing::Scratch;
 
 fn tutor_bin() -> PathBuf {
     let exe = std::env::current_exe().unwrap();
     exe.parent().and_then(Path::parent).unwrap().join("tutor")
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tutor-fetch-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn scratch(name: &str) -> Scratch {
+    Scratch::new(&format!("fetch-{name}"))
 }
 
 fn tutor(args: &[&str], home: Option<&Path>) -> Output {

@@ -13,6 +13,7 @@ use std::time::Duration;
 use tutor_engine::robot::{
     Action, Backoff, Expression, Gaze, LinkState, RobotDriver, RobotReport, Supervised,
 };
+use tutor_engine::SessionEvent;
 
 // ------------------------------------------------------------------ serial
 
@@ -21,6 +22,8 @@ struct Pty {
     socat: Child,
     a: PathBuf,
     b: PathBuf,
+    /// The folder of the links, kept while they are used.
+    _dir: Scratch,
 }
 
 impl Pty {
@@ -36,7 +39,12 @@ impl Pty {
         wait_until("socat's ptys", Duration::from_secs(5), || {
             a.exists() && b.exists()
         });
-        Pty { socat, a, b }
+        Pty {
+            socat,
+            a,
+            b,
+            _dir: dir,
+        }
     }
 }
 
@@ -190,20 +198,41 @@ fn the_simulator_performs_a_shipped_script_with_the_real_llm_and_voice() {
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let ev = events(&o);
-    let acted: Vec<&str> = ev
+    let acted: Vec<&Action> = ev
         .iter()
-        .filter(|e| e["event"] == "robot")
-        .filter_map(|e| e["action"]["action"].as_str())
+        .filter_map(|e| match e {
+            SessionEvent::Robot {
+                report: RobotReport::Done { action, .. },
+                ..
+            } => Some(action),
+            _ => None,
+        })
         .collect();
-    for a in ["rest", "look", "expression", "show_pose"] {
-        assert!(acted.contains(&a), "{a} not among {acted:?}");
+    type Kind = (&'static str, fn(&Action) -> bool);
+    let kinds: [Kind; 4] = [
+        ("rest", |a| matches!(a, Action::Rest { .. })),
+        ("look", |a| matches!(a, Action::Look { .. })),
+        ("expression", |a| matches!(a, Action::Expression { .. })),
+        ("show_pose", |a| matches!(a, Action::ShowPose { .. })),
+    ];
+    for (name, is) in kinds {
+        assert!(acted.iter().any(|a| is(a)), "{name} not among {acted:?}");
     }
-    let shown = ev
+    let shown = acted
         .iter()
-        .find(|e| e["event"] == "robot" && e["action"]["action"] == "show_pose")
+        .find_map(|a| match a {
+            Action::ShowPose { pose, .. } => Some(pose),
+            _ => None,
+        })
         .unwrap();
-    let started = ev.iter().find(|e| e["event"] == "pose_start").unwrap();
-    assert_eq!(shown["action"]["pose"], started["pose"]);
+    let started = ev
+        .iter()
+        .find_map(|e| match e {
+            SessionEvent::PoseStart { pose, .. } => Some(pose),
+            _ => None,
+        })
+        .unwrap();
+    assert_eq!(shown, started);
     let report = last_json(&o);
     let body = &report["body"];
     assert_eq!(body["robot"], "sim");

@@ -11,6 +11,7 @@ use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use tutor_engine::perception::wer::wer;
+use tutor_engine::SessionEvent;
 
 fn sentences() -> Vec<String> {
     std::fs::read_to_string(repo().join("data/speech/sentences.en.txt"))
@@ -317,6 +318,8 @@ fn a_session_hears_wav_turns_and_survives_the_ear_dying() {
             "--no-ingest",
             "--script",
             script.to_str().unwrap(),
+            "--stages",
+            "model",
             "--fake-llm",
             fake.to_str().unwrap(),
         ])
@@ -326,24 +329,23 @@ fn a_session_hears_wav_turns_and_survives_the_ear_dying() {
         .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(flag.exists(), "the crash hook did not fire");
-    let events: Vec<Value> = String::from_utf8_lossy(&o.stdout)
-        .lines()
-        .filter_map(|l| serde_json::from_str(l).ok())
+    let events = events(&o);
+    assert!(
+        events
+            .iter()
+            .any(|e| matches!(e, SessionEvent::SttRestarted { .. })),
+        "{events:?}"
+    );
+    let turns: Vec<&str> = events
+        .iter()
+        .filter_map(|e| match e {
+            SessionEvent::Turn { user, .. } => Some(user.as_str()),
+            _ => None,
+        })
         .collect();
-    let kinds: Vec<&str> = events.iter().filter_map(|e| e["event"].as_str()).collect();
-    assert!(kinds.contains(&"stt_restarted"), "{kinds:?}");
-    let turns: Vec<&Value> = events.iter().filter(|e| e["event"] == "turn").collect();
-    assert_eq!(turns.len(), 2, "{kinds:?}");
-    assert!(turns[0]["user"]
-        .as_str()
-        .unwrap()
-        .to_lowercase()
-        .contains("marco"));
-    assert!(turns[1]["user"]
-        .as_str()
-        .unwrap()
-        .to_lowercase()
-        .contains("football"));
+    assert_eq!(turns.len(), 2, "{events:?}");
+    assert!(turns[0].to_lowercase().contains("marco"));
+    assert!(turns[1].to_lowercase().contains("football"));
     // The heard text is in the chat log on disk, as a user turn.
     let report = last_json(&o);
     let chat = std::fs::read_to_string(
@@ -369,6 +371,8 @@ fn an_interactive_session_takes_typed_turns() {
             "session",
             "--interactive",
             "--no-ingest",
+            "--stages",
+            "model",
             "--fake-llm",
             fake.to_str().unwrap(),
         ],

@@ -7,6 +7,8 @@ use common::*;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
+use tutor_engine::robot::RobotReport;
+use tutor_engine::{SessionEvent, Tool};
 
 /// A private tmux server (its own socket) with one window.
 struct Tmux {
@@ -126,11 +128,11 @@ fn session_dir(home: &Path, user: &str) -> PathBuf {
     sessions.pop().expect("a session")
 }
 
-fn log_events(dir: &Path) -> Vec<serde_json::Value> {
+fn log_events(dir: &Path) -> Vec<SessionEvent> {
     std::fs::read_to_string(dir.join("session.log"))
         .unwrap()
         .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("not an event ({e}): {l}")))
         .collect()
 }
 
@@ -148,7 +150,7 @@ fn an_operator_steers_a_scripted_session() {
         "script",
         &console(
             &home,
-            "--script data/fixtures/tui/session.jsonl --fake-llm data/fixtures/tui/replies.jsonl \
+            "--script data/fixtures/tui/session.jsonl --stages model --fake-llm data/fixtures/tui/replies.jsonl \
              --robot sim --no-ingest --gap 0.3",
         ),
         100,
@@ -230,18 +232,32 @@ fn an_operator_steers_a_scripted_session() {
     );
     let dir = session_dir(&home, "ada");
     let ev = log_events(&dir);
-    let has = |f: &dyn Fn(&serde_json::Value) -> bool| ev.iter().any(f);
-    assert!(has(&|e| e["event"] == "operator" && e["action"] == "pause"));
-    assert!(has(&|e| e["event"] == "operator" && e["action"] == "resume"));
-    assert!(has(&|e| e["event"] == "mark" && e["note"] == "knee wobbles"));
+    let has = |f: &dyn Fn(&SessionEvent) -> bool| ev.iter().any(f);
     assert!(has(
-        &|e| e["event"] == "force_refused" && e["tool"] == "goodbye"
+        &|e| matches!(e, SessionEvent::Operator { action, .. } if action == "pause")
     ));
-    assert!(has(&|e| e["event"] == "pose_repeat"));
-    assert!(has(&|e| e["event"] == "pose_skipped"));
     assert!(has(
-        &|e| e["event"] == "robot_skipped" && e["reason"] == "rejected by the operator"
+        &|e| matches!(e, SessionEvent::Operator { action, .. } if action == "resume")
     ));
+    assert!(has(
+        &|e| matches!(e, SessionEvent::Mark { note, .. } if note == "knee wobbles")
+    ));
+    assert!(has(&|e| matches!(
+        e,
+        SessionEvent::ForceRefused {
+            tool: Tool::Goodbye,
+            ..
+        }
+    )));
+    assert!(has(&|e| matches!(e, SessionEvent::PoseRepeat { .. })));
+    assert!(has(&|e| matches!(e, SessionEvent::PoseSkipped { .. })));
+    assert!(has(&|e| matches!(
+        e,
+        SessionEvent::RobotSkipped {
+            report: RobotReport::Skipped { reason, .. },
+            ..
+        } if reason == "rejected by the operator"
+    )));
     assert!(dir.join("Summary.txt").exists());
     let log = std::fs::read_to_string(home.join("tui.log")).unwrap();
     assert!(
@@ -257,7 +273,7 @@ fn a_small_terminal_gets_a_message_and_ctrl_c_ends_cleanly() {
         "small",
         &console(
             &home,
-            "--script data/fixtures/tui/session.jsonl --fake-llm data/fixtures/tui/replies.jsonl --no-ingest",
+            "--script data/fixtures/tui/session.jsonl --stages model --fake-llm data/fixtures/tui/replies.jsonl --no-ingest",
         ),
         70,
         20,
@@ -325,14 +341,17 @@ fn a_live_typed_session_with_the_real_model() {
     assert!(chat.contains("I like swimming"), "{chat}");
     let ev = log_events(&dir);
     assert!(
-        ev.iter().any(|e| e["event"] == "summary"),
+        ev.iter().any(|e| matches!(e, SessionEvent::Summary { .. })),
         "the summary was written"
     );
     assert!(
-        ev.iter().any(|e| e["event"] == "ingest"),
+        ev.iter().any(|e| matches!(e, SessionEvent::Ingest { .. })),
         "the session was ingested: {:?}",
         ev.iter()
-            .filter(|e| e["event"].as_str().is_some_and(|s| s.contains("ingest")))
+            .filter(|e| matches!(
+                e,
+                SessionEvent::Ingest { .. } | SessionEvent::IngestError { .. }
+            ))
             .collect::<Vec<_>>()
     );
 }
@@ -345,7 +364,7 @@ fn without_a_microphone_the_operator_types() {
         "mic",
         &console(
             &home,
-            "--mic --fake-llm data/fixtures/tui/replies.jsonl --robot sim --no-ingest",
+            "--mic --stages model --fake-llm data/fixtures/tui/replies.jsonl --robot sim --no-ingest",
         ),
         100,
         30,
@@ -374,7 +393,7 @@ fn pixels_come_at_their_own_pace() {
     kick_clip(&home);
     let (script, fake) = barack_session(&home);
     let args = format!(
-        "--script {} --fake-llm {} --no-ingest --gap 0.2",
+        "--script {} --stages model --fake-llm {} --no-ingest --gap 0.2",
         script.display(),
         fake.display()
     );
@@ -393,8 +412,10 @@ fn pixels_come_at_their_own_pace() {
     let ev = log_events(&session_dir(&home, "barack"));
     let frames: Vec<f64> = ev
         .iter()
-        .filter(|e| e["event"] == "frame")
-        .filter_map(|e| e["t"].as_f64())
+        .filter_map(|e| match e {
+            SessionEvent::Frame { t, .. } => Some(*t),
+            _ => None,
+        })
         .collect();
     assert_eq!(frames.len(), 12, "every frame of the clip was scored");
     assert!(
@@ -409,7 +430,7 @@ fn a_missing_camera_is_reported_and_the_session_goes_on() {
     link_models(&home);
     let fake = barack_replies(&home);
     let args = format!(
-        "--camera /dev/video-none --fake-llm {} --no-ingest",
+        "--camera /dev/video-none --stages model --fake-llm {} --no-ingest",
         fake.display()
     );
     let t = Tmux::start("camera", &console(&home, &args), 100, 30);
@@ -433,6 +454,8 @@ fn without_a_terminal_it_says_so_and_starts_nothing() {
     let o = run(
         &[
             "tui",
+            "--stages",
+            "model",
             "--fake-llm",
             "data/fixtures/tui/replies.jsonl",
             "--no-ingest",
@@ -457,7 +480,7 @@ fn a_panic_gives_the_terminal_back() {
     let cmd = console_with(
         &home,
         "TUTOR_TUI_PANIC_KEY=Z",
-        "--script data/fixtures/tui/session.jsonl --fake-llm data/fixtures/tui/replies.jsonl --no-ingest",
+        "--script data/fixtures/tui/session.jsonl --stages model --fake-llm data/fixtures/tui/replies.jsonl --no-ingest",
     );
     let t = Tmux::start("panic", &cmd, 100, 30);
     t.shows("Pose: tree", 30);

@@ -5,6 +5,10 @@ mod common;
 
 use common::*;
 use serde_json::Value;
+use std::collections::BTreeMap;
+use tutor_engine::session::event::FaceSeen;
+use tutor_engine::trainer::Joint;
+use tutor_engine::SessionEvent;
 
 fn pose_json(image: &str, home: &std::path::Path) -> Value {
     let o = run(&["pose", model(image).to_str().unwrap(), "--json"], home);
@@ -131,40 +135,51 @@ fn a_session_sees_video_frames_and_remembers_a_face() {
                 "--no-ingest",
                 "--script",
                 script.to_str().unwrap(),
+                "--stages",
+                "model",
                 "--fake-llm",
                 fake.to_str().unwrap(),
             ],
             &home,
         );
         assert!(o.status.success(), "{}", stderr(&o));
-        String::from_utf8_lossy(&o.stdout)
-            .lines()
-            .filter_map(|l| serde_json::from_str::<Value>(l).ok())
-            .collect::<Vec<Value>>()
+        events(&o)
     };
     let events = session(&script);
-    let vision = events
+    let Some(SessionEvent::Vision {
+        frames,
+        trainee_missing,
+        ..
+    }) = events
         .iter()
-        .find(|e| e["event"] == "vision")
-        .unwrap_or_else(|| panic!("{events:?}"));
-    assert_eq!(vision["frames"], 12, "{vision}");
-    assert_eq!(vision["trainee_missing"], 0, "{vision}");
-    let frames: Vec<&Value> = events.iter().filter(|e| e["event"] == "frame").collect();
+        .find(|e| matches!(e, SessionEvent::Vision { .. }))
+    else {
+        panic!("{events:?}");
+    };
+    assert_eq!(*frames, 12, "{events:?}");
+    assert_eq!(*trainee_missing, 0, "{events:?}");
+    let frames: Vec<(&BTreeMap<Joint, Option<f64>>, bool)> = events
+        .iter()
+        .filter_map(|e| match e {
+            SessionEvent::Frame { errors, within, .. } => Some((errors, *within)),
+            _ => None,
+        })
+        .collect();
     assert_eq!(frames.len(), 12);
     // A footballer mid-kick is not a mountain pose: the knees are far off.
-    assert!(
-        frames[0]["errors"]["left_knee"].as_f64().unwrap() > 30.0,
-        "{}",
-        frames[0]
-    );
-    assert_eq!(frames[0]["within"], false);
-    let face = events.iter().find(|e| e["event"] == "face").unwrap();
-    assert_eq!(face["known"], false);
-    let enrolled = events
-        .iter()
-        .find(|e| e["event"] == "face_enrolled")
-        .unwrap_or_else(|| panic!("{events:?}"));
-    assert_eq!(enrolled["name"], "Barack");
+    let (errors, within) = frames[0];
+    assert!(errors[&Joint::LeftKnee].unwrap() > 30.0, "{errors:?}");
+    assert!(!within);
+    let face = events.iter().find_map(|e| match e {
+        SessionEvent::Face { seen, .. } => Some(seen),
+        _ => None,
+    });
+    assert!(matches!(face, Some(FaceSeen::Stranger { .. })), "{face:?}");
+    let enrolled = events.iter().find_map(|e| match e {
+        SessionEvent::FaceEnrolled { name, .. } => Some(name.as_str()),
+        _ => None,
+    });
+    assert_eq!(enrolled, Some("Barack"), "{events:?}");
     // The next session recognises him from another photo.
     let again = dir.join("again.jsonl");
     std::fs::write(
@@ -176,7 +191,13 @@ fn a_session_sees_video_frames_and_remembers_a_face() {
     )
     .unwrap();
     let events = session(&again);
-    let face = events.iter().find(|e| e["event"] == "face").unwrap();
-    assert_eq!(face["name"], "Barack", "{face}");
-    assert!(face["distance"].as_f64().unwrap() < 0.6);
+    let face = events.iter().find_map(|e| match e {
+        SessionEvent::Face { seen, .. } => Some(seen),
+        _ => None,
+    });
+    let Some(FaceSeen::Known { name, distance, .. }) = face else {
+        panic!("{face:?}");
+    };
+    assert_eq!(name, "Barack");
+    assert!(*distance < 0.6);
 }

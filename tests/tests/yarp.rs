@@ -5,188 +5,20 @@
 mod common;
 
 use common::robot::*;
+use common::yarp::*;
 use common::*;
-use serde_json::Value;
-use std::path::PathBuf;
-use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 use tutor_engine::robot::{
-    Action, Backoff, Expression, Gaze, LinkState, RobotDriver, RobotReport, Supervised,
+    Action, Backoff, Expression, Gaze, LinkState, RobotDriver, RobotReport, Sent, Supervised,
 };
-
-// ------------------------------------------------------------------ YARP
-
-fn yarp_dir() -> PathBuf {
-    if let Some(d) = std::env::var_os("TUTOR_YARP_DIR") {
-        return PathBuf::from(d).join("bin");
-    }
-    let cache = std::env::var_os("XDG_CACHE_HOME")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(std::env::var_os("HOME").unwrap()).join(".cache"));
-    cache.join("tutor/yarp/bin")
-}
-
-fn yarp_bin(name: &str) -> PathBuf {
-    let p = yarp_dir().join(name);
-    assert!(
-        p.exists(),
-        "{} is missing: run ./setup-yarp.sh (./setup.sh runs it)",
-        p.display()
-    );
-    p
-}
-
-/// A private YARP network: its name server and the peers a test starts.
-struct Yarp {
-    conf: PathBuf,
-    server: Option<Child>,
-    peers: Vec<(String, Child)>,
-}
-
-impl Yarp {
-    fn start(name: &str) -> Self {
-        assert!(
-            std::env::var_os("TUTOR_IN_NETNS").is_some(),
-            "YARP tests run only inside the private network namespace"
-        );
-        let conf = scratch(&format!("yarpconf-{name}"));
-        let o = Command::new(yarp_bin("yarp"))
-            .args(["conf", "127.0.0.1", "10000"])
-            .env("YARP_CONFIG_HOME", &conf)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "yarp conf: {}", stderr(&o));
-        let mut y = Yarp {
-            conf,
-            server: None,
-            peers: vec![],
-        };
-        y.start_server();
-        y
-    }
-
-    fn cmd(&self, bin: &str) -> Command {
-        let mut c = Command::new(yarp_bin(bin));
-        c.env("YARP_CONFIG_HOME", &self.conf);
-        c
-    }
-
-    fn start_server(&mut self) {
-        let log = std::fs::File::create(self.conf.join("yarpserver.log")).unwrap();
-        let child = self
-            .cmd("yarpserver")
-            .args(["--ip", "127.0.0.1", "--socket", "10000"])
-            .stdout(log.try_clone().unwrap())
-            .stderr(log)
-            .spawn()
-            .unwrap();
-        self.server = Some(child);
-        let ns = tutor_yarp::NameServer::new("127.0.0.1:10000");
-        wait_until("yarpserver", Duration::from_secs(10), || ns.list().is_ok());
-    }
-
-    fn kill_server(&mut self) {
-        if let Some(mut c) = self.server.take() {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
-
-    /// Until the port is registered and accepts connections.
-    fn wait_port(&self, port: &str) {
-        let ns = tutor_yarp::NameServer::new("127.0.0.1:10000");
-        wait_until(port, Duration::from_secs(10), || {
-            ns.query(port)
-                .ok()
-                .and_then(|r| r.addr().ok())
-                .is_some_and(|a| std::net::TcpStream::connect(a).is_ok())
-        });
-    }
-
-    /// `yarp rpcserver --echo PORT`: answers each command with itself.
-    fn echo(&mut self, port: &str) {
-        let log = std::fs::File::create(self.log_path(port)).unwrap();
-        let c = self
-            .cmd("yarp")
-            .args(["rpcserver", "--echo", port])
-            .stdin(Stdio::null())
-            .stdout(log.try_clone().unwrap())
-            .stderr(log)
-            .spawn()
-            .unwrap();
-        self.peers.push((port.into(), c));
-        self.wait_port(port);
-    }
-
-    /// `yarp read PORT`: prints each Bottle it receives.
-    fn read(&mut self, port: &str) -> PathBuf {
-        let path = self.log_path(port);
-        let log = std::fs::File::create(&path).unwrap();
-        let c = self
-            .cmd("yarp")
-            .args(["read", port])
-            .stdout(log)
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
-        self.peers.push((port.into(), c));
-        self.wait_port(port);
-        path
-    }
-
-    fn kill_peer(&mut self, port: &str) {
-        let i = self.peers.iter().position(|(p, _)| p == port).unwrap();
-        let (_, mut c) = self.peers.remove(i);
-        let _ = c.kill();
-        let _ = c.wait();
-    }
-
-    fn log_path(&self, port: &str) -> PathBuf {
-        self.conf.join(format!("{}.log", port.replace('/', "_")))
-    }
-}
-
-impl Drop for Yarp {
-    fn drop(&mut self) {
-        for (_, c) in &mut self.peers {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-        self.kill_server();
-    }
-}
+use tutor_engine::SessionEvent;
 
 /// YARP also tries multicast: every YARP process of these tests runs in a
 /// network namespace of its own that has only loopback. This test re-runs
 /// this binary's `netns_` tests inside one.
 #[test]
 fn yarp_tests_run_in_a_private_network_namespace() {
-    if std::env::var_os("TUTOR_SKIP_YARP").is_some() {
-        eprintln!("TUTOR_SKIP_YARP is set: the YARP tests are skipped");
-        return;
-    }
-    yarp_bin("yarpserver");
-    let exe = std::env::current_exe().unwrap();
-    let o = Command::new("unshare")
-        .args([
-            "-n",
-            "--",
-            "sh",
-            "-c",
-            "ip link set lo up && exec \"$0\" --ignored --test-threads 1 netns_",
-        ])
-        .arg(&exe)
-        .env("TUTOR_IN_NETNS", "1")
-        .output()
-        .expect("unshare runs (util-linux; needs root or user namespaces)");
-    let out = String::from_utf8_lossy(&o.stdout);
-    println!("{out}");
-    assert!(
-        o.status.success(),
-        "the YARP tests failed:\n{out}\n{}",
-        stderr(&o)
-    );
-    assert!(out.contains("3 passed"), "{out}");
+    run_netns_tests(3);
 }
 
 const PARTS: [&str; 5] = ["torso", "left_arm", "right_arm", "left_leg", "right_leg"];
@@ -219,34 +51,47 @@ fn netns_a_session_drives_the_icub_ports() {
                 "--yarp-carrier",
                 carrier,
             ],
-            &[("YARP_CONFIG_HOME", &y.conf)],
+            &[("YARP_CONFIG_HOME", y.conf.path())],
         );
         assert!(o.status.success(), "{}", stderr(&o));
         let ev = events(&o);
-        let skipped: Vec<&Value> = ev
+        let skipped: Vec<&SessionEvent> = ev
             .iter()
-            .filter(|e| e["event"] == "robot_skipped" || e["event"] == "robot_refused")
+            .filter(|e| {
+                matches!(
+                    e,
+                    SessionEvent::RobotSkipped { .. } | SessionEvent::RobotRefused { .. }
+                )
+            })
             .collect();
         assert!(skipped.is_empty(), "{carrier}: {skipped:?}");
-        let sent: Vec<&Value> = ev
+        let sent: Vec<&Sent> = ev
             .iter()
-            .filter(|e| e["event"] == "robot")
-            .flat_map(|e| e["sent"].as_array().unwrap())
+            .flat_map(|e| match e {
+                SessionEvent::Robot {
+                    report: RobotReport::Done { sent, .. },
+                    ..
+                } => sent.as_slice(),
+                _ => &[],
+            })
             .collect();
         // Every rpc was answered by the echo server with the command itself.
-        for s in sent.iter().filter(|s| !s["reply"].is_null()) {
-            let (c, r) = (s["command"].as_str().unwrap(), s["reply"].as_str().unwrap());
-            assert_eq!(numbers(c), numbers(r), "{carrier}: {s}");
+        for s in &sent {
+            let Some(r) = s.reply.as_deref() else {
+                continue;
+            };
+            let c = s.command.as_str();
+            assert_eq!(numbers(c), numbers(r), "{carrier}: {s:?}");
             assert_eq!(
                 c.split_whitespace().next(),
                 r.split_whitespace().next(),
-                "{carrier}: {s}"
+                "{carrier}: {s:?}"
             );
         }
         let to = |port: &str| {
             sent.iter()
-                .filter(|s| s["target"] == port)
-                .map(|s| s["command"].as_str().unwrap().to_string())
+                .filter(|s| s.target == port)
+                .map(|s| s.command.clone())
                 .collect::<Vec<_>>()
         };
         assert!(to("/icub/face/emotions/in").contains(&"set all hap".to_string()));

@@ -5,14 +5,15 @@
 use super::engine::ToUi;
 use super::view::{Limits, View};
 use serde_json::Value;
+use tutor_engine::SessionEvent;
 
 const EVENTS: &str = include_str!("../../../data/fixtures/tui/events.jsonl");
 const SCRIPT: &str = include_str!("../../../data/fixtures/tui/session.jsonl");
 
-fn events() -> Vec<Value> {
+fn events() -> Vec<SessionEvent> {
     EVENTS
         .lines()
-        .map(|l| serde_json::from_str(l).expect("the recorded events are JSON"))
+        .map(|l| serde_json::from_str(l).expect("the recorded events are session events"))
         .collect()
 }
 
@@ -51,15 +52,14 @@ pub fn view_at(frames: usize) -> View {
     });
     let mut seen = 0;
     for (i, e) in events().into_iter().enumerate() {
-        if e["event"] == "frame" {
+        if let SessionEvent::Frame { .. } = e {
             seen += 1;
             if seen > frames {
                 break;
             }
         }
-        if e["event"] == "thinking" {
+        if let SessionEvent::Thinking { line, .. } = e {
             // The user's words reach the view before the turn.
-            let line = e["line"].as_u64().unwrap_or(0) as usize;
             if let Some(text) = SCRIPT
                 .lines()
                 .nth(line.saturating_sub(1))
@@ -70,7 +70,7 @@ pub fn view_at(frames: usize) -> View {
             }
         }
         v.event(&e, i as f64 * 0.2);
-        if e["event"] == "pose_start" {
+        if let SessionEvent::PoseStart { .. } = e {
             v.apply(ToUi::Keypoints(figure()), 0.0);
         }
     }

@@ -6,18 +6,19 @@
 
 use crate::home::Home;
 use anyhow::{Context, Result};
-use serde_json::{json, Value};
+use serde_json::Value;
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+use tutor_engine::agent::tools::Tool;
 use tutor_engine::perception::{PerceptionError, VisualSource};
 use tutor_engine::robot::approve::{Approval, ApprovalHandle};
-use tutor_engine::script::{Event, FrameSource, Script, ScriptLine};
+use tutor_engine::session::script::{Event, FrameSource, Script, ScriptLine};
 use tutor_engine::session::{IngestTarget, Runner};
-use tutor_engine::tools::Tool;
+use tutor_engine::SessionEvent;
 
 /// What the operator asks of the session.
 #[derive(Debug, Clone, PartialEq)]
@@ -37,9 +38,12 @@ pub enum Command {
 }
 
 /// What the session tells the UI.
+// Events cross the channel one at a time, a few a second: boxing them would
+// only add an allocation each.
+#[allow(clippy::large_enum_variant)]
 pub enum ToUi {
-    /// One of the session's JSON events (the same ones headless mode prints).
-    Event(Value),
+    /// One of the session's events (the same ones headless mode prints).
+    Event(SessionEvent),
     /// A piece of the reply the LLM is writing.
     Piece(String),
     /// The keypoints of the frame just scored (x, y, score).
@@ -49,6 +53,12 @@ pub enum ToUi {
     Approval(ApprovalHandle),
     /// Where the session's log and lines of progress go.
     Status(String),
+    /// The microphone is off for good (none, or it stopped): why.
+    MicOff(String),
+    /// The camera stopped: why.
+    CameraOff(String),
+    /// A command waits for resume (the session is paused).
+    Held,
     ScriptDone,
     Report(Value),
     Failed(String),
@@ -94,7 +104,7 @@ pub fn spawn_mic(
 ) {
     let (home, senses, lang) = (setup.home.clone(), setup.senses.clone(), setup.engine.lang);
     let off = move |ui: &Ui, reason: String| {
-        let _ = ui.send(ToUi::Event(json!({"event": "mic_off", "reason": reason})));
+        let _ = ui.send(ToUi::MicOff(reason));
     };
     std::thread::Builder::new()
         .name("mic".into())
@@ -110,7 +120,7 @@ pub fn spawn_mic(
                     continue;
                 }
                 let r = ears.listen(device.as_deref(), code, 8.0, &mut |e| {
-                    let _ = ui.send(ToUi::Event(tutor_engine::session::hearing_json(e, 0)));
+                    let _ = ui.send(ToUi::Event(tutor_engine::session::hearing_event(e, 0)));
                 });
                 match r {
                     Ok(t) => {
@@ -197,8 +207,8 @@ fn run(setup: Setup, tx: &Ui, rx: Receiver<Command>, cmds: Sender<Command>) -> R
         None => (setup.engine.lang, None),
     };
     let events = tx.clone();
-    let mut emit = move |v: &Value| {
-        let _ = events.send(ToUi::Event(v.clone()));
+    let mut emit = move |ev: &SessionEvent| {
+        let _ = events.send(ToUi::Event(ev.clone()));
     };
     let runner = crate::session_cmd::new_runner(
         &setup.home,
@@ -271,8 +281,9 @@ fn run(setup: Setup, tx: &Ui, rx: Receiver<Command>, cmds: Sender<Command>) -> R
                 .map_err(|e| e.to_string())
                 .and_then(|frames| ctl.pace_pixels(&mut runner, frames));
             if let Err(e) = r {
-                send(ToUi::Event(json!({"event": "camera_off",
-                    "reason": format!("the camera stopped: type on ({e})")})));
+                send(ToUi::CameraOff(format!(
+                    "the camera stopped: type on ({e})"
+                )));
                 camera = None;
             }
         }
@@ -449,9 +460,7 @@ impl Control {
                 runner.log_operator(if on { "approve_on" } else { "approve_off" })?
             }
             c if self.paused => {
-                let _ = self.tx.send(ToUi::Event(
-                    json!({"event": "held", "reason": "paused: runs on resume", "command": format!("{c:?}")}),
-                ));
+                let _ = self.tx.send(ToUi::Held);
                 self.held.push_back(c);
             }
             Command::Say(text) => {

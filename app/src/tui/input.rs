@@ -6,7 +6,7 @@ use super::engine::Command;
 use super::keys::{Action, Keymap};
 use super::view::{Input, Phase, View};
 use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
-use tutor_engine::tools::Tool;
+use tutor_engine::agent::tools::Tool;
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum Out {

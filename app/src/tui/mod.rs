@@ -72,6 +72,8 @@ pub struct TuiArgs {
 }
 
 /// Everything the loop hears: the session, the keyboard, the terminal.
+// One message at a time through the loop's channel (see `ToUi`).
+#[allow(clippy::large_enum_variant)]
 pub enum Msg {
     Engine(ToUi),
     Key(crossterm::event::KeyEvent),
@@ -159,7 +161,7 @@ pub fn run(home: &Home, args: TuiArgs) -> Result<()> {
     let keys = keymap(home, &args)?;
     if let Some(s) = &args.script {
         // Fail before the screen is taken, with the file and line.
-        tutor_engine::script::Script::load(s)?;
+        tutor_engine::session::script::Script::load(s)?;
     }
     let log_file = log_path(home, &args)?;
     let log = std::fs::OpenOptions::new()
@@ -349,6 +351,7 @@ pub fn run_loop<B: ratatui::backend::Backend>(
 
 #[cfg(test)]
 mod loop_tests {
+    use super::panes::testing;
     use super::*;
     use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
     use ratatui::backend::TestBackend;
@@ -360,11 +363,9 @@ mod loop_tests {
         let (tx, rx) = mpsc::channel::<Msg>();
         let (cmd_tx, cmd_rx) = mpsc::channel::<Command>();
         let busy = std::thread::spawn(move || {
-            let ev = |v: serde_json::Value| Msg::Engine(ToUi::Event(v));
-            tx.send(ev(serde_json::json!({"event": "session_start", "model": "m", "threads": 2, "script": "s"})))
-                .unwrap();
-            tx.send(ev(serde_json::json!({"event": "thinking"})))
-                .unwrap();
+            let ev = |e| Msg::Engine(ToUi::Event(e));
+            tx.send(ev(testing::session_start("m", 2))).unwrap();
+            tx.send(ev(testing::thinking())).unwrap();
             std::thread::sleep(Duration::from_millis(300));
             let key = |c| Msg::Key(KeyEvent::new(KeyCode::Char(c), KeyModifiers::NONE));
             let sent = Instant::now();

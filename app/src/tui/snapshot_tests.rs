@@ -28,7 +28,14 @@ fn mid_pose_100x30() {
 fn streaming_paused_approving_100x30() {
     let mut v = view_at(1000);
     v.phase = super::view::Phase::Running;
-    v.event(&serde_json::json!({"event": "thinking"}), 20.0);
+    v.event(
+        &tutor_engine::SessionEvent::Thinking {
+            line: 0,
+            stage: None,
+            t: None,
+        },
+        20.0,
+    );
     v.apply(ToUi::Piece("Goodbye Ada, see".into()), 20.0);
     v.paused = true;
     v.approve = true;

@@ -5,7 +5,11 @@
 use super::engine::ToUi;
 use serde_json::Value;
 use std::collections::VecDeque;
+use tutor_engine::robot::{Action, Expression, LinkState, RobotReport};
+use tutor_engine::session::event::FaceSeen;
 use tutor_engine::trainer::Joint;
+use tutor_engine::voice::SpeechEvent;
+use tutor_engine::{SessionEvent, ToolCall};
 
 /// Who a transcript line is from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -144,14 +148,6 @@ pub struct View {
     pub scroll: usize,
 }
 
-fn round(v: &Value) -> Option<u64> {
-    v.as_f64().map(|f| f.round().max(0.0) as u64)
-}
-
-fn text(v: &Value, key: &str) -> String {
-    v[key].as_str().unwrap_or("").to_string()
-}
-
 impl View {
     pub fn new(limits: Limits) -> Self {
         View {
@@ -243,6 +239,13 @@ impl View {
             ToUi::User(t) => self.say(Who::User, t),
             ToUi::Approval(_) => {}
             ToUi::Status(s) => self.note(s),
+            ToUi::MicOff(why) => {
+                self.mic = "none".into();
+                self.mic_level = None;
+                self.note(why);
+            }
+            ToUi::CameraOff(why) => self.camera_off(&why),
+            ToUi::Held => self.note("paused: runs on resume"),
             ToUi::ScriptDone => {
                 self.phase = Phase::ScriptDone;
                 self.note("the script is done: type to go on (t), or end (e)");
@@ -264,184 +267,212 @@ impl View {
     }
 
     /// One session event, as headless mode prints it.
-    pub fn event(&mut self, v: &Value, now: f64) {
+    pub fn event(&mut self, ev: &SessionEvent, now: f64) {
         self.now = now;
-        if let Some(c) = v["clock"].as_f64() {
+        if let Some(c) = ev.clock() {
             self.clock = c;
         }
-        match v["event"].as_str().unwrap_or("") {
-            "session_start" => {
+        match ev {
+            SessionEvent::SessionStart {
+                script,
+                title,
+                model,
+                threads,
+                lang,
+                ..
+            } => {
                 self.phase = Phase::Running;
-                self.source = text(v, "script");
-                self.title = v["title"].as_str().map(String::from);
-                self.model = text(v, "model");
-                self.threads = v["threads"].as_u64().unwrap_or(0);
-                self.lang = text(v, "lang");
+                self.source = script.clone();
+                self.title = title.clone();
+                self.model = model.clone();
+                self.threads = u64::from(*threads);
+                self.lang = lang.code().to_string();
                 self.note("warming the model's cache…");
             }
-            "warm" => self.notice = None,
-            "body" => {
-                self.robot = v["robot"]["kind"].as_str().map(|k| {
-                    format!("{k} {}", v["robot"]["at"].as_str().unwrap_or(""))
-                        .trim()
-                        .to_string()
-                });
-                if self.robot.is_some() {
-                    self.link = Some(link_text(&v["robot"]["link"]));
+            SessionEvent::Warm { .. } => self.notice = None,
+            SessionEvent::Body {
+                robot,
+                voice,
+                robot_speaks,
+            } => {
+                self.robot = robot
+                    .as_ref()
+                    .map(|r| format!("{} {}", r.kind, r.at).trim().to_string());
+                if let Some(r) = robot {
+                    self.link = Some(link_text(&r.link));
                 }
-                self.voice = v["voice"].as_str().map(String::from).or_else(|| {
-                    v["robot_speaks"]
-                        .as_bool()
-                        .filter(|b| *b)
-                        .map(|_| "the robot's".into())
-                });
+                self.voice = voice
+                    .clone()
+                    .or_else(|| robot_speaks.then(|| "the robot's".into()));
             }
-            "thinking" => self.streaming = Some(String::new()),
-            "turn" => self.turn(v),
-            "recalled" => {
-                let r = &v["recollection"];
+            SessionEvent::Thinking { .. } => self.streaming = Some(String::new()),
+            SessionEvent::Turn { .. } => self.turn(ev),
+            SessionEvent::Recalled { name, recollection } => {
                 let before = self.recalled.clone();
-                self.recalled = r.is_object().then(|| Recalled {
-                    user: text(r, "user"),
-                    sessions: r["sessions"].as_u64().unwrap_or(0),
-                    facts: text(r, "facts"),
-                    level: r["level"].as_u64(),
+                self.recalled = recollection.as_ref().map(|r| Recalled {
+                    user: r.user.clone(),
+                    sessions: r.sessions as u64,
+                    facts: r.facts.clone(),
+                    level: r.level.map(u64::from),
                 });
                 let what = match &self.recalled {
                     Some(r) => format!("recalled {} ({} sessions)", r.user, r.sessions),
-                    None => format!("no memories of {}", text(v, "name")),
+                    None => format!("no memories of {name}"),
                 };
                 // A face and then the name recall the same person once.
                 if before.is_none() || before != self.recalled {
                     self.moment(Kind::Memory, what);
                 }
             }
-            "face" => {
-                let known = v["known"].as_bool().unwrap_or(false);
-                match v["name"].as_str() {
-                    Some(n) => self.face = Some((n.to_string(), known)),
-                    None if v["found"] == true => self.face = Some(("a stranger".into(), false)),
-                    None => {}
+            SessionEvent::Face { seen, .. } => match seen {
+                FaceSeen::Named {
+                    name: Some(n),
+                    known,
+                    ..
                 }
+                | FaceSeen::Known { name: n, known, .. } => self.face = Some((n.clone(), *known)),
+                FaceSeen::Stranger { .. } => self.face = Some(("a stranger".into(), false)),
+                FaceSeen::Named { name: None, .. } | FaceSeen::NotFound { .. } => {}
+            },
+            SessionEvent::FaceEnrolled { name, .. } => {
+                self.face = Some((name.clone(), false));
+                self.moment(Kind::Memory, format!("face of {name} enrolled"));
             }
-            "face_enrolled" => {
-                let n = text(v, "name");
-                self.face = Some((n.clone(), false));
-                self.moment(Kind::Memory, format!("face of {n} enrolled"));
-            }
-            "pose_start" => {
+            SessionEvent::PoseStart {
+                pose,
+                level,
+                utterance,
+            } => {
                 self.pose = Some(PoseView {
-                    name: text(v, "pose"),
-                    level: v["level"].as_u64(),
+                    name: pose.clone(),
+                    level: Some(u64::from(*level)),
                     errors: vec![None; Joint::ALL.len()],
                     ..Default::default()
                 });
-                self.say(Who::Tutor, text(v, "utterance"));
-                self.moment(Kind::Pose, format!("show {}", text(v, "pose")));
+                self.say(Who::Tutor, utterance.clone());
+                self.moment(Kind::Pose, format!("show {pose}"));
             }
-            "frame" => self.frame(v, now),
-            "correction" | "cant_see" => {
+            SessionEvent::Frame { .. } => self.frame(ev, now),
+            SessionEvent::Correction { utterance, .. }
+            | SessionEvent::CantSee { utterance, .. } => {
                 if let Some(p) = self.pose.as_mut() {
                     p.corrections += 1;
                 }
-                self.say(Who::Tutor, text(v, "utterance"));
+                self.say(Who::Tutor, utterance.clone());
             }
-            "pose_end" => {
-                let ok = v["success"].as_bool().unwrap_or(false);
+            SessionEvent::PoseEnd {
+                pose,
+                success,
+                time_to_success_s,
+                utterance,
+                ..
+            } => {
                 if let Some(p) = self.pose.as_mut() {
-                    p.result = Some(ok);
+                    p.result = Some(*success);
                 }
-                self.say(Who::Tutor, text(v, "utterance"));
-                let how = match v["time_to_success_s"].as_f64() {
-                    Some(t) if ok => format!("held in {t:.1} s"),
+                self.say(Who::Tutor, utterance.clone());
+                let how = match time_to_success_s {
+                    Some(t) if *success => format!("held in {t:.1} s"),
                     _ => "not held".into(),
                 };
-                self.moment(Kind::Pose, format!("{} {how}", text(v, "pose")));
+                self.moment(Kind::Pose, format!("{pose} {how}"));
             }
-            "pose_skipped" => self.moment(Kind::Operator, format!("skip {}", text(v, "pose"))),
-            "pose_repeat" => self.moment(Kind::Operator, format!("repeat {}", text(v, "pose"))),
-            "force" => self.moment(Kind::Operator, format!("force {}", text(v, "tool"))),
-            "force_refused" => {
-                let why = format!("force {} refused: {}", text(v, "tool"), text(v, "reason"));
+            SessionEvent::PoseSkipped { pose, .. } => {
+                self.moment(Kind::Operator, format!("skip {pose}"))
+            }
+            SessionEvent::PoseRepeat { pose, .. } => {
+                self.moment(Kind::Operator, format!("repeat {pose}"))
+            }
+            SessionEvent::Force { tool } => self.moment(Kind::Operator, format!("force {tool}")),
+            SessionEvent::ForceRefused { tool, reason } => {
+                let why = format!("force {tool} refused: {reason}");
                 self.note(why.clone());
                 self.moment(Kind::Refused, why);
             }
-            "mark" => {
-                let note = text(v, "note");
+            SessionEvent::Mark { note, .. } => {
                 self.moment(Kind::Operator, format!("mark {note}").trim().to_string());
             }
-            "operator" => {
-                let a = text(v, "action");
-                self.moment(Kind::Operator, a);
-            }
-            "held" | "ignored" => self.note(text(v, "reason")),
-            "robot" => self.robot_done += 1,
-            "robot_refused" | "robot_skipped" => {
-                let label = action_label(&v["action"]);
-                let why = text(v, "reason");
-                self.moment(Kind::Robot, format!("{label}: {why}"));
-            }
-            "robot_link" => self.link = Some(link_text(&v["link"])),
-            "speech" => {
-                if v.get("first_audio_ms").is_some() {
-                    self.speaking = true;
-                } else if v.get("audio_s").is_some() || v.get("error").is_some() {
-                    self.speaking = false;
+            SessionEvent::Operator { action, .. } => self.moment(Kind::Operator, action.clone()),
+            SessionEvent::Ignored { reason, .. } => self.note(reason.clone()),
+            SessionEvent::Robot { .. } => self.robot_done += 1,
+            SessionEvent::RobotRefused { report, .. }
+            | SessionEvent::RobotSkipped { report, .. } => {
+                if let RobotReport::Refused { action, reason, .. }
+                | RobotReport::Skipped { action, reason } = report
+                {
+                    self.moment(Kind::Robot, format!("{}: {reason}", action_label(action)));
                 }
             }
-            "listening" => self.mic = "listening".into(),
-            "mic_level" => self.mic_level = v["dbfs"].as_f64(),
-            "camera_off" | "vision_error" => {
-                let why = v["reason"].as_str().or(v["error"].as_str()).unwrap_or("");
-                self.note(why.to_string());
-                self.moment(Kind::Sense, format!("camera: {why}"));
+            SessionEvent::RobotLink { report, .. } => {
+                if let RobotReport::Link { link } = report {
+                    self.link = Some(link_text(link));
+                }
             }
-            "mic_off" => {
-                self.mic = "none".into();
-                self.mic_level = None;
-                self.note(text(v, "reason"));
+            SessionEvent::Speech { speech } => {
+                self.speaking = matches!(speech, SpeechEvent::Started { .. });
             }
-            "partial" => self.mic = format!("hearing \"{}\"", text(v, "text")),
-            "heard" => {
+            SessionEvent::Listening { .. } => self.mic = "listening".into(),
+            SessionEvent::MicLevel { dbfs } => self.mic_level = Some(*dbfs),
+            SessionEvent::VisionError { error } => self.camera_off(error),
+            SessionEvent::Partial { text, .. } => self.mic = format!("hearing \"{text}\""),
+            SessionEvent::Heard { text, .. } => {
                 self.mic = "heard".into();
-                self.say(Who::User, text(v, "text"));
+                self.say(Who::User, text.clone());
             }
-            "not_heard" => self.mic = "heard nothing".into(),
-            "summary" => {
+            SessionEvent::NotHeard { .. } => self.mic = "heard nothing".into(),
+            SessionEvent::Summary { .. } => {
                 self.say(Who::Note, "summary written");
                 self.moment(Kind::Memory, "summary written");
             }
-            "ingest" => {
+            SessionEvent::Ingest { .. } => {
                 self.say(Who::Note, "ingested into long-term memory");
                 self.moment(Kind::Memory, "ingested");
             }
-            "summary_error" | "ingest_error" | "hear_error" => {
-                let e = format!("{}: {}", text(v, "event"), text(v, "error"));
-                self.say(Who::Note, e.clone());
-                self.note(e);
-            }
-            _ => {}
+            SessionEvent::SummaryError { error, .. } => self.failed("summary_error", error),
+            SessionEvent::IngestError { error } => self.failed("ingest_error", error),
+            SessionEvent::HearError { error, .. } => self.failed("hear_error", error),
+            SessionEvent::Vision { .. }
+            | SessionEvent::SpeechStart { .. }
+            | SessionEvent::SttRestarted { .. }
+            | SessionEvent::FaceNotEnrolled { .. } => {}
         }
     }
 
-    fn turn(&mut self, v: &Value) {
+    /// An error the operator should see, in the transcript and the footer.
+    fn failed(&mut self, what: &str, error: &str) {
+        let e = format!("{what}: {error}");
+        self.say(Who::Note, e.clone());
+        self.note(e);
+    }
+
+    fn camera_off(&mut self, why: &str) {
+        self.note(why.to_string());
+        self.moment(Kind::Sense, format!("camera: {why}"));
+    }
+
+    fn turn(&mut self, ev: &SessionEvent) {
+        let SessionEvent::Turn {
+            stage,
+            tool,
+            refusals,
+            utterance,
+            latency_ms,
+            prompt_tokens,
+            working_memory,
+            legal,
+            ..
+        } = ev
+        else {
+            return;
+        };
         self.streaming = None;
-        let stage = text(v, "stage");
-        let tool = &v["tool"];
-        let args: Vec<String> = tool
-            .as_object()
-            .map(|m| {
-                m.iter()
-                    .filter(|(k, _)| *k != "tool")
-                    .map(|(k, a)| {
-                        format!(
-                            "{k}={}",
-                            a.as_str().map(String::from).unwrap_or(a.to_string())
-                        )
-                    })
-                    .collect()
-            })
-            .unwrap_or_default();
+        let stage = stage.name().to_string();
+        let args: Vec<String> = match tool {
+            ToolCall::Identify { name } => vec![format!("name={name}")],
+            ToolCall::Plan { level } => vec![format!("level={level}")],
+            ToolCall::ShowPose { pose } => vec![format!("pose={pose}")],
+            ToolCall::Profile | ToolCall::Chat | ToolCall::Feedback | ToolCall::Goodbye => vec![],
+        };
         let call = if args.is_empty() {
             stage.clone()
         } else {
@@ -451,34 +482,33 @@ impl View {
         if prev.is_none_or(|m| !m.text.starts_with(&stage)) || !args.is_empty() {
             self.say(Who::Stage, format!("→ {call}"));
         }
-        for r in v["refusals"].as_array().into_iter().flatten() {
-            self.moment(Kind::Refused, r.as_str().unwrap_or("").to_string());
+        for r in refusals {
+            self.moment(Kind::Refused, r.clone());
         }
         self.moment(Kind::Stage, call);
-        self.say(Who::Tutor, text(v, "utterance"));
-        if let Some(l) = round(&v["latency_ms"]) {
-            self.latency_ms.push(l);
+        self.say(Who::Tutor, utterance.clone());
+        self.latency_ms.push(latency_ms.round().max(0.0) as u64);
+        self.prompt_tokens.push(*prompt_tokens as u64);
+        if working_memory.is_object() {
+            self.working_memory = Some(working_memory.clone());
         }
-        if let Some(p) = v["prompt_tokens"].as_u64() {
-            self.prompt_tokens.push(p);
-        }
-        if v["working_memory"].is_object() {
-            self.working_memory = Some(v["working_memory"].clone());
-        }
-        self.legal = v["legal"]
-            .as_array()
-            .map(|a| {
-                a.iter()
-                    .filter_map(|t| t.as_str().map(String::from))
-                    .collect()
-            })
-            .unwrap_or_default();
+        self.legal = legal.iter().map(|t| t.name().to_string()).collect();
     }
 
-    fn frame(&mut self, v: &Value, now: f64) {
-        if let Some(t) = v["t"].as_f64() {
-            self.clock = t;
-        }
+    fn frame(&mut self, ev: &SessionEvent, now: f64) {
+        let SessionEvent::Frame {
+            t,
+            errors,
+            worst_joint,
+            within,
+            held_s,
+            elapsed_s,
+            ..
+        } = ev
+        else {
+            return;
+        };
+        self.clock = *t;
         self.frame_times.push_back(now);
         while self.frame_times.front().is_some_and(|t| now - t > 2.0) {
             self.frame_times.pop_front();
@@ -492,12 +522,12 @@ impl View {
         };
         p.errors = Joint::ALL
             .iter()
-            .map(|j| v["errors"][j.name()].as_f64())
+            .map(|j| errors.get(j).copied().flatten())
             .collect();
-        p.worst = v["worst_joint"].as_str().map(String::from);
-        p.within = v["within"].as_bool().unwrap_or(false);
-        p.held_s = v["held_s"].as_f64().unwrap_or(0.0);
-        p.elapsed_s = v["elapsed_s"].as_f64().unwrap_or(0.0);
+        p.worst = worst_joint.map(|j| j.name().to_string());
+        p.within = *within;
+        p.held_s = *held_s;
+        p.elapsed_s = *elapsed_s;
     }
 
     /// Whether the session still takes commands.
@@ -509,24 +539,32 @@ impl View {
     }
 }
 
-fn link_text(l: &Value) -> String {
-    match l["state"].as_str() {
-        Some("retrying") => format!(
-            "retrying (try {}, {} ms): {}",
-            l["attempt"],
-            l["retry_in_ms"],
-            text(l, "error")
-        ),
-        Some(s) => s.to_string(),
-        None => "connecting".into(),
+fn link_text(l: &LinkState) -> String {
+    match l {
+        LinkState::Retrying {
+            error,
+            attempt,
+            retry_in_ms,
+        } => format!("retrying (try {attempt}, {retry_in_ms} ms): {error}"),
+        LinkState::Connected => "connected".into(),
+        LinkState::Closed => "closed".into(),
     }
 }
 
-fn action_label(a: &Value) -> String {
-    match a["action"].as_str() {
-        Some("expression") => format!("expression {}", text(a, "expression")),
-        Some("show_pose") => format!("show pose {}", text(a, "pose")),
-        Some(other) => other.replace('_', " "),
-        None => "action".into(),
+fn action_label(a: &Action) -> String {
+    match a {
+        Action::Expression { expression } => format!("expression {}", expression_name(*expression)),
+        Action::ShowPose { pose, .. } => format!("show pose {pose}"),
+        Action::Speak { .. } => "speak".into(),
+        Action::Look { .. } => "look".into(),
+        Action::Rest { .. } => "rest".into(),
     }
+}
+
+/// The expression's name as the robot's events spell it.
+fn expression_name(e: Expression) -> String {
+    serde_json::to_value(e)
+        .ok()
+        .and_then(|v| v.as_str().map(String::from))
+        .unwrap_or_default()
 }

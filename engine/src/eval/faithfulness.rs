@@ -202,7 +202,7 @@ pub fn faithfulness(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fake_llm::ScriptedLlm;
+    use crate::testing::FakeLlm;
     use serde_json::json;
 
     #[test]
@@ -238,7 +238,7 @@ mod tests {
     fn an_unsupported_answer_scores_low() {
         // The judge splits the answer in two and supports neither (a bare
         // scripted string answers every span of its turn).
-        let mut judge = ScriptedLlm::new([json!(r#"Tom swims", "Tom paints"#), json!("0")]);
+        let mut judge = FakeLlm::new([json!(r#"Tom swims", "Tom paints"#), json!("0")]);
         let f = faithfulness(
             &mut judge,
             "What does Tom do?",

@@ -5,7 +5,7 @@
 
 use super::bio::{duplicates, Bio, Personality, Sport, Trait};
 use super::rng::Rng;
-use crate::lang::Lang;
+use crate::agent::lang::Lang;
 use crate::llm::{Grammar, LanguageModel, LlmError, Message, Role, SampleOpts};
 
 const BIO_PROMPT: &str = include_str!("../../../prompts/eval/bio.md");
@@ -36,7 +36,7 @@ fn split_items(s: &str) -> Vec<String> {
     s.split([',', ';'])
         .flat_map(|p| p.split(" and "))
         .map(|p| p.trim().trim_end_matches('.').to_lowercase())
-        .filter(|p| !p.is_empty() && !crate::graph::sources::is_none(p))
+        .filter(|p| !p.is_empty() && !crate::memory::graph::sources::is_none(p))
         .collect()
 }
 
@@ -168,7 +168,7 @@ pub fn one(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fake_llm::ScriptedLlm;
+    use crate::testing::FakeLlm;
     use serde_json::json;
 
     fn reply(name: &str) -> serde_json::Value {
@@ -180,8 +180,7 @@ mod tests {
 
     #[test]
     fn a_generated_bio_is_validated_and_new() {
-        let mut llm =
-            ScriptedLlm::new([reply("Alex Novak"), reply("Alex Berg"), reply("Rita Berg")]);
+        let mut llm = FakeLlm::new([reply("Alex Novak"), reply("Alex Berg"), reply("Rita Berg")]);
         let existing = vec![crate::eval::bio::tests::sample()];
         let mut rng = Rng::new(1);
         let b = one(&mut llm, &mut rng, &existing).unwrap();
@@ -192,7 +191,7 @@ mod tests {
         assert_eq!(b.job, "baker");
         assert!((b.yoga_success - 0.72).abs() < 1e-9);
         assert!((18..75).contains(&b.age));
-        let mut bad = ScriptedLlm::new((0..4).map(|_| reply("Solo")));
+        let mut bad = FakeLlm::new((0..4).map(|_| reply("Solo")));
         let e = one(&mut bad, &mut rng, &[]).unwrap_err().to_string();
         assert!(e.contains("first name and a surname"), "{e}");
     }

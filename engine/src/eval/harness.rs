@@ -5,10 +5,10 @@ use super::faithfulness::{self, JudgeError};
 use super::questions::{Question, Scope};
 use super::report::ResultRow;
 use super::score;
-use crate::embed::Embedder;
 use crate::llm::LanguageModel;
+use crate::memory::embed::Embedder;
+use crate::memory::qa::{ask, AskOpts, Method};
 use crate::memory::Memory;
-use crate::qa::{ask, AskOpts, Method};
 use std::time::Instant;
 
 pub struct QaSetup<'a> {

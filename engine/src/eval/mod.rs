@@ -3,6 +3,7 @@
 //! faithfulness with a local judge, and the report.
 
 pub mod bio;
+pub mod dialogues;
 pub mod faithfulness;
 pub mod generate;
 pub mod harness;

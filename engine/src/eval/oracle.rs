@@ -4,8 +4,8 @@
 //! written from the paper's stage descriptions rather than read off the
 //! grammar, so that a tutor which picks a legal but unhelpful tool is caught.
 
-use crate::tools::Tool;
-use crate::working_memory::{Status, WorkingMemory};
+use crate::agent::tools::Tool;
+use crate::agent::working_memory::{Status, WorkingMemory};
 
 /// Acceptable stages for the next tutor turn; empty when the session is over.
 pub fn expected(wm: &WorkingMemory, user_text: &str) -> Vec<Tool> {
@@ -34,7 +34,7 @@ pub fn expected(wm: &WorkingMemory, user_text: &str) -> Vec<Tool> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lang::Lang;
+    use crate::agent::lang::Lang;
 
     #[test]
     fn follows_the_session_arc() {

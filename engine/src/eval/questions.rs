@@ -261,7 +261,7 @@ pub fn load_external(path: &Path) -> Result<Vec<Question>, QuestionsError> {
 mod tests {
     use super::*;
     use crate::eval::bio::load_dir;
-    use crate::graph::sources::PoseAttempt;
+    use crate::memory::graph::sources::PoseAttempt;
     use std::collections::BTreeMap;
 
     fn attempt(pose: &str, success: bool) -> PoseAttempt {
@@ -393,9 +393,8 @@ mod tests {
 
     #[test]
     fn external_files_are_read_with_types_and_errors_say_where() {
-        let dir = std::env::temp_dir().join(format!("tutor-q-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let f = dir.join("q.json");
+        let dir = tempfile::TempDir::new().unwrap();
+        let f = dir.path().join("q.json");
         std::fs::write(&f, r#"[{"question": "How many swim?", "ground_truth": 3, "category": "count", "type": "count"},
             {"question": "What does Ada like?", "ground_truth": "Ada likes chess.", "category": "user", "user": "Ada"}]"#).unwrap();
         let qs = load_external(&f).unwrap();
@@ -414,6 +413,5 @@ mod tests {
         .unwrap();
         let e = load_external(&f).unwrap_err().to_string();
         assert!(e.contains("item 1: unknown type \"graph\""), "{e}");
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -3,7 +3,7 @@
 
 use super::questions::{Question, Scope};
 use super::truth::fmt_num;
-use crate::qa::Method;
+use crate::memory::qa::Method;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;

@@ -5,9 +5,9 @@
 
 use super::bio::{Bio, Trait};
 use super::rng::Rng;
-use crate::lang::Lang;
+use crate::agent::lang::Lang;
+use crate::agent::tools::Tool;
 use crate::llm::{Grammar, LanguageModel, LlmError, Message, Role, SampleOpts};
-use crate::tools::Tool;
 use crate::trainer::synth::SynthSpec;
 use crate::trainer::{PoseSpec, TrainerConfig};
 use std::collections::BTreeMap;
@@ -397,12 +397,12 @@ impl<'a> UserSimulator<'a> {
 mod tests {
     use super::*;
     use crate::eval::bio::tests::sample;
-    use crate::fake_llm::ScriptedLlm;
+    use crate::testing::FakeLlm;
     use crate::trainer::PoseLibrary;
 
     #[test]
     fn opening_names_the_user_and_directions_carry_the_bio() {
-        let mut llm = ScriptedLlm::new(vec![
+        let mut llm = FakeLlm::new(vec![
             serde_json::json!(". Nice to meet you!"),
             serde_json::json!("I go cycling on weekends."),
             serde_json::json!("Yes, so?"),
@@ -442,7 +442,7 @@ mod tests {
         let tree = lib.get("tree").unwrap().clone();
         let cfg = TrainerConfig::default();
         let run = |seed| {
-            let mut llm = ScriptedLlm::new(vec![]);
+            let mut llm = FakeLlm::new(vec![]);
             let mut sim = UserSimulator::new(&mut llm, sample(), seed);
             (0..20)
                 .map(|_| sim.attempt(&tree, &cfg).fix_after_s.is_some())

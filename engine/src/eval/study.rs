@@ -3,7 +3,7 @@
 //! goodbye or the turn budget runs out.
 
 use super::simulator::UserSimulator;
-use crate::script::{Event, FrameSource, ScriptLine};
+use crate::session::script::{Event, FrameSource, ScriptLine};
 use crate::session::{Runner, SessionError};
 use crate::trainer::TrainerConfig;
 use std::path::Path;

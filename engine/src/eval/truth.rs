@@ -2,7 +2,9 @@
 //! the ground-truth answers with their types, computed from bios and records.
 
 use super::bio::Bio;
-use crate::graph::sources::{parse_meta, summary_fields, PoseAttempt};
+use crate::agent::tools::Tool;
+use crate::memory::graph::sources::{parse_meta, summary_fields, PoseAttempt};
+use crate::session::SessionEvent;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -159,16 +161,14 @@ pub fn read_record(bio: Bio, dir: &Path) -> Result<Record, RecordError> {
 pub fn feedback_answer(log: &str) -> Option<String> {
     let mut asked = false;
     for line in log.lines() {
-        let Ok(v) = serde_json::from_str::<serde_json::Value>(line) else {
+        let Ok(SessionEvent::Turn { user, stage, .. }) = serde_json::from_str::<SessionEvent>(line)
+        else {
             continue;
         };
-        if v["event"] != "turn" {
-            continue;
-        }
         if asked {
-            return v["user"].as_str().map(String::from);
+            return Some(user);
         }
-        asked = v["stage"] == "feedback";
+        asked = stage == Tool::Feedback;
     }
     None
 }
@@ -177,20 +177,56 @@ pub fn feedback_answer(log: &str) -> Option<String> {
 mod tests {
     use super::*;
 
+    /// A session log's line for a turn on `call` after the user said `user`.
+    fn turn(call: crate::agent::tools::ToolCall, user: &str) -> String {
+        SessionEvent::Turn {
+            turn: 1,
+            line: 1,
+            user: user.into(),
+            stage: call.tool(),
+            tool: call,
+            intent: None,
+            expected: None,
+            matched: None,
+            oracle: None,
+            oracle_match: None,
+            utterance: "ok".into(),
+            refusals: vec![],
+            legal: vec![],
+            latency_ms: 1.0,
+            first_sentence_ms: None,
+            prompt_tokens: 1,
+            clock: 0.0,
+            prompt_tokens_evaluated: 1,
+            working_memory: serde_json::json!({}),
+        }
+        .to_string()
+    }
+
     #[test]
     fn feedback_is_the_answer_after_the_question() {
-        let log = r#"{"event":"turn","stage":"show_pose","user":"ok"}
-{"event":"frame"}
-{"event":"turn","stage":"feedback","user":"done"}
-{"event":"turn","stage":"goodbye","user":"I loved the tree pose"}"#;
+        use crate::agent::tools::ToolCall;
+        let log = [
+            turn(
+                ToolCall::ShowPose {
+                    pose: "tree".into(),
+                },
+                "ok",
+            ),
+            SessionEvent::Warm {
+                prompt_tokens: 1,
+                ms: 1.0,
+            }
+            .to_string(),
+            turn(ToolCall::Feedback, "done"),
+            turn(ToolCall::Goodbye, "I loved the tree pose"),
+        ]
+        .join("\n");
         assert_eq!(
-            feedback_answer(log).as_deref(),
+            feedback_answer(&log).as_deref(),
             Some("I loved the tree pose")
         );
-        assert_eq!(
-            feedback_answer("{\"event\":\"turn\",\"stage\":\"chat\"}"),
-            None
-        );
+        assert_eq!(feedback_answer(&turn(ToolCall::Chat, "hi")), None);
     }
 
     #[test]

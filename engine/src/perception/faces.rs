@@ -66,7 +66,7 @@ struct FaceFile {
     updated: String,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Match {
     pub name: String,
     pub distance: f32,
@@ -224,7 +224,7 @@ impl FaceDb {
         emb.append(&mut person.embeddings);
         emb.truncate(MAX_EMBEDDINGS);
         person.embeddings = emb;
-        person.updated = crate::timing::now_rfc3339();
+        person.updated = crate::session::timing::now_rfc3339();
         let kept = person.embeddings.len();
         let file = person.clone();
         self.write(&key, &file)?;

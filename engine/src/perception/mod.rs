@@ -2,10 +2,9 @@
 //! keypoints) and recognising (face embeddings). Each sense is a trait so the
 //! engine never links a model: the real adapters live in `tutor-models` (pose,
 //! faces) and in the `tutor-stt` child process (speech), and the fakes in
-//! [`fakes`] stand in for them in tests.
+//! [`crate::testing`] stand in for them in tests.
 
 pub mod faces;
-pub mod fakes;
 pub mod stt_child;
 pub mod track;
 pub mod wer;
@@ -222,12 +221,9 @@ pub enum HearingEvent {
     },
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-pub struct Segment {
-    pub start_s: f64,
-    pub end_s: f64,
-    pub text: String,
-}
+/// One piece of a transcript: the speech protocol's type, so the child's
+/// `final` events read straight into a [`Transcript`].
+pub use tutor_stt_protocol::Segment;
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Transcript {

@@ -1,15 +1,16 @@
-//! The engine's side of the `tutor-stt` line protocol (README, "Speech to
-//! text"): start the ear as a child process, send JSON requests, read JSON
-//! events. If the child dies mid-request it is started again and the request
-//! resent, so a crash costs a moment, never the user's turn.
+//! The engine's side of the `tutor-stt` line protocol (README, "Perception"):
+//! start the ear as a child process, write [`Request`]s, read [`Event`]s (the
+//! types of the `tutor-stt-protocol` crate, which the child uses too). If the
+//! child dies mid-request it is started again and the request resent, so a
+//! crash costs a moment, never the user's turn.
 
-use super::{HearingEvent, PerceptionError, Segment, SpeechToText, Transcript};
-use serde_json::{json, Value};
+use super::{HearingEvent, PerceptionError, SpeechToText, Transcript};
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
 use std::time::Duration;
+use tutor_stt_protocol::{ErrorCode, Event, Request};
 
 /// How to start the ear.
 #[derive(Debug, Clone)]
@@ -150,27 +151,28 @@ impl SttChild {
                 )));
             }
         };
-        let v: Value = serde_json::from_str(&first)
+        let ev: Event = serde_json::from_str(&first)
             .map_err(|e| PerceptionError::Child(format!("bad first line {first:?}: {e}")))?;
-        match v["event"].as_str() {
-            Some("ready") => {
-                self.model = v["model"].as_str().unwrap_or("").to_string();
+        match ev {
+            Event::Ready { model, .. } => {
+                self.model = model;
                 self.running = Some(run);
                 Ok(())
             }
-            _ => {
+            other => {
                 let _ = run.child.kill();
                 let _ = run.child.wait();
-                Err(PerceptionError::Model(
-                    v["message"].as_str().unwrap_or(&first).to_string(),
-                ))
+                Err(PerceptionError::Model(match other {
+                    Event::Error { message, .. } => message,
+                    _ => first,
+                }))
             }
         }
     }
 
     fn stop(&mut self) {
         if let Some(mut r) = self.running.take() {
-            let _ = writeln!(r.stdin, "{}", json!({"op": "quit"}));
+            let _ = writeln!(r.stdin, "{}", line(&Request::Quit));
             drop(r.stdin);
             // Give it a moment to leave by itself.
             for _ in 0..20 {
@@ -184,13 +186,14 @@ impl SttChild {
         }
     }
 
-    /// Send one request and follow its events to the end. Resent on a fresh
+    /// Send one request (made for its id) and follow its events to the end:
+    /// the `final` or `devices` event that answers it. Resent on a fresh
     /// child when the child dies under it.
     fn request(
         &mut self,
-        mut req: Value,
+        make: &dyn Fn(u64) -> Request,
         on: &mut dyn FnMut(&HearingEvent),
-    ) -> Result<Value, PerceptionError> {
+    ) -> Result<Event, PerceptionError> {
         let mut last_err = String::new();
         for attempt in 0..self.attempts {
             if attempt > 0 {
@@ -202,8 +205,7 @@ impl SttChild {
             self.start()?;
             let id = self.next_id;
             self.next_id += 1;
-            req["id"] = json!(id);
-            match self.exchange(&req, id, on) {
+            match self.exchange(&make(id), id, on) {
                 Ok(v) => return Ok(v),
                 Err(Exchange::Failed(e)) => return Err(e),
                 Err(Exchange::Died(why)) => {
@@ -223,12 +225,12 @@ impl SttChild {
 
     fn exchange(
         &mut self,
-        req: &Value,
+        req: &Request,
         id: u64,
         on: &mut dyn FnMut(&HearingEvent),
-    ) -> Result<Value, Exchange> {
+    ) -> Result<Event, Exchange> {
         let run = self.running.as_mut().expect("started");
-        if writeln!(run.stdin, "{req}")
+        if writeln!(run.stdin, "{}", line(req))
             .and_then(|_| run.stdin.flush())
             .is_err()
         {
@@ -242,51 +244,60 @@ impl SttChild {
                     return Err(Exchange::Died(format!("it exited (code {code:?})")));
                 }
             };
-            let Ok(v) = serde_json::from_str::<Value>(&line) else {
-                continue;
+            // A line that is not an event (a stray print) is not ours.
+            let ev = match serde_json::from_str::<Event>(&line) {
+                Ok(ev) => ev,
+                Err(e) => {
+                    tracing::debug!(%line, error = %e, "not a speech event; ignored");
+                    continue;
+                }
             };
-            if v["id"].as_u64().is_some_and(|i| i != id) {
+            if ev.id().is_some_and(|i| i != id) {
                 continue;
             }
-            let t = v["t"].as_f64().unwrap_or(0.0);
-            match v["event"].as_str() {
-                Some("listening") => on(&HearingEvent::Listening),
-                Some("speech_start") => on(&HearingEvent::SpeechStart { t }),
-                Some("thinking") => on(&HearingEvent::Thinking { t }),
-                Some("level") => on(&HearingEvent::Level {
-                    dbfs: v["dbfs"].as_f64().unwrap_or(-120.0),
-                }),
-                Some("partial") => on(&HearingEvent::Partial {
-                    text: v["text"].as_str().unwrap_or("").into(),
-                }),
-                Some("final") | Some("devices") => return Ok(v),
-                Some("error") => {
-                    let m = v["message"].as_str().unwrap_or("").to_string();
-                    return Err(Exchange::Failed(match v["code"].as_str() {
-                        Some("no_device") => PerceptionError::NoDevice(m),
-                        Some("no_speech") => PerceptionError::NoSpeech(m),
-                        Some("bad_audio") | Some("bad_request") => {
-                            PerceptionError::bad(req["wav"].as_str().unwrap_or("request"), m)
+            match ev {
+                Event::Listening { .. } => on(&HearingEvent::Listening),
+                Event::SpeechStart { t, .. } => on(&HearingEvent::SpeechStart { t }),
+                Event::Thinking { t, .. } => on(&HearingEvent::Thinking { t }),
+                Event::Level { dbfs, .. } => on(&HearingEvent::Level { dbfs }),
+                Event::Partial { text, .. } => on(&HearingEvent::Partial { text }),
+                Event::Final { .. } | Event::Devices { .. } => return Ok(ev),
+                Event::Error { code, message, .. } => {
+                    return Err(Exchange::Failed(match code {
+                        ErrorCode::NoDevice => PerceptionError::NoDevice(message),
+                        ErrorCode::NoSpeech => PerceptionError::NoSpeech(message),
+                        ErrorCode::BadAudio | ErrorCode::BadRequest => {
+                            let what = match req {
+                                Request::Transcribe { wav, .. } => wav.as_str(),
+                                _ => "request",
+                            };
+                            PerceptionError::bad(what, message)
                         }
-                        _ => PerceptionError::Model(m),
+                        ErrorCode::Device | ErrorCode::Model | ErrorCode::Unknown => {
+                            PerceptionError::Model(message)
+                        }
                     }));
                 }
-                _ => {}
+                Event::Ready { .. } => {}
             }
         }
     }
 
     pub fn devices(&mut self) -> Result<Vec<String>, PerceptionError> {
-        let v = self.request(json!({"op": "devices"}), &mut |_| {})?;
-        Ok(v["devices"]
-            .as_array()
-            .map(|a| {
-                a.iter()
-                    .filter_map(|d| d.as_str().map(String::from))
-                    .collect()
-            })
-            .unwrap_or_default())
+        match self.request(&|id| Request::Devices { id }, &mut |_| {})? {
+            Event::Devices { devices, .. } => Ok(devices),
+            other => Err(unexpected(&other)),
+        }
     }
+}
+
+/// One request as its line (without the newline).
+fn line(req: &Request) -> String {
+    serde_json::to_string(req).expect("a request serialises")
+}
+
+fn unexpected(ev: &Event) -> PerceptionError {
+    PerceptionError::Child(format!("unexpected answer {ev:?}"))
 }
 
 enum Exchange {
@@ -294,16 +305,24 @@ enum Exchange {
     Failed(PerceptionError),
 }
 
-fn transcript(v: &Value) -> Result<Transcript, PerceptionError> {
-    let segments: Vec<Segment> = serde_json::from_value(v["segments"].clone())
-        .map_err(|e| PerceptionError::Child(format!("bad final event: {e}")))?;
-    Ok(Transcript {
-        text: v["text"].as_str().unwrap_or("").to_string(),
-        segments,
-        audio_s: v["audio_s"].as_f64().unwrap_or(0.0),
-        elapsed_s: v["elapsed_s"].as_f64().unwrap_or(0.0),
-        end_to_final_s: v["end_to_final_s"].as_f64(),
-    })
+fn transcript(ev: Event) -> Result<Transcript, PerceptionError> {
+    match ev {
+        Event::Final {
+            text,
+            segments,
+            audio_s,
+            elapsed_s,
+            end_to_final_s,
+            ..
+        } => Ok(Transcript {
+            text,
+            segments,
+            audio_s,
+            elapsed_s,
+            end_to_final_s,
+        }),
+        other => Err(unexpected(&other)),
+    }
 }
 
 impl SpeechToText for SttChild {
@@ -327,11 +346,18 @@ impl SpeechToText for SttChild {
         if !wav.is_file() {
             return Err(PerceptionError::bad(wav.display(), "no such WAV file"));
         }
-        let v = self.request(
-            json!({"op": "transcribe", "wav": wav, "lang": lang, "stream": stream}),
+        let wav = wav.to_string_lossy().into_owned();
+        let lang = lang.map(String::from);
+        let ev = self.request(
+            &|id| Request::Transcribe {
+                id,
+                wav: wav.clone(),
+                lang: lang.clone(),
+                stream,
+            },
             on,
         )?;
-        transcript(&v)
+        transcript(ev)
     }
 
     fn listen(
@@ -341,11 +367,16 @@ impl SpeechToText for SttChild {
         max_wait_s: f64,
         on: &mut dyn FnMut(&HearingEvent),
     ) -> Result<Transcript, PerceptionError> {
-        let v = self.request(
-            json!({"op": "listen", "device": device, "lang": lang, "max_wait_s": max_wait_s}),
+        let ev = self.request(
+            &|id| Request::Listen {
+                id,
+                device: device.map(String::from),
+                lang: lang.map(String::from),
+                max_wait_s,
+            },
             on,
         )?;
-        transcript(&v)
+        transcript(ev)
     }
 }
 

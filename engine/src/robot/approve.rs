@@ -15,7 +15,7 @@ struct Gate {
     dropped: Vec<RobotReport>,
 }
 
-type Shared<T> = Arc<Mutex<T>>;
+type Locked<T> = Arc<Mutex<T>>;
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     // A panic elsewhere must not take the robot's gate with it.
@@ -25,16 +25,16 @@ fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
 /// The driver a session gets: actions pass through, or wait while approve
 /// mode is on. Locks are always taken gate first, then the driver.
 pub struct Approval {
-    inner: Shared<Box<dyn RobotDriver>>,
-    gate: Shared<Gate>,
+    inner: Locked<Box<dyn RobotDriver>>,
+    gate: Locked<Gate>,
     kind: String,
 }
 
 /// The operator's side of an [`Approval`].
 #[derive(Clone)]
 pub struct ApprovalHandle {
-    inner: Shared<Box<dyn RobotDriver>>,
-    gate: Shared<Gate>,
+    inner: Locked<Box<dyn RobotDriver>>,
+    gate: Locked<Gate>,
 }
 
 impl Approval {

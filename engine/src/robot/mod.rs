@@ -142,7 +142,7 @@ fn preview(s: &str, n: usize) -> String {
 }
 
 /// What one wire command got back.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Sent {
     /// The port or device it went to.
     pub target: String,
@@ -150,7 +150,7 @@ pub struct Sent {
     pub reply: Option<String>,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "state", rename_all = "snake_case")]
 pub enum LinkState {
     Connected,
@@ -163,7 +163,7 @@ pub enum LinkState {
     Closed,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "report", rename_all = "snake_case")]
 pub enum RobotReport {
     Done {

@@ -345,36 +345,7 @@ impl Drop for Supervised {
 mod tests {
     use super::*;
     use crate::robot::Expression;
-    use std::sync::atomic::{AtomicBool, Ordering};
-
-    /// A transport whose peer can be switched off and on.
-    struct Flaky {
-        up: Arc<AtomicBool>,
-        got: Arc<Mutex<Vec<String>>>,
-    }
-
-    impl Transport for Flaky {
-        fn connect(&mut self, peer: &str) -> Result<(), RobotError> {
-            if peer == "face" && !self.up.load(Ordering::SeqCst) {
-                Err(RobotError::Link("peer is off".into()))
-            } else {
-                Ok(())
-            }
-        }
-        /// Faces go to one module that can fail; everything else to another.
-        fn peer(&self, a: &Action) -> String {
-            match a {
-                Action::Expression { .. } => "face".into(),
-                _ => "body".into(),
-            }
-        }
-        fn send(&mut self, a: &Action) -> Result<Vec<Sent>, RobotError> {
-            let p = self.peer(a);
-            self.connect(&p)?;
-            self.got.lock().unwrap().push(a.label());
-            Ok(vec![])
-        }
-    }
+    use crate::testing::FakeTransport;
 
     fn face(e: Expression) -> Action {
         Action::Expression { expression: e }
@@ -382,22 +353,17 @@ mod tests {
 
     #[test]
     fn a_lost_peer_is_retried_and_the_newest_state_replayed() {
-        let up = Arc::new(AtomicBool::new(true));
-        let got = Arc::new(Mutex::new(vec![]));
+        let link = FakeTransport::new();
         let fast = Backoff {
             first: Duration::from_millis(20),
             max: Duration::from_millis(50),
             check_every: Duration::from_millis(20),
         };
-        let t = Flaky {
-            up: up.clone(),
-            got: got.clone(),
-        };
-        let mut d = Supervised::start("test", "flaky".into(), t, fast);
+        let mut d = Supervised::start("test", "flaky".into(), link.clone(), fast);
         d.act(face(Expression::Happy));
         d.flush(Duration::from_secs(1));
         assert_eq!(d.link(), LinkState::Connected);
-        up.store(false, Ordering::SeqCst);
+        link.set_up("face", false);
         d.act(face(Expression::Sad));
         d.act(face(Expression::Shy));
         // The other peer is not held up.
@@ -410,7 +376,7 @@ mod tests {
                 .count(),
             2
         );
-        up.store(true, Ordering::SeqCst);
+        link.set_up("face", true);
         let t0 = Instant::now();
         while d.link() != LinkState::Connected && t0.elapsed() < Duration::from_secs(2) {
             std::thread::sleep(Duration::from_millis(10));
@@ -420,7 +386,7 @@ mod tests {
         assert!(r.contains(&RobotReport::Restored { actions: 1 }), "{r:?}");
         // The face now is the last one asked for; the sad one was never shown.
         assert_eq!(
-            *got.lock().unwrap(),
+            link.sent(),
             ["expression hap", "speak \"hi\"", "expression shy"]
         );
     }

@@ -3,11 +3,12 @@
 //! says is spoken, and what the robot and the voice report goes out as
 //! `robot`, `robot_link` and `speech` events. None of it can stop a session.
 
+use super::event::{RobotInfo, SessionEvent};
 use super::{Runner, SessionError};
+use crate::agent::tools::Tool;
 use crate::robot::{icub, Action, Expression, Gaze, LinkState, RobotDriver, RobotReport};
-use crate::tools::Tool;
+use crate::session::timing::Percentiles;
 use crate::voice::{Speaker, SpeechEvent};
-use serde_json::{json, Value};
 use std::time::Duration;
 
 #[derive(Default)]
@@ -19,7 +20,24 @@ pub(crate) struct Body {
     pub tally: BodyTally,
 }
 
-#[derive(Default, serde::Serialize)]
+/// The report's account of the body (its `body` field).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct BodyReport {
+    /// The robot's kind, when there was one.
+    pub robot: Option<String>,
+    pub actions_done: usize,
+    pub refused: usize,
+    pub skipped: usize,
+    pub link_changes: usize,
+    /// The link at the end.
+    pub link: Option<LinkState>,
+    pub utterances: usize,
+    pub audio_s: f64,
+    pub first_audio_ms: Percentiles,
+    pub speech_errors: usize,
+}
+
+#[derive(Default)]
 pub(crate) struct BodyTally {
     pub done: usize,
     pub refused: usize,
@@ -71,14 +89,18 @@ impl<'a> Runner<'a> {
     }
 
     pub(crate) fn announce_body(&mut self) -> Result<(), SessionError> {
-        let robot = self
-            .body
-            .robot
-            .as_ref()
-            .map(|r| json!({"kind": r.kind(), "at": r.describe(), "link": r.link()}));
+        let robot = self.body.robot.as_ref().map(|r| RobotInfo {
+            kind: r.kind().to_string(),
+            at: r.describe(),
+            link: r.link(),
+        });
         let voice = self.body.speaker.as_ref().map(|s| s.describe());
         if robot.is_some() || voice.is_some() || self.body.robot_speaks {
-            self.out(json!({"event": "body", "robot": robot, "voice": voice, "robot_speaks": self.body.robot_speaks}))?;
+            self.out(SessionEvent::Body {
+                robot,
+                voice,
+                robot_speaks: self.body.robot_speaks,
+            })?;
         }
         self.act(Action::Rest {
             moves: icub::home(2.0),
@@ -136,30 +158,14 @@ impl<'a> Runner<'a> {
 
     fn robot_event(&mut self, r: RobotReport) -> Result<(), SessionError> {
         let t = &mut self.body.tally;
-        let event = match &r {
-            RobotReport::Done { .. } | RobotReport::Restored { .. } => {
-                t.done += 1;
-                "robot"
-            }
-            RobotReport::Refused { .. } => {
-                t.refused += 1;
-                "robot_refused"
-            }
-            RobotReport::Skipped { .. } => {
-                t.skipped += 1;
-                "robot_skipped"
-            }
-            RobotReport::Link { .. } => {
-                t.link_changes += 1;
-                "robot_link"
-            }
-        };
-        let mut v = serde_json::to_value(&r).unwrap_or(Value::Null);
-        if let Value::Object(m) = &mut v {
-            m.insert("event".into(), json!(event));
-            m.insert("clock".into(), json!((self.clock * 100.0).round() / 100.0));
+        match &r {
+            RobotReport::Done { .. } | RobotReport::Restored { .. } => t.done += 1,
+            RobotReport::Refused { .. } => t.refused += 1,
+            RobotReport::Skipped { .. } => t.skipped += 1,
+            RobotReport::Link { .. } => t.link_changes += 1,
         }
-        self.out(v)
+        let clock = (self.clock * 100.0).round() / 100.0;
+        self.out(SessionEvent::robot(r, clock))
     }
 
     fn speech_event(&mut self, e: SpeechEvent) -> Result<(), SessionError> {
@@ -172,11 +178,7 @@ impl<'a> Runner<'a> {
             }
             SpeechEvent::Error { .. } => t.speech_errors += 1,
         }
-        let mut v = serde_json::to_value(&e).unwrap_or(Value::Null);
-        if let Value::Object(m) = &mut v {
-            m.insert("event".into(), json!("speech"));
-        }
-        self.out(v)
+        self.out(SessionEvent::Speech { speech: e })
     }
 
     /// Report what the robot and the voice did since the last call.
@@ -207,20 +209,23 @@ impl<'a> Runner<'a> {
     }
 
     /// At the end: let the robot finish its queue and the voice its words.
-    pub(crate) fn settle_body(&mut self) -> Result<Option<Value>, SessionError> {
+    pub(crate) fn settle_body(&mut self) -> Result<Option<BodyReport>, SessionError> {
         if self.body.robot.is_none() && self.body.speaker.is_none() {
             return Ok(None);
         }
         self.gather(true)?;
         let t = &self.body.tally;
-        let link = self.robot_link();
-        Ok(Some(json!({
-            "robot": self.body.robot.as_ref().map(|r| r.kind().to_string()),
-            "actions_done": t.done, "refused": t.refused, "skipped": t.skipped,
-            "link_changes": t.link_changes, "link": link,
-            "utterances": t.utterances, "audio_s": (t.audio_s * 100.0).round() / 100.0,
-            "first_audio_ms": crate::timing::Percentiles::of(&t.first_audio_ms),
-            "speech_errors": t.speech_errors,
-        })))
+        Ok(Some(BodyReport {
+            robot: self.body.robot.as_ref().map(|r| r.kind().to_string()),
+            actions_done: t.done,
+            refused: t.refused,
+            skipped: t.skipped,
+            link_changes: t.link_changes,
+            link: self.robot_link(),
+            utterances: t.utterances,
+            audio_s: (t.audio_s * 100.0).round() / 100.0,
+            first_audio_ms: Percentiles::of(&t.first_audio_ms),
+            speech_errors: t.speech_errors,
+        }))
     }
 }

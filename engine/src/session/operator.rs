@@ -3,11 +3,10 @@
 //! and what a console needs to pace a script itself: frames one at a time,
 //! the body polled while nothing else happens, the reply as it streams.
 
-use super::{Runner, SessionError};
-use crate::tools::Tool;
+use super::{Runner, SessionError, SessionEvent};
+use crate::agent::tools::Tool;
+use crate::agent::working_memory::Status;
 use crate::trainer::Frame;
-use crate::working_memory::Status;
-use serde_json::json;
 
 impl<'a> Runner<'a> {
     /// Hand every piece of a reply to `f` as the LLM writes it.
@@ -54,18 +53,24 @@ impl<'a> Runner<'a> {
     /// closed.
     pub fn force_stage(&mut self, tool: Tool) -> Result<bool, SessionError> {
         if self.closed() {
-            self.out(
-                json!({"event": "force_refused", "tool": tool, "reason": "the session is closed"}),
-            )?;
+            self.out(SessionEvent::ForceRefused {
+                tool,
+                reason: "the session is closed".into(),
+            })?;
             return Ok(false);
         }
-        self.out(json!({"event": "force", "tool": tool}))?;
-        self.out(json!({"event": "thinking", "line": 0}))?;
+        self.out(SessionEvent::Force { tool })?;
+        self.out(SessionEvent::Thinking {
+            line: 0,
+            stage: None,
+            t: None,
+        })?;
         match self.run_turn(|m, on_say| m.forced_turn(tool, on_say))? {
             Err(refusal) => {
-                self.out(
-                    json!({"event": "force_refused", "tool": tool, "reason": refusal.to_string()}),
-                )?;
+                self.out(SessionEvent::ForceRefused {
+                    tool,
+                    reason: refusal.to_string(),
+                })?;
                 self.body_events()?;
                 Ok(false)
             }
@@ -80,10 +85,16 @@ impl<'a> Runner<'a> {
     /// End the pose in progress now; it counts as not held.
     pub fn skip_pose(&mut self) -> Result<bool, SessionError> {
         let Some(active) = self.pose.take() else {
-            self.out(json!({"event": "ignored", "reason": "skip: no pose in progress"}))?;
+            self.out(SessionEvent::Ignored {
+                line: None,
+                reason: "skip: no pose in progress".into(),
+            })?;
             return Ok(false);
         };
-        self.out(json!({"event": "pose_skipped", "pose": active.spec.name, "clock": self.clock}))?;
+        self.out(SessionEvent::PoseSkipped {
+            pose: active.spec.name.clone(),
+            clock: self.clock,
+        })?;
         self.end_pose(active, false, None)?;
         self.dataset.flush_frames()?;
         self.body_events()?;
@@ -96,7 +107,7 @@ impl<'a> Runner<'a> {
         let status = self.manager.wm.status.clone();
         let name = match (&self.pose, self.poses.last()) {
             (Some(p), _) => Some(p.spec.name.clone()),
-            (None, Some(last)) => last["pose"].as_str().map(String::from),
+            (None, Some(last)) => Some(last.pose.clone()),
             (None, None) => None,
         };
         let allowed = matches!(
@@ -104,19 +115,28 @@ impl<'a> Runner<'a> {
             Status::TrainingStarted | Status::PoseInProgress | Status::TrainingFinished
         );
         let (Some(name), true) = (name, allowed) else {
-            self.out(json!({"event": "ignored", "reason": format!("repeat: no pose to repeat while {status:?}")}))?;
+            self.out(SessionEvent::Ignored {
+                line: None,
+                reason: format!("repeat: no pose to repeat while {status:?}"),
+            })?;
             return Ok(false);
         };
         let spec = match self.manager.poses().get(&name) {
             Ok(s) => s.clone(),
             Err(e) => {
-                self.out(json!({"event": "ignored", "reason": format!("repeat: {e}")}))?;
+                self.out(SessionEvent::Ignored {
+                    line: None,
+                    reason: format!("repeat: {e}"),
+                })?;
                 return Ok(false);
             }
         };
         self.pose = None;
         self.manager.pose_again(&name);
-        self.out(json!({"event": "pose_repeat", "pose": name, "clock": self.clock}))?;
+        self.out(SessionEvent::PoseRepeat {
+            pose: name,
+            clock: self.clock,
+        })?;
         self.start_pose(spec)?;
         self.body_events()?;
         Ok(true)
@@ -124,7 +144,10 @@ impl<'a> Runner<'a> {
 
     /// What the operator did (pause, resume, approve mode), in the log.
     pub fn log_operator(&mut self, action: &str) -> Result<(), SessionError> {
-        self.out(json!({"event": "operator", "action": action, "clock": (self.clock * 100.0).round() / 100.0}))
+        self.out(SessionEvent::Operator {
+            action: action.to_string(),
+            clock: (self.clock * 100.0).round() / 100.0,
+        })
     }
 
     /// A moment the operator marked, with a note, in the session's log.
@@ -133,10 +156,12 @@ impl<'a> Runner<'a> {
             .duration_since(std::time::UNIX_EPOCH)
             .map(|d| d.as_secs_f64())
             .unwrap_or(0.0);
-        self.out(
-            json!({"event": "mark", "clock": (self.clock * 100.0).round() / 100.0,
-            "unix_s": (wall * 1000.0).round() / 1000.0, "note": note, "stage": self.last_stage,
-            "pose": self.pose.as_ref().map(|p| p.spec.name.clone())}),
-        )
+        self.out(SessionEvent::Mark {
+            clock: (self.clock * 100.0).round() / 100.0,
+            unix_s: (wall * 1000.0).round() / 1000.0,
+            note: note.to_string(),
+            stage: self.last_stage,
+            pose: self.pose.as_ref().map(|p| p.spec.name.clone()),
+        })
     }
 }

@@ -1,11 +1,18 @@
 //! Poses in a session: showing one, scoring the frames against it, and
 //! ending it (held, or out of time).
 
-use super::{ActivePose, Runner, SessionError};
-use crate::script::{load_frames_file, FrameSource};
+use super::{ActivePose, Runner, SessionError, SessionEvent};
+use crate::session::script::{load_frames_file, FrameSource};
 use crate::trainer::{synth, Coach, CoachEvent, Frame, PoseSpec};
-use serde_json::{json, Value};
 use std::path::Path;
+
+/// One pose of the session, as the report lists it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct PoseResult {
+    pub pose: String,
+    pub success: bool,
+    pub time_to_success_s: Option<f64>,
+}
 
 impl<'a> Runner<'a> {
     pub(super) fn start_pose(&mut self, spec: PoseSpec) -> Result<(), SessionError> {
@@ -13,7 +20,11 @@ impl<'a> Runner<'a> {
         let instruction = spec.instruction.get(lang).to_string();
         self.show_pose_acts(&spec);
         self.utter(&instruction)?;
-        self.out(json!({"event": "pose_start", "pose": spec.name, "level": spec.level, "utterance": instruction}))?;
+        self.out(SessionEvent::PoseStart {
+            pose: spec.name.clone(),
+            level: spec.level,
+            utterance: instruction,
+        })?;
         let coach = Coach::new(spec.clone(), self.cfg.trainer.clone(), lang);
         self.pose = Some(ActivePose { coach, spec });
         Ok(())
@@ -47,7 +58,10 @@ impl<'a> Runner<'a> {
         path: &Path,
     ) -> Result<Option<Vec<Frame>>, SessionError> {
         let Some(active) = self.pose.as_ref() else {
-            self.out(json!({"event": "ignored", "line": line, "reason": "frames arrived with no pose in progress"}))?;
+            self.out(SessionEvent::Ignored {
+                line: Some(line),
+                reason: "frames arrived with no pose in progress".into(),
+            })?;
             return Ok(None);
         };
         let event_err = |message: String| SessionError::Event {
@@ -97,20 +111,20 @@ impl<'a> Runner<'a> {
         }
         let name = active.spec.name.clone();
         self.dataset.frame(&name, &score)?;
-        let errors: serde_json::Map<String, Value> = crate::trainer::Joint::ALL
-            .iter()
+        let errors = crate::trainer::Joint::ALL
+            .into_iter()
             .zip(score.errors)
-            .map(|(j, e)| {
-                (
-                    j.name().to_string(),
-                    e.map(|v| json!((v * 10.0).round() / 10.0))
-                        .unwrap_or(Value::Null),
-                )
-            })
+            .map(|(j, e)| (j, e.map(|v| (v * 10.0).round() / 10.0)))
             .collect();
-        self.out(json!({"event": "frame", "t": (f.t * 100.0).round() / 100.0, "pose": name, "errors": errors,
-            "worst_joint": score.worst, "within": score.within,
-            "held_s": (score.held_s * 100.0).round() / 100.0, "elapsed_s": (score.elapsed_s * 100.0).round() / 100.0}))?;
+        self.out(SessionEvent::Frame {
+            t: (f.t * 100.0).round() / 100.0,
+            pose: name.clone(),
+            errors,
+            worst_joint: score.worst,
+            within: score.within,
+            held_s: (score.held_s * 100.0).round() / 100.0,
+            elapsed_s: (score.elapsed_s * 100.0).round() / 100.0,
+        })?;
         for ev in score.events {
             match ev {
                 CoachEvent::Correction {
@@ -122,14 +136,22 @@ impl<'a> Runner<'a> {
                     self.act(crate::robot::Action::Look {
                         gaze: crate::robot::Gaze::USER,
                     });
-                    self.out(json!({"event": "correction", "pose": name, "joint": joint, "error_deg": (error_deg * 10.0).round() / 10.0, "utterance": text}))?;
+                    self.out(SessionEvent::Correction {
+                        pose: name.clone(),
+                        joint,
+                        error_deg: (error_deg * 10.0).round() / 10.0,
+                        utterance: text,
+                    })?;
                 }
                 CoachEvent::CantSee { text } => {
                     self.utter(&text)?;
                     self.act(crate::robot::Action::Expression {
                         expression: crate::robot::Expression::Surprised,
                     });
-                    self.out(json!({"event": "cant_see", "pose": name, "utterance": text}))?;
+                    self.out(SessionEvent::CantSee {
+                        pose: name.clone(),
+                        utterance: text,
+                    })?;
                 }
                 CoachEvent::Done {
                     time_to_success_s, ..
@@ -168,14 +190,23 @@ impl<'a> Runner<'a> {
         } else {
             &p.pose_failed
         };
-        let text = crate::prompts::fill(template, &[("pose", &display)]);
+        let text = crate::agent::prompts::fill(template, &[("pose", &display)]);
         self.utter(&text)?;
         self.pose_end_acts(success);
-        let v = json!({"event": "pose_end", "pose": outcome.pose, "success": success,
-            "time_to_success_s": outcome.time_to_success_s, "held_s": outcome.held_s, "utterance": text});
-        self.poses.push(json!({"pose": outcome.pose, "success": success, "time_to_success_s": outcome.time_to_success_s}));
+        let ev = SessionEvent::PoseEnd {
+            pose: outcome.pose.clone(),
+            success,
+            time_to_success_s: outcome.time_to_success_s,
+            held_s: outcome.held_s,
+            utterance: text,
+        };
+        self.poses.push(PoseResult {
+            pose: outcome.pose.clone(),
+            success,
+            time_to_success_s: outcome.time_to_success_s,
+        });
         self.manager.pose_finished(&outcome);
         self.dataset.pose_outcome(outcome)?;
-        self.out(v)
+        self.out(ev)
     }
 }

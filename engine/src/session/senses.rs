@@ -1,13 +1,13 @@
 //! The session's senses: WAV files heard as user turns, frames seen through
 //! the pose model, faces identified and, at the end, enrolled.
 
-use super::{Runner, SessionError};
+use super::event::{FaceSeen, ThinkingStage};
+use super::{Runner, SessionError, SessionEvent};
+use crate::agent::tools::Tool;
 use crate::perception::faces::{Identity, QualityGate};
 use crate::perception::track::Tracker;
 use crate::perception::{FaceObservation, HearingEvent, PerceptionError, Senses, VisualSource};
-use crate::tools::Tool;
 use crate::trainer::{Frame, Keypoint};
-use serde_json::{json, Value};
 use std::path::Path;
 use std::time::Instant;
 
@@ -23,19 +23,25 @@ pub(super) struct Sight {
     known: Option<String>,
 }
 
-/// A hearing event as the session's JSON event.
-pub fn hearing_json(e: &HearingEvent, line: usize) -> Value {
+/// A hearing event as the session's event.
+pub fn hearing_event(e: &HearingEvent, line: usize) -> SessionEvent {
     match e {
-        HearingEvent::Listening => json!({"event": "listening", "line": line}),
-        HearingEvent::SpeechStart { t } => json!({"event": "speech_start", "line": line, "t": t}),
-        HearingEvent::Partial { text } => json!({"event": "partial", "line": line, "text": text}),
-        HearingEvent::Level { dbfs } => json!({"event": "mic_level", "dbfs": dbfs}),
-        HearingEvent::Thinking { t } => {
-            json!({"event": "thinking", "line": line, "stage": "transcribing", "t": t})
-        }
-        HearingEvent::Restarted { reason } => {
-            json!({"event": "stt_restarted", "line": line, "reason": reason})
-        }
+        HearingEvent::Listening => SessionEvent::Listening { line },
+        HearingEvent::SpeechStart { t } => SessionEvent::SpeechStart { line, t: *t },
+        HearingEvent::Partial { text } => SessionEvent::Partial {
+            line,
+            text: text.clone(),
+        },
+        HearingEvent::Level { dbfs } => SessionEvent::MicLevel { dbfs: *dbfs },
+        HearingEvent::Thinking { t } => SessionEvent::Thinking {
+            line,
+            stage: Some(ThinkingStage::Transcribing),
+            t: Some(*t),
+        },
+        HearingEvent::Restarted { reason } => SessionEvent::SttRestarted {
+            line,
+            reason: reason.clone(),
+        },
     }
 }
 
@@ -74,21 +80,29 @@ impl<'a> Runner<'a> {
         path: &Path,
     ) -> Result<(), SessionError> {
         match result {
-            Ok(t) if t.text.trim().is_empty() => {
-                self.out(json!({"event": "not_heard", "line": line, "audio_s": t.audio_s}))
-            }
+            Ok(t) if t.text.trim().is_empty() => self.out(SessionEvent::NotHeard {
+                line,
+                audio_s: t.audio_s,
+            }),
             Ok(t) => {
-                self.out(json!({"event": "heard", "line": line, "text": t.text, "segments": t.segments,
-                    "audio_s": t.audio_s, "elapsed_s": t.elapsed_s, "end_to_final_s": t.end_to_final_s}))?;
+                self.out(SessionEvent::Heard {
+                    line,
+                    text: t.text.clone(),
+                    segments: t.segments,
+                    audio_s: t.audio_s,
+                    elapsed_s: t.elapsed_s,
+                    end_to_final_s: t.end_to_final_s,
+                })?;
                 self.say(line, &t.text, expect)
             }
             Err(e @ PerceptionError::BadInput { .. }) => {
                 Err(Self::event_err(path, line, e.to_string()))
             }
             // The ear is gone for good: say so; the session (and its data) goes on.
-            Err(e) => {
-                self.out(json!({"event": "hear_error", "line": line, "error": e.to_string()}))
-            }
+            Err(e) => self.out(SessionEvent::HearError {
+                line,
+                error: e.to_string(),
+            }),
         }
     }
 
@@ -112,14 +126,14 @@ impl<'a> Runner<'a> {
         let result = {
             let emit = &mut *self.emit;
             ears.transcribe(wav, lang, stream, &mut |e| {
-                let v = hearing_json(e, line);
-                emit(&v);
-                events.push(v);
+                let ev = hearing_event(e, line);
+                emit(&ev);
+                events.push(ev);
             })
         };
         self.senses.ears = Some(ears);
-        for v in events {
-            self.dataset.log(&v)?;
+        for ev in events {
+            self.dataset.log(&ev.to_json())?;
         }
         self.heard(line, result, expect, path)
     }
@@ -133,7 +147,10 @@ impl<'a> Runner<'a> {
         path: &Path,
     ) -> Result<(), SessionError> {
         if self.pose.is_none() {
-            return self.out(json!({"event": "ignored", "line": line, "reason": "frames arrived with no pose in progress"}));
+            return self.out(SessionEvent::Ignored {
+                line: Some(line),
+                reason: "frames arrived with no pose in progress".into(),
+            });
         }
         let (Some(mut reader), Some(mut model)) =
             (self.senses.frames.take(), self.senses.pose.take())
@@ -150,8 +167,8 @@ impl<'a> Runner<'a> {
         self.senses.pose = Some(model);
         self.senses.faces = faces;
         self.dataset.flush_frames()?;
-        let v = result?;
-        self.out(v)
+        let ev = result?;
+        self.out(ev)
     }
 
     fn see_with(
@@ -162,7 +179,7 @@ impl<'a> Runner<'a> {
         reader: &mut dyn crate::perception::FrameReader,
         model: &mut dyn crate::perception::PoseEstimator,
         faces: &mut Option<Box<dyn crate::perception::FaceEncoder>>,
-    ) -> Result<Value, SessionError> {
+    ) -> Result<SessionEvent, SessionError> {
         let err = |e: PerceptionError| Self::event_err(path, line, e.to_string());
         let frames = reader.open(src).map_err(err)?;
         let base = self.clock;
@@ -183,12 +200,23 @@ impl<'a> Runner<'a> {
             }
         }
         let wall = started.elapsed().as_secs_f64();
-        Ok(
-            json!({"event": "vision", "line": line, "model": model.name(), "frames": n,
-            "trainee_missing": missing, "most_people": most,
-            "fps": if wall > 0.0 { (n as f64 / wall * 10.0).round() / 10.0 } else { 0.0 },
-            "model_ms_per_frame": if n > 0 { (model_s * 1000.0 / n as f64 * 10.0).round() / 10.0 } else { 0.0 }}),
-        )
+        Ok(SessionEvent::Vision {
+            line,
+            model: model.name(),
+            frames: n,
+            trainee_missing: missing,
+            most_people: most,
+            fps: if wall > 0.0 {
+                (n as f64 / wall * 10.0).round() / 10.0
+            } else {
+                0.0
+            },
+            model_ms_per_frame: if n > 0 {
+                (model_s * 1000.0 / n as f64 * 10.0).round() / 10.0
+            } else {
+                0.0
+            },
+        })
     }
 
     /// One image through the pose model (and, every few frames, the face
@@ -257,7 +285,9 @@ impl<'a> Runner<'a> {
         let going = match r {
             Ok((going, _)) => going?,
             Err(e) => {
-                self.out(json!({"event": "vision_error", "error": e.to_string()}))?;
+                self.out(SessionEvent::VisionError {
+                    error: e.to_string(),
+                })?;
                 false
             }
         };
@@ -307,9 +337,10 @@ impl<'a> Runner<'a> {
         let ms = t0.elapsed().as_secs_f64() * 1000.0;
         let image_s = image.display().to_string();
         let Some(obs) = found.into_iter().next() else {
-            return self.out(
-                json!({"event": "face", "line": line, "image": image_s, "found": false, "ms": ms}),
-            );
+            return self.out(SessionEvent::Face {
+                line,
+                seen: FaceSeen::NotFound { image: image_s, ms },
+            });
         };
         let identity = match &self.senses.face_db {
             Some(db) => db.identify(&obs.embedding),
@@ -321,8 +352,17 @@ impl<'a> Runner<'a> {
                 self.dataset.assign_user(&m.name)?;
                 self.sight.known = Some(m.name.clone());
                 let recalled = self.manager.recollection().map(|r| r.facts.clone());
-                self.out(json!({"event": "face", "line": line, "image": image_s, "found": true, "name": m.name,
-                    "distance": m.distance, "known": known, "recalled": recalled, "ms": ms}))
+                self.out(SessionEvent::Face {
+                    line,
+                    seen: FaceSeen::Known {
+                        image: image_s,
+                        name: m.name,
+                        distance: m.distance,
+                        known,
+                        recalled,
+                        ms,
+                    },
+                })
             }
             Identity::Unknown { nearest } => {
                 let gate = QualityGate::default().reject(&obs.quality);
@@ -330,8 +370,16 @@ impl<'a> Runner<'a> {
                 if self.sight.candidates.len() < MAX_CANDIDATES {
                     self.sight.candidates.push(obs);
                 }
-                self.out(json!({"event": "face", "line": line, "image": image_s, "found": true, "name": null,
-                    "known": false, "nearest": nearest, "quality": quality, "enrol_gate": gate, "ms": ms}))
+                self.out(SessionEvent::Face {
+                    line,
+                    seen: FaceSeen::Stranger {
+                        image: image_s,
+                        nearest,
+                        quality,
+                        enrol_gate: gate,
+                        ms,
+                    },
+                })
             }
         }
     }
@@ -346,19 +394,25 @@ impl<'a> Runner<'a> {
             return Ok(());
         };
         let candidates = std::mem::take(&mut self.sight.candidates);
-        let v = match self.manager.wm.user_name.clone() {
-            None => {
-                json!({"event": "face_not_enrolled", "reason": "the user gave no name", "candidates": candidates.len()})
-            }
+        let ev = match self.manager.wm.user_name.clone() {
+            None => SessionEvent::FaceNotEnrolled {
+                name: None,
+                reason: "the user gave no name".into(),
+                candidates: candidates.len(),
+            },
             Some(name) => match db.enroll(&name, &candidates, &QualityGate::default()) {
-                Ok(kept) => {
-                    json!({"event": "face_enrolled", "name": name, "embeddings": kept, "candidates": candidates.len()})
-                }
-                Err(e) => {
-                    json!({"event": "face_not_enrolled", "name": name, "reason": e.to_string(), "candidates": candidates.len()})
-                }
+                Ok(kept) => SessionEvent::FaceEnrolled {
+                    name,
+                    embeddings: kept,
+                    candidates: candidates.len(),
+                },
+                Err(e) => SessionEvent::FaceNotEnrolled {
+                    name: Some(name),
+                    reason: e.to_string(),
+                    candidates: candidates.len(),
+                },
             },
         };
-        self.out(v)
+        self.out(ev)
     }
 }

@@ -2,7 +2,7 @@
 //! be visible, and spoken corrections per joint in each language.
 
 use super::angles::Joint;
-use crate::lang::Lang;
+use crate::agent::lang::Lang;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -290,12 +290,10 @@ mod tests {
 
     #[test]
     fn a_bad_pose_file_names_the_file_and_field() {
-        let dir = std::env::temp_dir().join(format!("tutor-poses-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = tempfile::TempDir::new().unwrap();
         let text = EMBEDDED[0].1.replace("neck = 90\n", "");
-        std::fs::write(dir.join("bad.toml"), text).unwrap();
-        let e = PoseLibrary::load(&dir).unwrap_err().to_string();
-        std::fs::remove_dir_all(&dir).unwrap();
+        std::fs::write(dir.path().join("bad.toml"), text).unwrap();
+        let e = PoseLibrary::load(dir.path()).unwrap_err().to_string();
         assert!(
             e.contains("bad.toml") && e.contains("targets.neck is missing"),
             "{e}"

@@ -85,7 +85,7 @@ pub fn resample(a: &[f32], from: u32, to: u32) -> Vec<f32> {
         .collect()
 }
 
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(tag = "speech", rename_all = "snake_case")]
 pub enum SpeechEvent {
     /// The first audio of an utterance went to the sink.
@@ -326,54 +326,34 @@ impl Drop for Speaker {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::sync::{Arc, Mutex};
+    use crate::testing::{FakeSink, FakeVoice};
 
-    /// A fake voice: one sample per character, slow enough to overlap.
-    struct Beeps;
-    impl Synthesizer for Beeps {
-        fn name(&self) -> String {
-            "beeps".into()
-        }
-        fn sample_rate(&self) -> u32 {
-            1000
-        }
-        fn synthesize(&mut self, s: &str) -> Result<Vec<f32>, VoiceError> {
-            std::thread::sleep(Duration::from_millis(20));
-            if s.contains("crash") {
-                return Err(VoiceError::Synth {
-                    voice: "beeps".into(),
-                    message: "cannot".into(),
-                });
-            }
-            Ok(vec![0.5; s.len()])
-        }
+    /// The fake voice, slow enough to overlap; a sentence with "crash" fails.
+    fn beeps() -> Box<FakeVoice> {
+        Box::new(
+            FakeVoice::new()
+                .slow(Duration::from_millis(20))
+                .failing_on("crash"),
+        )
     }
 
-    struct Collect(Arc<Mutex<Vec<usize>>>);
-    impl AudioSink for Collect {
-        fn name(&self) -> String {
-            "memory".into()
-        }
-        fn play(&mut self, a: &[f32], _rate: u32) -> Result<(), VoiceError> {
-            std::thread::sleep(Duration::from_millis(30));
-            self.0.lock().unwrap().push(a.len());
-            Ok(())
-        }
+    fn slow_sink() -> FakeSink {
+        FakeSink::new().slow(Duration::from_millis(30))
     }
 
     #[test]
     fn a_streamed_reply_starts_before_it_is_complete_and_is_spoken_whole() {
-        let got = Arc::new(Mutex::new(vec![]));
-        let mut sp = Speaker::new(Box::new(Beeps), Box::new(Collect(got.clone())));
+        let got = slow_sink();
+        let mut sp = Speaker::new(beeps(), Box::new(got.clone()));
         sp.begin();
         sp.feed("Welcome back, Anna. ");
         // The first sentence is already on its way while the LLM writes on.
         std::thread::sleep(Duration::from_millis(80));
-        assert!(!got.lock().unwrap().is_empty());
+        assert!(!got.heard().clips.is_empty());
         sp.feed("Today we try the tree pose. Breathe");
         sp.feed(" in.");
         let ev = sp.wait(Duration::from_secs(5));
-        assert_eq!(*got.lock().unwrap(), [19, 27, 11]);
+        assert_eq!(got.heard().lengths(), [19, 27, 11]);
         assert!(
             matches!(ev.last(), Some(SpeechEvent::Finished { sentences: 3, .. })),
             "{ev:?}"
@@ -382,11 +362,11 @@ mod tests {
 
     #[test]
     fn a_failed_sentence_is_reported_and_the_rest_still_spoken() {
-        let got = Arc::new(Mutex::new(vec![]));
-        let mut sp = Speaker::new(Box::new(Beeps), Box::new(Collect(got.clone())));
+        let got = slow_sink();
+        let mut sp = Speaker::new(beeps(), Box::new(got.clone()));
         sp.say("One. This will crash. Three.");
         let ev = sp.wait(Duration::from_secs(5));
-        assert_eq!(*got.lock().unwrap(), [4, 6]);
+        assert_eq!(got.heard().lengths(), [4, 6]);
         assert!(ev.iter().any(|e| matches!(e, SpeechEvent::Error { .. })));
     }
 

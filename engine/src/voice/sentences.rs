@@ -14,9 +14,12 @@ pub struct Splitter {
     emitted: bool,
 }
 
+/// The longest sentence handed to a synthesiser by default, in characters.
+pub const MAX_CHARS: usize = 200;
+
 impl Default for Splitter {
     fn default() -> Self {
-        Self::new(200)
+        Self::new(MAX_CHARS)
     }
 }
 

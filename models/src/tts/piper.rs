@@ -2,13 +2,14 @@
 //! `espeak-ng` program (`--ipa`; GPL-3, so called, not linked), then the
 //! voice's phoneme-id map, then the model, one sentence at a time.
 
-use crate::vision::{load_session, model_err};
+use crate::onnx::{load_session, model_err};
 use ort::session::Session;
 use ort::value::Tensor;
 use std::collections::HashMap;
 use std::path::Path;
 use std::process::Command;
 use tutor_engine::perception::PerceptionError;
+use tutor_engine::voice::sentences;
 
 pub struct Piper {
     session: Session,
@@ -20,7 +21,7 @@ pub struct Piper {
 
 impl Piper {
     /// `model` is the `.onnx`, `config` its `.onnx.json`. ONNX Runtime must
-    /// be loaded first (`vision::init_runtime`).
+    /// be loaded first (`onnx::init_runtime`).
     pub fn load(model: &Path, config: &Path, threads: usize) -> Result<Self, PerceptionError> {
         let bad = |m: String| PerceptionError::bad(config.display(), m);
         let text = std::fs::read_to_string(config).map_err(|e| bad(e.to_string()))?;
@@ -114,10 +115,11 @@ impl Piper {
         v
     }
 
-    /// Audio (mono, `sample_rate`, about −1..1) for `text`, sentence by sentence.
+    /// Audio (mono, `sample_rate`, about −1..1) for `text`, sentence by
+    /// sentence (cut by the speaker's own splitter, `voice::sentences`).
     pub fn synthesize(&mut self, text: &str) -> Result<Vec<f32>, PerceptionError> {
         let mut audio = vec![];
-        for sentence in split_sentences(text) {
+        for sentence in sentences::split(text, sentences::MAX_CHARS) {
             let ids = self.ids(&self.phonemes(&sentence)?);
             let n = ids.len();
             let input = Tensor::from_array(([1usize, n], ids)).map_err(model_err)?;
@@ -150,60 +152,5 @@ impl tutor_engine::voice::Synthesizer for Piper {
             voice: "piper".into(),
             message: e.to_string(),
         })
-    }
-}
-
-/// Sentences, ending at . ! or ? (kept).
-pub fn split_sentences(text: &str) -> Vec<String> {
-    let mut out = vec![];
-    let mut cur = String::new();
-    for c in text.chars() {
-        cur.push(c);
-        if matches!(c, '.' | '!' | '?') {
-            if !cur.trim().is_empty() {
-                out.push(cur.trim().to_string());
-            }
-            cur.clear();
-        }
-    }
-    if !cur.trim().is_empty() {
-        out.push(cur.trim().to_string());
-    }
-    out
-}
-
-/// 16-bit PCM mono WAV.
-pub fn write_wav(path: &Path, audio: &[f32], rate: u32) -> Result<(), PerceptionError> {
-    let err = |e: std::io::Error| PerceptionError::bad(path.display(), e);
-    let data_len = (audio.len() * 2) as u32;
-    let mut b = Vec::with_capacity(44 + data_len as usize);
-    b.extend_from_slice(b"RIFF");
-    b.extend_from_slice(&(36 + data_len).to_le_bytes());
-    b.extend_from_slice(b"WAVEfmt ");
-    b.extend_from_slice(&16u32.to_le_bytes());
-    b.extend_from_slice(&1u16.to_le_bytes());
-    b.extend_from_slice(&1u16.to_le_bytes());
-    b.extend_from_slice(&rate.to_le_bytes());
-    b.extend_from_slice(&(rate * 2).to_le_bytes());
-    b.extend_from_slice(&2u16.to_le_bytes());
-    b.extend_from_slice(&16u16.to_le_bytes());
-    b.extend_from_slice(b"data");
-    b.extend_from_slice(&data_len.to_le_bytes());
-    for s in audio {
-        b.extend_from_slice(&((s.clamp(-1.0, 1.0) * 32767.0) as i16).to_le_bytes());
-    }
-    let tmp = path.with_extension("wav.tmp");
-    std::fs::write(&tmp, b).map_err(err)?;
-    std::fs::rename(&tmp, path).map_err(err)
-}
-
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn sentences_split_at_their_ends() {
-        assert_eq!(
-            super::split_sentences("Hi. How are you? Fine"),
-            ["Hi.", "How are you?", "Fine"]
-        );
     }
 }

@@ -1,8 +1,72 @@
-//! A WAV file as the tutor's loudspeaker. The file is rewritten (atomically)
-//! at the end of each utterance, so everything said so far is on disk.
+//! WAV in one place: the 16-bit mono files the voices read and write, and a
+//! WAV file as the tutor's loudspeaker. The sink's file is rewritten
+//! (atomically) at the end of each utterance, so everything said so far is
+//! on disk.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use tutor_engine::voice::{AudioSink, VoiceError};
+
+/// A 16-bit PCM mono WAV file of `audio` (about −1..1, clamped) at `rate`.
+pub fn wav_bytes(audio: &[f32], rate: u32) -> Vec<u8> {
+    let data_len = (audio.len() * 2) as u32;
+    let mut b = Vec::with_capacity(44 + data_len as usize);
+    b.extend_from_slice(b"RIFF");
+    b.extend_from_slice(&(36 + data_len).to_le_bytes());
+    b.extend_from_slice(b"WAVEfmt ");
+    b.extend_from_slice(&16u32.to_le_bytes());
+    b.extend_from_slice(&1u16.to_le_bytes());
+    b.extend_from_slice(&1u16.to_le_bytes());
+    b.extend_from_slice(&rate.to_le_bytes());
+    b.extend_from_slice(&(rate * 2).to_le_bytes());
+    b.extend_from_slice(&2u16.to_le_bytes());
+    b.extend_from_slice(&16u16.to_le_bytes());
+    b.extend_from_slice(b"data");
+    b.extend_from_slice(&data_len.to_le_bytes());
+    for s in audio {
+        b.extend_from_slice(&((s.clamp(-1.0, 1.0) * 32767.0) as i16).to_le_bytes());
+    }
+    b
+}
+
+/// Write a 16-bit PCM mono WAV file through a temporary file and a rename,
+/// so a reader never sees half of it.
+pub fn write_wav(path: &Path, audio: &[f32], rate: u32) -> std::io::Result<()> {
+    let tmp = path.with_extension("wav.tmp");
+    std::fs::write(&tmp, wav_bytes(audio, rate))?;
+    std::fs::rename(&tmp, path)
+}
+
+/// Samples and rate of a 16-bit mono WAV (espeak writes the data size as
+/// unknown, so everything after the `data` tag is taken).
+pub fn parse_wav(b: &[u8]) -> Result<(Vec<f32>, u32), String> {
+    if b.len() < 44 || &b[..4] != b"RIFF" || &b[8..12] != b"WAVE" {
+        return Err("not a WAV file".into());
+    }
+    let rate = u32::from_le_bytes([b[24], b[25], b[26], b[27]]);
+    let bits = u16::from_le_bytes([b[34], b[35]]);
+    let channels = u16::from_le_bytes([b[22], b[23]]);
+    if bits != 16 || channels != 1 {
+        return Err(format!(
+            "{channels} channels of {bits} bits; want 16-bit mono"
+        ));
+    }
+    let mut i = 12;
+    while i + 8 <= b.len() {
+        let id = &b[i..i + 4];
+        let len = u32::from_le_bytes([b[i + 4], b[i + 5], b[i + 6], b[i + 7]]) as usize;
+        if id == b"data" {
+            let data = &b[i + 8..];
+            let data = &data[..data.len().min(len) & !1];
+            let s = data
+                .chunks_exact(2)
+                .map(|c| i16::from_le_bytes([c[0], c[1]]) as f32 / 32768.0)
+                .collect();
+            return Ok((s, rate));
+        }
+        i += 8 + len;
+    }
+    Err("no data chunk".into())
+}
 
 pub struct WavSink {
     pub path: PathBuf,
@@ -32,16 +96,23 @@ impl AudioSink for WavSink {
     }
 
     fn end_utterance(&mut self) -> Result<(), VoiceError> {
-        let tmp = self.path.with_extension("wav.tmp");
-        super::piper::write_wav(&tmp, &self.audio, self.rate)
-            .and_then(|_| {
-                std::fs::rename(&tmp, &self.path).map_err(|e| {
-                    tutor_engine::perception::PerceptionError::bad(self.path.display(), e)
-                })
-            })
-            .map_err(|e| VoiceError::Sink {
-                sink: self.name(),
-                message: e.to_string(),
-            })
+        write_wav(&self.path, &self.audio, self.rate).map_err(|e| VoiceError::Sink {
+            sink: self.name(),
+            message: format!("{}: {e}", self.path.display()),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn what_is_written_reads_back() {
+        let audio: Vec<f32> = (0..100).map(|i| (i as f32 / 50.0) - 1.0).collect();
+        let (back, rate) = parse_wav(&wav_bytes(&audio, 16_000)).unwrap();
+        assert_eq!(rate, 16_000);
+        assert_eq!(back.len(), audio.len());
+        assert!(back.iter().zip(&audio).all(|(a, b)| (a - b).abs() < 1e-3));
     }
 }

@@ -5,7 +5,7 @@
 
 use super::blazeface::{BlazeFace, Detection};
 use super::image_ops::{sharpness, warp, Similarity};
-use super::{load_session, model_err};
+use crate::onnx::{load_session, model_err};
 use ort::session::Session;
 use ort::value::Tensor;
 use std::path::Path;

@@ -2,7 +2,7 @@
 //! package): up to six people, 17 COCO keypoints each.
 
 use super::image_ops::letterbox;
-use super::{load_session, model_err};
+use crate::onnx::{load_session, model_err};
 use ort::session::Session;
 use ort::value::Tensor;
 use std::path::Path;

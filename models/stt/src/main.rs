@@ -11,7 +11,7 @@ mod stream;
 mod vad;
 mod whisper;
 
-use protocol::{Event, Request};
+use protocol::{ErrorCode, Event, Request};
 use std::io::{BufRead, Write};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -62,10 +62,10 @@ fn emit(ev: Event) {
     let _ = out.flush();
 }
 
-fn error(id: Option<u64>, code: &str, message: impl Into<String>) {
+fn error(id: Option<u64>, code: ErrorCode, message: impl Into<String>) {
     emit(Event::Error {
         id,
-        code: code.into(),
+        code,
         message: message.into(),
     });
 }
@@ -84,7 +84,7 @@ fn main() {
             w
         }
         Err(e) => {
-            error(None, "model", &e);
+            error(None, ErrorCode::Model, &e);
             eprintln!("tutor-stt: {e}");
             std::process::exit(1);
         }
@@ -102,7 +102,7 @@ fn main() {
                     Some(vad)
                 }
                 Err(e) => {
-                    error(None, "model", &e);
+                    error(None, ErrorCode::Model, &e);
                     eprintln!("tutor-stt: {e}");
                     std::process::exit(1);
                 }
@@ -129,7 +129,7 @@ fn main() {
         let req: Request = match serde_json::from_str(&line) {
             Ok(r) => r,
             Err(e) => {
-                error(None, "bad_request", format!("{e}: {line}"));
+                error(None, ErrorCode::BadRequest, format!("{e}: {line}"));
                 continue;
             }
         };
@@ -164,7 +164,11 @@ fn main() {
                 max_wait_s,
             } => {
                 let Some(vad) = vad.as_mut() else {
-                    error(Some(id), "bad_request", "listening needs --vad and --ort");
+                    error(
+                        Some(id),
+                        ErrorCode::BadRequest,
+                        "listening needs --vad and --ort",
+                    );
                     continue;
                 };
                 if let Err((code, m)) = listen(
@@ -182,7 +186,7 @@ fn main() {
     }
 }
 
-type Fail = (&'static str, String);
+type Fail = (ErrorCode, String);
 
 fn transcribe(
     whisper: &mut whisper::Whisper,
@@ -193,9 +197,9 @@ fn transcribe(
     stream: bool,
 ) -> Result<(), Fail> {
     let started = Instant::now();
-    let pcm =
-        audio::read_wav(std::path::Path::new(wav)).map_err(|e| ("bad_audio", e.to_string()))?;
-    let model = |e: String| ("model", e);
+    let pcm = audio::read_wav(std::path::Path::new(wav))
+        .map_err(|e| (ErrorCode::BadAudio, e.to_string()))?;
+    let model = |e: String| (ErrorCode::Model, e);
     match (vad, stream) {
         (Some(vad), true) => {
             let mut u = stream::Utterances::new(whisper, vad, lang, id, false);
@@ -205,7 +209,10 @@ fn transcribe(
             }
             u.finish(started, &mut emit).map_err(model)
         }
-        (None, true) => Err(("bad_request", "streaming needs --vad and --ort".into())),
+        (None, true) => Err((
+            ErrorCode::BadRequest,
+            "streaming needs --vad and --ort".into(),
+        )),
         (vad, false) => {
             let speech = match vad {
                 Some(v) => stream::has_speech(v, &pcm).map_err(model)?,
@@ -214,9 +221,9 @@ fn transcribe(
             let (text, segments) = if speech {
                 whisper.transcribe(&pcm, lang, false).map_err(|e| {
                     if e.contains("English-only") {
-                        ("bad_request", e)
+                        (ErrorCode::BadRequest, e)
                     } else {
-                        ("model", e)
+                        (ErrorCode::Model, e)
                     }
                 })?
             } else {
@@ -244,8 +251,8 @@ fn listen(
     max_wait_s: f64,
 ) -> Result<(), Fail> {
     let capture = mic::open(device).map_err(|e| match e {
-        audio::AudioError::NoDevice(m) => ("no_device", m),
-        other => ("device", other.to_string()),
+        audio::AudioError::NoDevice(m) => (ErrorCode::NoDevice, m),
+        other => (ErrorCode::Device, other.to_string()),
     })?;
     let started = Instant::now();
     emit(Event::Listening { id });
@@ -257,16 +264,18 @@ fn listen(
                 if let Some(dbfs) = meter.push(&block) {
                     emit(Event::Level { id, dbfs });
                 }
-                u.push(&block, &mut emit).map_err(|e| ("model", e))?
+                u.push(&block, &mut emit)
+                    .map_err(|e| (ErrorCode::Model, e))?
             }
             Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
-            Err(_) => return Err(("device", "the audio stream stopped".into())),
+            Err(_) => return Err((ErrorCode::Device, "the audio stream stopped".into())),
         }
         if !u.heard_speech && started.elapsed().as_secs_f64() > max_wait_s {
-            return Err(("no_speech", format!("no speech in {max_wait_s} s")));
+            return Err((ErrorCode::NoSpeech, format!("no speech in {max_wait_s} s")));
         }
     }
-    u.finish(started, &mut emit).map_err(|e| ("model", e))
+    u.finish(started, &mut emit)
+        .map_err(|e| (ErrorCode::Model, e))
 }
 
 /// Test hook: with `TUTOR_STT_CRASH_ONCE=FILE`, the first process to get a

@@ -2,10 +2,12 @@
 #![allow(dead_code)]
 
 pub mod robot;
+pub mod yarp;
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+use tutor_engine::SessionEvent;
 
 /// The workspace's `tutor` binary, built beside this test executable.
 pub fn tutor_bin() -> PathBuf {
@@ -30,11 +32,12 @@ pub fn repo() -> PathBuf {
         .to_path_buf()
 }
 
-pub fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tutor-e2e-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+pub use tutor_engine::testing::Scratch;
+
+/// A fresh folder for a test (a `tempfile::TempDir`), removed when dropped:
+/// keep it bound while the test uses it.
+pub fn scratch(name: &str) -> Scratch {
+    Scratch::new(&format!("e2e-{name}"))
 }
 
 /// Where the fetched models are: the same home `./setup.sh` filled.
@@ -118,6 +121,17 @@ pub fn link_models(home: &Path) {
 
 pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// What `tutor session` printed before its report, as typed events: every
+/// line must be one.
+pub fn events(o: &Output) -> Vec<SessionEvent> {
+    let out = String::from_utf8_lossy(&o.stdout);
+    let lines: Vec<&str> = out.lines().collect();
+    lines[..lines.len().saturating_sub(1)]
+        .iter()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("not an event ({e}): {l}")))
+        .collect()
 }
 
 pub fn last_json(o: &Output) -> Value {

@@ -1,7 +1,6 @@
 //! Helpers for the robot tests (robot.rs, yarp.rs).
 
 use super::{repo, tutor_bin};
-use serde_json::Value;
 use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -9,13 +8,6 @@ use tutor_engine::robot::{Action, Expression};
 
 pub fn face(e: Expression) -> Action {
     Action::Expression { expression: e }
-}
-
-pub fn events(o: &std::process::Output) -> Vec<Value> {
-    String::from_utf8_lossy(&o.stdout)
-        .lines()
-        .filter_map(|l| serde_json::from_str(l).ok())
-        .collect()
 }
 
 pub fn fixture(name: &str) -> String {
@@ -33,6 +25,8 @@ pub fn fake_session(home: &Path, extra: &[&str], env: &[(&str, &Path)]) -> std::
         "session",
         "--script",
         &script,
+        "--stages",
+        "model",
         "--fake-llm",
         &replies,
         "--no-ingest",

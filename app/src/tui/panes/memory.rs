@@ -75,9 +75,10 @@ pub fn render(view: &View, area: Rect, buf: &mut Buffer) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::tui::panes::testing::rows;
+    use crate::tui::panes::testing::{self, rows};
     use crate::tui::view::Limits;
     use serde_json::json;
+    use tutor_engine::{SessionEvent, ToolCall};
 
     #[test]
     fn shows_the_fields_the_prompt_gets() {
@@ -89,10 +90,13 @@ mod tests {
         let mut buf = Buffer::empty(Rect::new(0, 0, 36, 10));
         render(&v, buf.area, &mut buf);
         assert!(rows(&buf)[1].contains("before the first turn"));
-        v.event(&json!({"event": "turn", "stage": "plan", "tool": {"tool": "plan", "level": 1}, "utterance": "ok",
-            "working_memory": {"user_name": "Ada", "known_user": true, "status": "training_started",
+        let mut turn = testing::turn(ToolCall::Plan { level: 1 }, "ok");
+        if let SessionEvent::Turn { working_memory, .. } = &mut turn {
+            *working_memory = json!({"user_name": "Ada", "known_user": true, "status": "training_started",
             "training_level": 1, "poses_remaining": ["tree", "warrior"], "poses_shown": [], "poses_failed": [],
-            "current_pose": null, "current_goal": "show the next pose"}}), 0.0);
+            "current_pose": null, "current_goal": "show the next pose"});
+        }
+        v.event(&turn, 0.0);
         let mut buf = Buffer::empty(Rect::new(0, 0, 36, 10));
         render(&v, buf.area, &mut buf);
         let r = rows(&buf);

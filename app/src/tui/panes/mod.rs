@@ -79,6 +79,7 @@ pub fn cut(s: &str, n: usize) -> String {
 #[cfg(test)]
 pub mod testing {
     use ratatui::buffer::Buffer;
+    use tutor_engine::{SessionEvent, ToolCall};
 
     /// A buffer's text, one string per row, trailing spaces trimmed.
     pub fn rows(buf: &Buffer) -> Vec<String> {
@@ -96,6 +97,51 @@ pub mod testing {
 
     pub fn text(buf: &Buffer) -> String {
         rows(buf).join("\n")
+    }
+
+    /// A turn on `tool` that says `utterance`; the rest empty or zero (no
+    /// working memory: the pane keeps what it had).
+    pub fn turn(tool: ToolCall, utterance: &str) -> SessionEvent {
+        SessionEvent::Turn {
+            turn: 1,
+            line: 1,
+            user: String::new(),
+            stage: tool.tool(),
+            tool,
+            intent: None,
+            expected: None,
+            matched: None,
+            oracle: None,
+            oracle_match: None,
+            utterance: utterance.into(),
+            refusals: vec![],
+            legal: vec![],
+            latency_ms: 0.0,
+            first_sentence_ms: None,
+            prompt_tokens: 0,
+            clock: 0.0,
+            prompt_tokens_evaluated: 0,
+            working_memory: serde_json::Value::Null,
+        }
+    }
+
+    pub fn thinking() -> SessionEvent {
+        SessionEvent::Thinking {
+            line: 0,
+            stage: None,
+            t: None,
+        }
+    }
+
+    pub fn session_start(model: &str, threads: u32) -> SessionEvent {
+        SessionEvent::SessionStart {
+            session_id: "SESSION".into(),
+            script: "s".into(),
+            title: None,
+            model: model.into(),
+            threads,
+            lang: tutor_engine::Lang::En,
+        }
     }
 }
 

@@ -231,7 +231,7 @@ mod tests {
     use crate::tui::engine::ToUi;
     use crate::tui::panes::testing::rows;
     use crate::tui::view::Limits;
-    use serde_json::json;
+    use tutor_engine::SessionEvent;
 
     #[test]
     fn bars_worst_joint_timer_and_figure() {
@@ -240,11 +240,30 @@ mod tests {
             hold_s: 10.0,
             time_limit_s: 60.0,
         });
-        v.event(&json!({"event": "pose_start", "pose": "tree", "level": 1, "utterance": "Stand on one leg."}), 0.0);
-        v.event(&json!({"event": "frame", "t": 3.0, "pose": "tree", "worst_joint": "left_knee", "within": false,
-            "held_s": 0.0, "elapsed_s": 3.0,
-            "errors": {"neck": 2.0, "left_shoulder": 10.0, "right_shoulder": 12.0, "left_elbow": 5.0,
-            "right_elbow": 6.0, "left_wrist": 8.0, "right_wrist": 9.0, "left_knee": 55.0, "right_knee": null}}), 0.0);
+        v.event(
+            &SessionEvent::PoseStart {
+                pose: "tree".into(),
+                level: 1,
+                utterance: "Stand on one leg.".into(),
+            },
+            0.0,
+        );
+        let errors = [2.0, 10.0, 12.0, 5.0, 6.0, 8.0, 9.0, 55.0]
+            .into_iter()
+            .map(Some)
+            .chain([None]);
+        v.event(
+            &SessionEvent::Frame {
+                t: 3.0,
+                pose: "tree".into(),
+                errors: Joint::ALL.into_iter().zip(errors).collect(),
+                worst_joint: Some(Joint::LeftKnee),
+                within: false,
+                held_s: 0.0,
+                elapsed_s: 3.0,
+            },
+            0.0,
+        );
         v.apply(ToUi::Keypoints(crate::tui::demo::figure()), 0.0);
         let mut buf = Buffer::empty(Rect::new(0, 0, 44, 12));
         render(&v, buf.area, &mut buf);

@@ -51,7 +51,8 @@ mod tests {
     use super::*;
     use crate::tui::panes::testing::rows;
     use crate::tui::view::Limits;
-    use serde_json::json;
+    use tutor_engine::session::event::Recollected;
+    use tutor_engine::SessionEvent;
 
     #[test]
     fn shows_the_recalled_facts() {
@@ -60,8 +61,18 @@ mod tests {
             hold_s: 10.0,
             time_limit_s: 60.0,
         });
-        v.event(&json!({"event": "recalled", "name": "Marco", "recollection": {"user": "Marco", "sessions": 2,
-            "facts": "Marco likes cycling.\nMarco failed the tree pose.", "level": 2}}), 0.0);
+        v.event(
+            &SessionEvent::Recalled {
+                name: "Marco".into(),
+                recollection: Some(Recollected {
+                    user: "Marco".into(),
+                    sessions: 2,
+                    facts: "Marco likes cycling.\nMarco failed the tree pose.".into(),
+                    level: Some(2),
+                }),
+            },
+            0.0,
+        );
         let mut buf = Buffer::empty(Rect::new(0, 0, 40, 6));
         render(&v, buf.area, &mut buf);
         let r = rows(&buf);

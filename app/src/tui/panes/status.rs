@@ -120,9 +120,13 @@ pub fn render(view: &View, area: Rect, buf: &mut Buffer) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::tui::panes::testing;
     use crate::tui::panes::testing::rows;
     use crate::tui::view::Limits;
-    use serde_json::json;
+    use tutor_engine::robot::{LinkState, RobotReport};
+    use tutor_engine::session::event::{FaceSeen, RobotInfo};
+    use tutor_engine::voice::SpeechEvent;
+    use tutor_engine::{SessionEvent, ToolCall};
 
     #[test]
     fn latency_tokens_link_and_voice() {
@@ -131,17 +135,49 @@ mod tests {
             hold_s: 10.0,
             time_limit_s: 60.0,
         });
-        v.event(&json!({"event": "session_start", "model": "smollm2", "threads": 2, "lang": "en", "script": "s"}), 0.0);
-        v.event(&json!({"event": "body", "robot": {"kind": "sim", "at": "simulator"}, "voice": "piper"}), 0.0);
+        v.event(&testing::session_start("smollm2", 2), 0.0);
+        let robot = RobotInfo {
+            kind: "sim".into(),
+            at: "simulator".into(),
+            link: LinkState::Connected,
+        };
+        let body = SessionEvent::Body {
+            robot: Some(robot),
+            voice: Some("piper".into()),
+            robot_speaks: false,
+        };
+        v.event(&body, 0.0);
         for (l, p) in [(400.0, 900), (800.0, 950), (1600.0, 1000)] {
-            v.event(&json!({"event": "turn", "stage": "chat", "tool": {"tool": "chat"}, "utterance": "x",
-                "latency_ms": l, "prompt_tokens": p}), 0.0);
+            let mut turn = testing::turn(ToolCall::Chat, "x");
+            if let SessionEvent::Turn {
+                latency_ms,
+                prompt_tokens,
+                ..
+            } = &mut turn
+            {
+                (*latency_ms, *prompt_tokens) = (l, p);
+            }
+            v.event(&turn, 0.0);
         }
-        v.event(&json!({"event": "robot_link", "link": {"state": "retrying", "error": "refused", "attempt": 3, "retry_in_ms": 1000}}), 0.0);
-        v.event(&json!({"event": "speech", "speech": "started", "utterance": 1, "first_audio_ms": 170.0}), 0.0);
-        v.event(&json!({"event": "face", "name": "Ada", "known": true}), 0.0);
-        v.event(&json!({"event": "listening"}), 0.0);
-        v.event(&json!({"event": "mic_level", "dbfs": -24.0}), 0.0);
+        let link = LinkState::Retrying {
+            error: "refused".into(),
+            attempt: 3,
+            retry_in_ms: 1000,
+        };
+        v.event(&SessionEvent::robot(RobotReport::Link { link }, 0.0), 0.0);
+        let speech = SpeechEvent::Started {
+            utterance: 1,
+            first_audio_ms: 170.0,
+        };
+        v.event(&SessionEvent::Speech { speech }, 0.0);
+        let seen = FaceSeen::Named {
+            name: Some("Ada".into()),
+            known: true,
+            recalled: None,
+        };
+        v.event(&SessionEvent::Face { line: 0, seen }, 0.0);
+        v.event(&SessionEvent::Listening { line: 0 }, 0.0);
+        v.event(&SessionEvent::MicLevel { dbfs: -24.0 }, 0.0);
         let mut buf = Buffer::empty(Rect::new(0, 0, 60, 8));
         render(&v, buf.area, &mut buf);
         let r = rows(&buf);

@@ -49,9 +49,9 @@ pub fn render(view: &View, area: Rect, buf: &mut Buffer) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::tui::panes::testing::rows;
+    use crate::tui::panes::testing::{self, rows};
     use crate::tui::view::Limits;
-    use serde_json::json;
+    use tutor_engine::{SessionEvent, Tool, ToolCall};
 
     #[test]
     fn refusals_and_operator_moves_are_marked() {
@@ -60,16 +60,24 @@ mod tests {
             hold_s: 10.0,
             time_limit_s: 60.0,
         });
-        v.event(
-            &json!({"event": "turn", "stage": "chat", "tool": {"tool": "chat"}, "utterance": "hi",
-            "refusals": ["plan is not allowed now; allowed: identify, chat"]}),
-            0.0,
-        );
-        v.event(&json!({"event": "force_refused", "tool": "goodbye", "reason": "goodbye is not allowed now; allowed: identify, chat"}), 0.0);
-        v.event(
-            &json!({"event": "mark", "note": "she laughed", "clock": 12.5}),
-            0.0,
-        );
+        let mut turn = testing::turn(ToolCall::Chat, "hi");
+        if let SessionEvent::Turn { refusals, .. } = &mut turn {
+            *refusals = vec!["plan is not allowed now; allowed: identify, chat".into()];
+        }
+        v.event(&turn, 0.0);
+        let refused = SessionEvent::ForceRefused {
+            tool: Tool::Goodbye,
+            reason: "goodbye is not allowed now; allowed: identify, chat".into(),
+        };
+        v.event(&refused, 0.0);
+        let mark = SessionEvent::Mark {
+            clock: 12.5,
+            unix_s: 0.0,
+            note: "she laughed".into(),
+            stage: None,
+            pose: None,
+        };
+        v.event(&mark, 0.0);
         let mut buf = Buffer::empty(Rect::new(0, 0, 60, 6));
         render(&v, buf.area, &mut buf);
         let r = rows(&buf);

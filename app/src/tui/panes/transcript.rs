@@ -93,9 +93,9 @@ fn entry(who: Who, text: &str, live: bool, width: usize) -> Vec<Line<'static>> {
 mod tests {
     use super::*;
     use crate::tui::engine::ToUi;
-    use crate::tui::panes::testing::rows;
+    use crate::tui::panes::testing::{self, rows};
     use crate::tui::view::{Limits, View};
-    use serde_json::json;
+    use tutor_engine::ToolCall;
 
     fn view() -> View {
         View::new(Limits {
@@ -109,15 +109,15 @@ mod tests {
     fn streams_then_marks_the_stage() {
         let mut v = view();
         v.apply(ToUi::User("Hello, I am Ada.".into()), 0.0);
-        v.event(&json!({"event": "thinking"}), 0.0);
+        v.event(&testing::thinking(), 0.0);
         v.apply(ToUi::Piece("Hello Ada,".into()), 0.0);
         let mut buf = Buffer::empty(Rect::new(0, 0, 40, 6));
         render(&v, buf.area, &mut buf);
         let r = rows(&buf);
         assert!(r[1].contains("you   Hello, I am Ada."), "{r:#?}");
         assert!(r[2].contains("tutor Hello Ada,▌"), "{r:#?}");
-        v.event(&json!({"event": "turn", "stage": "identify", "tool": {"tool": "identify", "name": "Ada"},
-            "utterance": "Hello Ada, nice to meet you.", "refusals": []}), 0.0);
+        let call = ToolCall::Identify { name: "Ada".into() };
+        v.event(&testing::turn(call, "Hello Ada, nice to meet you."), 0.0);
         let mut buf = Buffer::empty(Rect::new(0, 0, 40, 6));
         render(&v, buf.area, &mut buf);
         let r = rows(&buf);

@@ -1,0 +1,188 @@
+//! The seam between the interaction manager and a language model.
+//!
+//! A reply is built as a sequence of steps on one open assistant turn: text the
+//! engine forces (JSON punctuation, field names) and spans the model samples under
+//! a grammar. Forcing the structure instead of sampling it makes every reply parse
+//! by construction and saves decode steps, which dominate latency on two cores.
+
+use std::fmt;
+
+/// One chat message in the prompt.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Message {
+    pub role: Role,
+    pub content: String,
+}
+
+impl Message {
+    pub fn new(role: Role, content: impl Into<String>) -> Self {
+        Self {
+            role,
+            content: content.into(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Role {
+    System,
+    User,
+    Assistant,
+}
+
+impl Role {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Role::System => "system",
+            Role::User => "user",
+            Role::Assistant => "assistant",
+        }
+    }
+}
+
+/// A GBNF grammar (llama.cpp dialect) whose start rule is `root`, for one span
+/// of a reply, together with the literal that closes the span (a fake model
+/// needs it to know where its scripted value stops).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Grammar {
+    pub gbnf: String,
+    pub end: String,
+}
+
+impl Grammar {
+    /// Exactly one of `choices`, followed by `end`.
+    pub fn one_of(choices: &[&str], end: &str) -> Self {
+        let alts: Vec<String> = choices.iter().map(|c| gbnf_literal(c)).collect();
+        Grammar {
+            gbnf: format!("root ::= ({}) {}\n", alts.join(" | "), gbnf_literal(end)),
+            end: end.to_string(),
+        }
+    }
+
+    /// Free text on one line in Latin script, without double quotes or
+    /// backslashes, 1..=max_chars, closed by `end`: a JSON string body that
+    /// needs no escaping (small models otherwise drift into other scripts).
+    pub fn text(max_chars: usize, end: &str) -> Self {
+        Grammar {
+            gbnf: format!(
+                "root ::= ch ch{{0,{}}} {}\nch ::= [ !#-\\[\\]-~¡-žʼ‘’“”–—…€]\n",
+                max_chars.saturating_sub(1),
+                gbnf_literal(end)
+            ),
+            end: end.to_string(),
+        }
+    }
+}
+
+impl Grammar {
+    /// A person's name: letters, spaces, apostrophes and hyphens.
+    pub fn name(max_chars: usize, end: &str) -> Self {
+        Grammar {
+            gbnf: format!(
+                "root ::= [A-Za-zÀ-ÿ] [A-Za-zÀ-ÿ' -]{{0,{}}} {}\n",
+                max_chars.saturating_sub(1),
+                gbnf_literal(end)
+            ),
+            end: end.to_string(),
+        }
+    }
+}
+
+/// A GBNF string literal for `s`.
+pub fn gbnf_literal(s: &str) -> String {
+    let mut out = String::from("\"");
+    for c in s.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            '\n' => out.push_str("\\n"),
+            _ => out.push(c),
+        }
+    }
+    out.push('"');
+    out
+}
+
+/// How to sample one span.
+#[derive(Debug, Clone, Default)]
+pub struct SampleOpts {
+    pub max_tokens: u32,
+    /// 0 is greedy.
+    pub temperature: f32,
+    /// Text whose tokens are penalised: small models like to echo the user's
+    /// words back as their own reply.
+    pub avoid: Option<String>,
+    /// Logit bias for the first token of each text: the state machine's prior
+    /// for the tool that advances the session.
+    pub prefer: Vec<(String, f32)>,
+}
+
+impl SampleOpts {
+    pub fn greedy(max_tokens: u32) -> Self {
+        Self {
+            max_tokens,
+            ..Default::default()
+        }
+    }
+}
+
+/// Prompt accounting for one reply: how much of the prompt was new.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct PromptStats {
+    /// Tokens in the whole prompt.
+    pub total: usize,
+    /// Tokens that had to be evaluated (not reused from the cache).
+    pub evaluated: usize,
+}
+
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ModelInfo {
+    pub name: String,
+    pub threads: u32,
+    pub context: u32,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum LlmError {
+    #[error("prompt of {tokens} tokens does not fit the context of {context} tokens")]
+    ContextFull { tokens: usize, context: usize },
+    #[error("the model produced no text within {max_tokens} tokens for a span that needs one")]
+    Exhausted { max_tokens: u32 },
+    #[error("invalid grammar: {0}")]
+    Grammar(String),
+    #[error("language model backend: {0}")]
+    Backend(String),
+}
+
+/// A language model that builds a reply step by step on one assistant turn.
+pub trait LanguageModel {
+    fn info(&self) -> ModelInfo;
+    /// Render `messages` with the model's chat template, open an assistant turn,
+    /// and evaluate what is not already cached.
+    fn start(&mut self, messages: &[Message]) -> Result<PromptStats, LlmError>;
+    /// Like `start`, but evaluate the prompt now (an adapter may otherwise
+    /// defer evaluation to the next sampled span): warms the cache while the
+    /// user has not spoken yet.
+    fn prefill(&mut self, messages: &[Message]) -> Result<PromptStats, LlmError> {
+        self.start(messages)
+    }
+    /// Append forced text to the open reply.
+    fn push(&mut self, text: &str) -> Result<(), LlmError>;
+    /// Sample under `grammar` until it is complete, streaming pieces to `sink`.
+    /// Returns the sampled text (the grammar's closing literal included).
+    /// If `max_tokens` runs out first, the closing literal is forced so that the
+    /// span still parses.
+    fn sample(
+        &mut self,
+        grammar: &Grammar,
+        opts: &SampleOpts,
+        sink: &mut dyn FnMut(&str),
+    ) -> Result<String, LlmError>;
+}
+
+impl fmt::Debug for dyn LanguageModel {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "LanguageModel({})", self.info().name)
+    }
+}

@@ -1,0 +1,194 @@
+//! The memory dataset of one session, written as it happens: every finished
+//! turn and frame is on disk (flushed) before the next one starts, and files
+//! that are rewritten (`Meta_Performance.csv`, `Summary.txt`) are replaced
+//! atomically, so a kill at any moment loses nothing that was finished.
+
+use crate::trainer::{FrameScore, Joint, PoseOutcome};
+use std::fs::{File, OpenOptions};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+pub mod summary;
+
+#[derive(Debug, thiserror::Error)]
+#[error("memory dataset {path}: {source}")]
+pub struct DatasetError {
+    pub path: PathBuf,
+    pub source: std::io::Error,
+}
+
+fn err(path: &Path) -> impl FnOnce(std::io::Error) -> DatasetError + '_ {
+    move |source| DatasetError {
+        path: path.into(),
+        source,
+    }
+}
+
+pub struct Dataset {
+    memories: PathBuf,
+    session_id: String,
+    dir: PathBuf,
+    user: Option<String>,
+    chat: File,
+    perf: File,
+    log: File,
+    outcomes: Vec<PoseOutcome>,
+}
+
+/// Write `contents` to `path` atomically ([`crate::util::write_atomic`]), with
+/// the dataset's error.
+pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<(), DatasetError> {
+    crate::util::write_atomic(path, contents).map_err(|e| DatasetError {
+        path: e.path,
+        source: e.source,
+    })
+}
+
+/// The folder name a user's sessions live under.
+pub fn user_dir_name(user: &str) -> String {
+    let s: String = user
+        .trim()
+        .to_lowercase()
+        .chars()
+        .map(|c| if c.is_alphanumeric() { c } else { '_' })
+        .collect();
+    if s.is_empty() {
+        "unknown".into()
+    } else {
+        s
+    }
+}
+
+fn append(path: &Path) -> Result<File, DatasetError> {
+    OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .map_err(err(path))
+}
+
+impl Dataset {
+    /// Open a new session under `memories/.pending/` until the user is known.
+    pub fn create(memories: &Path, session_id: &str) -> Result<Self, DatasetError> {
+        let dir = memories.join(".pending").join(session_id);
+        std::fs::create_dir_all(&dir).map_err(err(&dir))?;
+        let chat = append(&dir.join("Raw_Chat.txt"))?;
+        let mut perf = append(&dir.join("Raw_Performance.csv"))?;
+        let header: Vec<&str> = Joint::ALL.iter().map(|j| j.name()).collect();
+        writeln!(
+            perf,
+            "t_s,pose,{},within,done,worst_joint",
+            header.join(",")
+        )
+        .map_err(err(&dir))?;
+        let log = append(&dir.join("session.log"))?;
+        Ok(Self {
+            memories: memories.into(),
+            session_id: session_id.into(),
+            dir,
+            user: None,
+            chat,
+            perf,
+            log,
+            outcomes: Vec::new(),
+        })
+    }
+
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Move the session under the user's folder once their name is known. Open
+    /// files stay valid across the rename.
+    pub fn assign_user(&mut self, user: &str) -> Result<(), DatasetError> {
+        if self.user.as_deref() == Some(user) {
+            return Ok(());
+        }
+        let parent = self.memories.join(user_dir_name(user));
+        std::fs::create_dir_all(&parent).map_err(err(&parent))?;
+        let to = parent.join(&self.session_id);
+        std::fs::rename(&self.dir, &to).map_err(err(&to))?;
+        self.dir = to;
+        self.user = Some(user.to_string());
+        Ok(())
+    }
+
+    /// Close a session whose user never said their name.
+    pub fn finish_anonymous(&mut self) -> Result<(), DatasetError> {
+        if self.user.is_none() {
+            self.assign_user("unknown")?;
+        }
+        Ok(())
+    }
+
+    pub fn chat(&mut self, t_s: f64, who: &str, text: &str) -> Result<(), DatasetError> {
+        let line = format!("[{t_s:8.1}s] {who}: {}\n", text.replace('\n', " "));
+        self.chat
+            .write_all(line.as_bytes())
+            .map_err(err(&self.dir))?;
+        self.chat.sync_data().map_err(err(&self.dir))
+    }
+
+    pub fn frame(&mut self, pose: &str, s: &FrameScore) -> Result<(), DatasetError> {
+        let errs: Vec<String> = s
+            .errors
+            .iter()
+            .map(|e| e.map(|v| format!("{v:.1}")).unwrap_or_default())
+            .collect();
+        let line = format!(
+            "{:.2},{pose},{},{},{},{}\n",
+            s.t,
+            errs.join(","),
+            s.within as u8,
+            s.done as u8,
+            s.worst.map(|j| j.name()).unwrap_or("")
+        );
+        self.perf.write_all(line.as_bytes()).map_err(err(&self.dir))
+    }
+
+    /// Frames are flushed at the end of each pose (and each turn), not per frame.
+    pub fn flush_frames(&mut self) -> Result<(), DatasetError> {
+        self.perf.sync_data().map_err(err(&self.dir))
+    }
+
+    pub fn log(&mut self, event: &serde_json::Value) -> Result<(), DatasetError> {
+        let line = format!("{event}\n");
+        self.log.write_all(line.as_bytes()).map_err(err(&self.dir))
+    }
+
+    pub fn pose_outcome(&mut self, o: PoseOutcome) -> Result<(), DatasetError> {
+        self.outcomes.push(o);
+        let header: Vec<String> = Joint::ALL
+            .iter()
+            .map(|j| format!("mean_{}", j.name()))
+            .collect();
+        let mut csv = format!(
+            "pose,success,{},time_to_success_s,time_held_s,frames\n",
+            header.join(",")
+        );
+        for o in &self.outcomes {
+            let means: Vec<String> = o
+                .mean_errors
+                .iter()
+                .map(|e| e.map(|v| format!("{v:.1}")).unwrap_or_default())
+                .collect();
+            csv.push_str(&format!(
+                "{},{},{},{},{:.1},{}\n",
+                o.pose,
+                o.success as u8,
+                means.join(","),
+                o.time_to_success_s
+                    .map(|t| format!("{t:.1}"))
+                    .unwrap_or_default(),
+                o.held_s,
+                o.frames
+            ));
+        }
+        self.flush_frames()?;
+        write_atomic(&self.dir.join("Meta_Performance.csv"), csv.as_bytes())
+    }
+
+    pub fn write_summary(&mut self, text: &str) -> Result<(), DatasetError> {
+        write_atomic(&self.dir.join("Summary.txt"), text.as_bytes())
+    }
+}

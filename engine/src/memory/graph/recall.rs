@@ -1,0 +1,58 @@
+//! Recall by identity from the knowledge graph: a known user's two-hop
+//! subgraph, rendered for the interaction manager's prompt.
+
+use super::render;
+use super::store::GraphStore;
+use crate::memory::recall::{MemoryRecall, RecallError, Recollection};
+use std::path::PathBuf;
+
+pub struct GraphRecall {
+    pub path: PathBuf,
+    pub max_chars: usize,
+}
+
+impl GraphRecall {
+    pub fn new(path: PathBuf) -> Self {
+        Self {
+            path,
+            max_chars: 900,
+        }
+    }
+}
+
+impl MemoryRecall for GraphRecall {
+    fn recall(&self, user: &str) -> Result<Option<Recollection>, RecallError> {
+        // Opened per call: a recall happens once a session, and the store may
+        // have changed since (another session ended, an operator forgot someone).
+        let store = GraphStore::open(&self.path).map_err(|e| RecallError::Graph(e.to_string()))?;
+        let g = store.graph();
+        let Some(p) = g.person(user) else {
+            return Ok(None);
+        };
+        let sessions = g
+            .outgoing(p)
+            .iter()
+            .filter(|&&r| g.rels[r].rel_type == "ATTENDED")
+            .count();
+        let text = render::subgraph(g, p, 4);
+        let facts: String = text.chars().take(self.max_chars).collect();
+        let level = g
+            .outgoing(p)
+            .iter()
+            .map(|&r| &g.rels[r])
+            .find(|r| r.rel_type == "HAS_LEVEL" && r.valid())
+            .and_then(|r| {
+                g.nodes[r.to]
+                    .props
+                    .get("level")
+                    .and_then(serde_json::Value::as_u64)
+            })
+            .map(|l| l as u8);
+        Ok(Some(Recollection {
+            user: g.nodes[p].name().to_string(),
+            sessions,
+            facts,
+            level,
+        }))
+    }
+}

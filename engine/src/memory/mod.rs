@@ -1,0 +1,195 @@
+//! Long-term memory as one thing: the knowledge graph and the RAG index under
+//! `$TUTOR_HOME`, fed from memory dataset folders and emptied of a person on
+//! request.
+
+use crate::memory::dataset::user_dir_name;
+use crate::memory::embed::Embedder;
+use crate::memory::graph::forget::{self, Forgotten};
+use crate::memory::graph::ingest::{self, Extractor, IngestError, Outcome};
+use crate::memory::graph::resolve::Resolver;
+use crate::memory::graph::sources::{self, SourceError};
+use crate::memory::graph::store::{GraphStore, StoreError};
+use crate::memory::rag::{RagError, RagIndex};
+use crate::trainer::PoseLibrary;
+use std::path::{Path, PathBuf};
+
+pub mod dataset;
+pub mod embed;
+pub mod graph;
+pub mod qa;
+pub mod rag;
+pub mod recall;
+
+#[derive(Debug, thiserror::Error)]
+pub enum MemoryError {
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    #[error(transparent)]
+    Ingest(#[from] IngestError),
+    #[error(transparent)]
+    Rag(#[from] RagError),
+    #[error("removing {path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+}
+
+/// Where the graph and the index live under a home folder.
+pub fn graph_path(home: &Path) -> PathBuf {
+    home.join("graph").join("graph.kg")
+}
+
+pub fn rag_dir(home: &Path) -> PathBuf {
+    home.join("rag")
+}
+
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct IngestReport {
+    pub outcomes: Vec<Outcome>,
+    pub unreadable: Vec<String>,
+    pub chunks_added: usize,
+}
+
+impl IngestReport {
+    pub fn failed(&self) -> usize {
+        self.outcomes
+            .iter()
+            .filter(|o| matches!(o, Outcome::Failed { .. }))
+            .count()
+            + self.unreadable.len()
+    }
+}
+
+pub struct Memory {
+    home: PathBuf,
+    pub graph: GraphStore,
+    pub rag: Option<RagIndex>,
+    pub resolver: Resolver,
+}
+
+impl Memory {
+    /// The graph and the RAG index at `home`. Without an embedder the index
+    /// can be pruned (forget) but not extended or searched.
+    pub fn open(
+        home: &Path,
+        embedder: Option<&dyn Embedder>,
+        poses: &PoseLibrary,
+    ) -> Result<Self, MemoryError> {
+        let graph = GraphStore::open(&graph_path(home))?;
+        let rag = Some(RagIndex::open(&rag_dir(home), embedder)?);
+        Ok(Memory {
+            home: home.to_path_buf(),
+            graph,
+            rag,
+            resolver: Resolver::new(poses),
+        })
+    }
+
+    /// Ingest every session under `paths`, oldest first. A session that fails
+    /// extraction is reported and left out of both the graph and the index.
+    pub fn ingest(
+        &mut self,
+        paths: &[PathBuf],
+        extractor: &mut dyn Extractor,
+        mut embedder: Option<&mut dyn Embedder>,
+        progress: &mut dyn FnMut(&Outcome),
+    ) -> Result<IngestReport, MemoryError> {
+        let (docs, errors) = sources::collect(paths);
+        let mut report = IngestReport {
+            unreadable: errors.iter().map(SourceError::to_string).collect(),
+            ..Default::default()
+        };
+        for doc in &docs {
+            let outcome = ingest::ingest(&mut self.graph, &self.resolver, extractor, doc)?;
+            if !matches!(outcome, Outcome::Failed { .. }) {
+                if let (Some(rag), Some(e)) = (self.rag.as_mut(), embedder.as_deref_mut()) {
+                    report.chunks_added += rag.add(doc, e)?;
+                }
+            }
+            self.log(&outcome);
+            progress(&outcome);
+            report.outcomes.push(outcome);
+        }
+        Ok(report)
+    }
+
+    /// Every ingest outcome, failures with their error, goes to
+    /// `graph/ingest.log` (JSON lines): the record of what could not be read.
+    fn log(&self, outcome: &Outcome) {
+        use std::io::Write;
+        let path = self.home.join("graph").join("ingest.log");
+        let line = serde_json::json!({"at_unix_s": std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0), "outcome": outcome});
+        let _ = std::fs::create_dir_all(self.home.join("graph"));
+        if let Ok(mut f) = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&path)
+        {
+            let _ = writeln!(f, "{line}");
+        }
+    }
+
+    /// Remove `user` from the graph, the index and the memory dataset.
+    pub fn forget(&mut self, user: &str, memories: &Path) -> Result<ForgetReport, MemoryError> {
+        let mut r = ForgetReport {
+            user: user.to_string(),
+            ..Default::default()
+        };
+        if let Some((cs, f)) = forget::plan(self.graph.graph(), user) {
+            self.graph.apply(&cs)?;
+            r.graph = f;
+        }
+        if let Some(rag) = self.rag.as_mut() {
+            r.chunks = rag.remove_user(user)?;
+        }
+        // The ingest log names people too.
+        let log = self.home.join("graph").join("ingest.log");
+        if let Ok(text) = std::fs::read_to_string(&log) {
+            let key = crate::memory::graph::resolve::normalise(user);
+            let kept: String = text
+                .lines()
+                .filter(|l| {
+                    serde_json::from_str::<serde_json::Value>(l)
+                        .ok()
+                        .and_then(|v| {
+                            v["outcome"]["user"]
+                                .as_str()
+                                .map(crate::memory::graph::resolve::normalise)
+                        })
+                        .is_none_or(|u| u != key)
+                })
+                .map(|l| format!("{l}\n"))
+                .collect();
+            crate::util::write_atomic(&log, kept.as_bytes()).map_err(|e| MemoryError::Io {
+                path: e.path,
+                source: e.source,
+            })?;
+        }
+        let dir = memories.join(user_dir_name(user));
+        if dir.is_dir() {
+            r.dataset_sessions = std::fs::read_dir(&dir).map(|d| d.count()).unwrap_or(0);
+            std::fs::remove_dir_all(&dir).map_err(|source| MemoryError::Io {
+                path: dir.clone(),
+                source,
+            })?;
+            r.dataset_dir = Some(dir.display().to_string());
+        }
+        Ok(r)
+    }
+}
+
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct ForgetReport {
+    pub user: String,
+    pub graph: Forgotten,
+    pub chunks: usize,
+    pub dataset_sessions: usize,
+    pub dataset_dir: Option<String>,
+}
+
+impl ForgetReport {
+    pub fn found(&self) -> bool {
+        self.graph.nodes > 0 || self.chunks > 0 || self.dataset_dir.is_some()
+    }
+}

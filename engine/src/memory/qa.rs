@@ -1,0 +1,277 @@
+//! Question answering over long-term memory with the four methods the study
+//! compares: the graph as text (naive-graph), an LLM-written Cypher query
+//! (graph-query), retrieved summary chunks (rag), and both (hybrid).
+
+use crate::llm::{Grammar, LanguageModel, LlmError, Message, Role, SampleOpts};
+use crate::memory::embed::Embedder;
+use crate::memory::graph::cypher::{self, QueryOpts};
+use crate::memory::graph::render;
+use crate::memory::graph::schema::Schema;
+use crate::memory::rag::RagError;
+use crate::memory::Memory;
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+const CYPHER_PROMPT: &str = include_str!("../../../prompts/qa/cypher.md");
+const ANSWER_PROMPT: &str = include_str!("../../../prompts/qa/answer.md");
+/// Context given to the answering model at most, in characters (about 2,500
+/// tokens): a whole graph of many users does not fit, which is the naive
+/// method's known weakness; the cut is reported.
+pub const MAX_CONTEXT_CHARS: usize = 10_000;
+/// Query result rows shown to the answering model.
+const MAX_ROWS_IN_CONTEXT: usize = 40;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    NaiveGraph,
+    GraphQuery,
+    Rag,
+    Hybrid,
+}
+
+impl Method {
+    pub const ALL: [Method; 4] = [
+        Method::Rag,
+        Method::NaiveGraph,
+        Method::GraphQuery,
+        Method::Hybrid,
+    ];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Method::NaiveGraph => "naive-graph",
+            Method::GraphQuery => "graph-query",
+            Method::Rag => "rag",
+            Method::Hybrid => "hybrid",
+        }
+    }
+}
+
+impl std::str::FromStr for Method {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.as_str() == s)
+            .ok_or_else(|| {
+                format!("unknown method {s:?}; methods: rag, naive-graph, graph-query, hybrid")
+            })
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum QaError {
+    #[error(transparent)]
+    Llm(#[from] LlmError),
+    #[error(transparent)]
+    Rag(#[from] RagError),
+    #[error(transparent)]
+    Embed(#[from] crate::memory::embed::EmbedError),
+    #[error("method {0} needs the RAG index and the embedding model; run `tutor models fetch`")]
+    NoRag(&'static str),
+    #[error("no person called {0:?} in memory")]
+    UnknownUser(String),
+}
+
+#[derive(Debug, Clone)]
+pub struct AskOpts {
+    pub method: Method,
+    pub user: Option<String>,
+    /// Chunks retrieved by rag and hybrid.
+    pub k: usize,
+    pub history: bool,
+}
+
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct Answer {
+    pub answer: String,
+    pub method: String,
+    pub context: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub query: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rows: Option<Vec<Value>>,
+    /// The error of the last query attempt when no query ran.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub query_error: Option<String>,
+    pub query_attempts: usize,
+    pub context_truncated: bool,
+    pub timings_ms: BTreeMap<String, f64>,
+}
+
+fn ms(t: Instant) -> f64 {
+    (t.elapsed().as_secs_f64() * 1e4).round() / 10.0
+}
+
+fn cut(s: &str, max: usize) -> (String, bool) {
+    if s.chars().count() <= max {
+        (s.to_string(), false)
+    } else {
+        (s.chars().take(max).collect(), true)
+    }
+}
+
+/// The Cypher-writing prompt, with the schema generated from `data/graph/schema.toml`.
+pub fn cypher_prompt() -> String {
+    CYPHER_PROMPT.replace("{schema}", &Schema::embedded().prompt_text())
+}
+
+/// Ask the model for a query; parse and validate it; on an error, show the
+/// model the error once and ask again.
+pub fn write_query(
+    llm: &mut dyn LanguageModel,
+    memory: &Memory,
+    question: &str,
+    user: Option<&str>,
+) -> Result<(Option<String>, Option<String>, usize), LlmError> {
+    let q = match user {
+        Some(u) => format!("Q: {question} (the person is {u})"),
+        None => format!("Q: {question}"),
+    };
+    let mut messages = vec![
+        Message::new(Role::System, cypher_prompt()),
+        Message::new(Role::User, q),
+    ];
+    let mut last_err = None;
+    for attempt in 1..=2 {
+        llm.start(&messages)?;
+        llm.push("{\"cypher\":\"MATCH ")?;
+        let raw = llm.sample(
+            &Grammar::text(400, "\"}"),
+            &SampleOpts::greedy(160),
+            &mut |_| {},
+        )?;
+        let text = format!("MATCH {}", raw.trim_end_matches("\"}").trim());
+        match cypher::prepare(memory.graph.graph(), &text) {
+            Ok(_) => return Ok((Some(text), None, attempt)),
+            Err(e) => {
+                let msg = e.to_string();
+                messages.push(Message::new(
+                    Role::Assistant,
+                    format!("{{\"cypher\":\"{text}\"}}"),
+                ));
+                messages.push(Message::new(
+                    Role::User,
+                    format!("That query is wrong: {msg}. Write a corrected query."),
+                ));
+                last_err = Some((text, msg));
+            }
+        }
+    }
+    let (text, msg) = last_err.expect("two failed attempts");
+    Ok((Some(text), Some(msg), 2))
+}
+
+/// Answer `question` with `opts.method`.
+pub fn ask(
+    llm: &mut dyn LanguageModel,
+    memory: &Memory,
+    embedder: Option<&mut dyn Embedder>,
+    question: &str,
+    opts: &AskOpts,
+) -> Result<Answer, QaError> {
+    let total = Instant::now();
+    let g = memory.graph.graph();
+    let mut a = Answer {
+        method: opts.method.as_str().to_string(),
+        ..Default::default()
+    };
+    let person = match &opts.user {
+        Some(u) => Some(g.person(u).ok_or_else(|| QaError::UnknownUser(u.clone()))?),
+        None => None,
+    };
+    let mut parts: Vec<String> = Vec::new();
+    if matches!(opts.method, Method::GraphQuery | Method::Hybrid) {
+        let t = Instant::now();
+        let (query, err, attempts) = write_query(llm, memory, question, opts.user.as_deref())?;
+        a.timings_ms.insert("write_query".into(), ms(t));
+        a.query_attempts = attempts;
+        a.query = query;
+        match err {
+            Some(e) => {
+                parts.push(format!("The query failed: {e}"));
+                a.query_error = Some(e);
+            }
+            None => {
+                let t = Instant::now();
+                let qo = QueryOpts {
+                    history: opts.history,
+                    ..Default::default()
+                };
+                match cypher::query(g, a.query.as_deref().expect("a query"), &qo) {
+                    Ok(r) => {
+                        let mut shown = r.clone();
+                        shown.rows.truncate(MAX_ROWS_IN_CONTEXT);
+                        parts.push(format!(
+                            "Query: {}\nResult:\n{}",
+                            a.query.as_deref().unwrap_or(""),
+                            shown.table()
+                        ));
+                        a.rows = Some(r.objects());
+                    }
+                    Err(e) => {
+                        parts.push(format!("The query failed: {e}"));
+                        a.query_error = Some(e.to_string());
+                    }
+                }
+                a.timings_ms.insert("execute".into(), ms(t));
+            }
+        }
+    }
+    if opts.method == Method::NaiveGraph {
+        let t = Instant::now();
+        parts.push(match person {
+            Some(p) => render::subgraph(g, p, 6),
+            None => render::whole(g, opts.history),
+        });
+        a.timings_ms.insert("retrieve".into(), ms(t));
+    }
+    if matches!(opts.method, Method::Rag | Method::Hybrid) {
+        let t = Instant::now();
+        let (Some(rag), Some(emb)) = (memory.rag.as_ref(), embedder) else {
+            return Err(QaError::NoRag(opts.method.as_str()));
+        };
+        let qv = emb.embed(&[question.to_string()])?.remove(0);
+        a.timings_ms.insert("embed_question".into(), ms(t));
+        let t = Instant::now();
+        let hits = rag.search(question, &qv, opts.user.as_deref(), opts.k)?;
+        a.timings_ms.insert("retrieve".into(), ms(t));
+        let chunks: Vec<String> = hits
+            .iter()
+            .map(|h| {
+                format!(
+                    "[{} / session {}]\n{}",
+                    h.chunk.user, h.chunk.session, h.chunk.text
+                )
+            })
+            .collect();
+        parts.push(if chunks.is_empty() {
+            "No summary matched.".to_string()
+        } else {
+            chunks.join("\n\n")
+        });
+    }
+    let (context, truncated) = cut(&parts.join("\n\n"), MAX_CONTEXT_CHARS);
+    a.context = context;
+    a.context_truncated = truncated;
+    let t = Instant::now();
+    let system = ANSWER_PROMPT
+        .replace("{method}", opts.method.as_str())
+        .replace("{context}", &a.context);
+    llm.start(&[
+        Message::new(Role::System, system),
+        Message::new(Role::User, question.to_string()),
+    ])?;
+    llm.push("{\"answer\":\"")?;
+    let raw = llm.sample(
+        &Grammar::text(400, "\"}"),
+        &SampleOpts::greedy(100),
+        &mut |_| {},
+    )?;
+    a.answer = raw.trim_end_matches("\"}").trim().to_string();
+    a.timings_ms.insert("answer".into(), ms(t));
+    a.timings_ms.insert("total".into(), ms(total));
+    Ok(a)
+}
