@@ -184,8 +184,10 @@ pub fn run(home: &Home, args: DialoguesArgs) -> Result<()> {
         report.add_turns(&name, &turns);
         all_turns.extend(turns.iter().map(|t| (name.clone(), t.clone())));
         if let Some(stated) = &script.meta.facts {
-            let summary = std::fs::read_to_string(Path::new(&r.session_dir).join("Summary.txt"))
-                .unwrap_or_default();
+            let summary = std::fs::read_to_string(
+                Path::new(&r.session_dir).join(tutor_engine::memory::dataset::SUMMARY),
+            )
+            .unwrap_or_default();
             report.add_summary(stated, &summary_fields(&summary));
         }
         eprintln!(

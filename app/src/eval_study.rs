@@ -220,9 +220,9 @@ pub fn run(home: &Home, args: StudyArgs) -> Result<()> {
                 completed += (simlog.closed && report.summary_written) as usize;
                 judged += report.oracle_judged;
                 right += report.oracle_matched;
-                if let Ok(text) =
-                    std::fs::read_to_string(Path::new(&report.session_dir).join("session.log"))
-                {
+                if let Ok(text) = std::fs::read_to_string(
+                    Path::new(&report.session_dir).join(tutor_engine::memory::dataset::SESSION_LOG),
+                ) {
                     for l in text.lines() {
                         if let Ok(SessionEvent::Turn { latency_ms, .. }) =
                             serde_json::from_str::<SessionEvent>(l)

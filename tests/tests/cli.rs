@@ -160,9 +160,20 @@ fn an_unknown_pose_is_refused_with_the_list_of_poses() {
 fn the_tiny_real_model_runs_a_whole_session() {
     let _lock = real_model_lock();
     let home = scratch("tiny");
-    let o = session(
-        "data/scripts/stop_early.jsonl",
-        "smollm2-135m-instruct-q4_1.gguf",
+    // The model picks every tool here (`--stages model`), so every turn
+    // prompts it and the prefix cache shows.
+    let m = model("smollm2-135m-instruct-q4_1.gguf");
+    link_models(&home);
+    let o = run(
+        &[
+            "session",
+            "--script",
+            "data/scripts/stop_early.jsonl",
+            "--model",
+            m.to_str().unwrap(),
+            "--stages",
+            "model",
+        ],
         &home,
     );
     assert!(o.status.success(), "{}", stderr(&o));

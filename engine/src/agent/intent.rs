@@ -423,16 +423,9 @@ const REQUEST_QUESTION: &[&str] = &[
     "what comes next",
     "what's the next",
     "what is the next",
-    "which one is next",
-    "and now",
-    "e adesso",
-    "e ora",
     "qual e la prossima",
-    "la prossima",
     "cosa facciamo adesso",
     "cosa facciamo ora",
-    "adesso cosa",
-    "next",
 ];
 
 /// What the user wants, from their words alone.
@@ -936,7 +929,10 @@ mod tests {
         assert_eq!(classify("Could we stop here, please?"), Intent::Stop);
         assert_eq!(classify("Can we skip this one?"), Intent::Skip);
         assert_eq!(classify("Do robots dream of electric sheep?"), Intent::Ask);
-        assert_eq!(classify("That was not too bad. What is next?"), Intent::Ready);
+        assert_eq!(
+            classify("That was not too bad. What is next?"),
+            Intent::Ready
+        );
     }
 
     #[test]

@@ -122,7 +122,7 @@ pub fn read_record(bio: Bio, dir: &Path) -> Result<Record, RecordError> {
         path: path.into(),
         message,
     };
-    let summary_path = dir.join("Summary.txt");
+    let summary_path = dir.join(crate::memory::dataset::SUMMARY);
     let summary = std::fs::read_to_string(&summary_path).ok();
     let fields = summary.as_deref().map(summary_fields).unwrap_or_default();
     let from_dir = dir
@@ -137,12 +137,12 @@ pub fn read_record(bio: Bio, dir: &Path) -> Result<Record, RecordError> {
     let level = fields
         .get("training level")
         .and_then(|l| l.trim().parse().ok());
-    let meta = dir.join("Meta_Performance.csv");
+    let meta = dir.join(crate::memory::dataset::META_PERFORMANCE);
     let attempts = match std::fs::read_to_string(&meta) {
         Ok(t) => parse_meta(&meta, &t).map_err(|e| err(&meta, e.message))?,
         Err(_) => Vec::new(),
     };
-    let log = dir.join("session.log");
+    let log = dir.join(crate::memory::dataset::SESSION_LOG);
     let feedback = std::fs::read_to_string(&log)
         .ok()
         .and_then(|t| feedback_answer(&t));

@@ -75,14 +75,17 @@ impl MemoryRecall for SummaryRecall {
         };
         let mut with_summary: Vec<PathBuf> = rd
             .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.join("Summary.txt").is_file())
+            .filter(|p| p.join(crate::memory::dataset::SUMMARY).is_file())
             .collect();
         if with_summary.is_empty() {
             return Ok(None);
         }
         // Session folders are named by start time, so the last sorts last.
         with_summary.sort();
-        let latest = with_summary.last().expect("not empty").join("Summary.txt");
+        let latest = with_summary
+            .last()
+            .expect("not empty")
+            .join(crate::memory::dataset::SUMMARY);
         let text = std::fs::read_to_string(&latest).map_err(|source| RecallError::Io {
             path: latest,
             source,

@@ -21,6 +21,8 @@ use serde_json::Value;
 use std::collections::BTreeMap;
 use std::fmt;
 
+/// Typed, so a change to an event's shape breaks the build of every reader
+/// (console, benches, study, tests) instead of a string lookup at run time.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "event", rename_all = "snake_case")]
 pub enum SessionEvent {
@@ -559,7 +561,10 @@ mod tests {
     }
 
     /// The same for the sessions recorded with `tutor session` in
-    /// `data/fixtures/events/` (their last line, the report, left out).
+    /// `data/fixtures/events/`, whatever the tutor said in them. Re-record
+    /// with `tutor session --script data/scripts/new_user.jsonl --robot sim
+    /// | head -n -1 > data/fixtures/events/new_user.real.jsonl` (the last
+    /// line is the report, not an event).
     #[test]
     fn recorded_sessions_round_trip() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/fixtures/events");

@@ -615,7 +615,12 @@ impl<'a> Runner<'a> {
                 Ok(fields) => {
                     let text = summary::render(&self.manager.wm, &self.session_id, &fields);
                     self.dataset.write_summary(&text)?;
-                    let path = self.dataset.dir().join("Summary.txt").display().to_string();
+                    let path = self
+                        .dataset
+                        .dir()
+                        .join(crate::memory::dataset::SUMMARY)
+                        .display()
+                        .to_string();
                     self.out(SessionEvent::Summary { attempt, path })?;
                     return Ok((true, None));
                 }

@@ -10,6 +10,14 @@ use std::path::{Path, PathBuf};
 
 pub mod summary;
 
+/// The memory dataset's files, one session folder each (the paper's layout,
+/// `../shared/reference/paper-data-formats.md`): named here once.
+pub const SUMMARY: &str = "Summary.txt";
+pub const META_PERFORMANCE: &str = "Meta_Performance.csv";
+pub const RAW_CHAT: &str = "Raw_Chat.txt";
+pub const RAW_PERFORMANCE: &str = "Raw_Performance.csv";
+pub const SESSION_LOG: &str = "session.log";
+
 #[derive(Debug, thiserror::Error)]
 #[error("memory dataset {path}: {source}")]
 pub struct DatasetError {
@@ -72,8 +80,8 @@ impl Dataset {
     pub fn create(memories: &Path, session_id: &str) -> Result<Self, DatasetError> {
         let dir = memories.join(".pending").join(session_id);
         std::fs::create_dir_all(&dir).map_err(err(&dir))?;
-        let chat = append(&dir.join("Raw_Chat.txt"))?;
-        let mut perf = append(&dir.join("Raw_Performance.csv"))?;
+        let chat = append(&dir.join(RAW_CHAT))?;
+        let mut perf = append(&dir.join(RAW_PERFORMANCE))?;
         let header: Vec<&str> = Joint::ALL.iter().map(|j| j.name()).collect();
         writeln!(
             perf,
@@ -81,7 +89,7 @@ impl Dataset {
             header.join(",")
         )
         .map_err(err(&dir))?;
-        let log = append(&dir.join("session.log"))?;
+        let log = append(&dir.join(SESSION_LOG))?;
         Ok(Self {
             memories: memories.into(),
             session_id: session_id.into(),
@@ -185,10 +193,10 @@ impl Dataset {
             ));
         }
         self.flush_frames()?;
-        write_atomic(&self.dir.join("Meta_Performance.csv"), csv.as_bytes())
+        write_atomic(&self.dir.join(META_PERFORMANCE), csv.as_bytes())
     }
 
     pub fn write_summary(&mut self, text: &str) -> Result<(), DatasetError> {
-        write_atomic(&self.dir.join("Summary.txt"), text.as_bytes())
+        write_atomic(&self.dir.join(SUMMARY), text.as_bytes())
     }
 }

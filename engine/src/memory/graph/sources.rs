@@ -146,9 +146,9 @@ fn read(path: &Path) -> Result<String, SourceError> {
 
 /// A session folder: `Summary.txt`, and `Meta_Performance.csv` if present.
 pub fn read_session_dir(dir: &Path) -> Result<SessionDoc, SourceError> {
-    let summary_path = dir.join("Summary.txt");
+    let summary_path = dir.join(crate::memory::dataset::SUMMARY);
     let summary = read(&summary_path)?;
-    let meta_path = dir.join("Meta_Performance.csv");
+    let meta_path = dir.join(crate::memory::dataset::META_PERFORMANCE);
     let meta = if meta_path.is_file() {
         Some(read(&meta_path)?)
     } else {
@@ -284,7 +284,7 @@ fn push(
 }
 
 fn walk(dir: &Path, docs: &mut Vec<SessionDoc>, errors: &mut Vec<SourceError>, depth: usize) {
-    if dir.join("Summary.txt").is_file() {
+    if dir.join(crate::memory::dataset::SUMMARY).is_file() {
         push(read_session_dir(dir), docs, errors);
         return;
     }
@@ -311,7 +311,7 @@ fn walk(dir: &Path, docs: &mut Vec<SessionDoc>, errors: &mut Vec<SourceError>, d
         }
         if e.is_dir() {
             walk(&e, docs, errors, depth + 1);
-        } else if name.ends_with(".txt") && name != "Raw_Chat.txt" {
+        } else if name.ends_with(".txt") && name != crate::memory::dataset::RAW_CHAT {
             push(read_plain_summary(&e), docs, errors);
         }
     }
