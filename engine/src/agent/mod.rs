@@ -476,17 +476,7 @@ impl Manager {
         self.turns += 1;
         let reply = Reply { call, say };
         let effect = self.apply(&reply.call)?;
-        self.history.push(message);
-        // The reply goes in as JSON, tool first: the model sees the sequence
-        // of stages it is answering within.
-        self.history
-            .push(Message::new(Role::Assistant, reply.to_json()));
-        self.trim_history();
-        let who = self.wm.user_name.clone().unwrap_or_else(|| "user".into());
-        self.transcript
-            .push_str(&format!("{who}: {user_text}\ntutor: {}\n", reply.say));
-        self.last_say = Some(reply.say.clone());
-        self.refresh_goal();
+        self.record(message, user_text, &reply);
         Ok(Ok(TurnResult {
             reply,
             intent,
@@ -497,6 +487,22 @@ impl Manager {
             first_sentence_ms,
             effect,
         }))
+    }
+
+    /// A finished turn into the history (the turn message exactly as sent, so
+    /// the next prompt shares the cached prefix; the reply as JSON, tool first:
+    /// the model follows the sequence of stages better than from words alone)
+    /// and into the transcript.
+    fn record(&mut self, message: Message, user_text: &str, reply: &Reply) {
+        self.history.push(message);
+        self.history
+            .push(Message::new(Role::Assistant, reply.to_json()));
+        self.trim_history();
+        let who = self.wm.user_name.clone().unwrap_or_else(|| "user".into());
+        self.transcript
+            .push_str(&format!("{who}: {user_text}\ntutor: {}\n", reply.say));
+        self.last_say = Some(reply.say.clone());
+        self.refresh_goal();
     }
 
     /// One of a phrase's variants, turning with the session.
@@ -963,17 +969,7 @@ impl Manager {
         // The turn message goes into the history exactly as it was sent, so the
         // next prompt shares the cached prefix up to this reply.
         // Chat is legal in every open state, so the loop ran at least once.
-        self.history.push(sent.expect("at least one attempt"));
-        // The reply goes in as JSON, tool first: the model follows the sequence of
-        // stages better than from the words alone (measured on the shipped scripts).
-        self.history
-            .push(Message::new(Role::Assistant, reply.to_json()));
-        self.trim_history();
-        let who = self.wm.user_name.clone().unwrap_or_else(|| "user".into());
-        self.transcript
-            .push_str(&format!("{who}: {user_text}\ntutor: {}\n", reply.say));
-        self.last_say = Some(reply.say.clone());
-        self.refresh_goal();
+        self.record(sent.expect("at least one attempt"), user_text, &reply);
         Ok(Ok(TurnResult {
             reply,
             legal: stage::legal_tools(&self.wm),
