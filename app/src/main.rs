@@ -1,28 +1,13 @@
 //! `tutor`: a robot yoga tutor on local models. A thin binary over the engine.
 
-mod ask_cmd;
+// The arrows go one way: `cmd`, `bench` and `tui` use `wiring`; `wiring`
+// uses only the engine and the model adapters.
 mod bench;
-mod bench_memory;
-mod bench_perception;
-mod bench_robot;
-mod bench_tui;
-mod body;
-mod charts;
-mod eval_cmd;
-mod eval_dialogues;
-mod eval_qa;
-mod eval_study;
-mod face_cmd;
-mod graph_cmd;
-mod home;
-mod interactive;
-mod memory_cmd;
-mod models_cmd;
-mod perceive_cmd;
-mod say_cmd;
-mod senses;
-mod session_cmd;
+mod cmd;
 mod tui;
+mod wiring;
+
+use cmd::{ask, eval, face, forget, graph, listen, memory, models, pose, say, session};
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -48,39 +33,39 @@ enum Command {
     /// Fetch, verify and list local models
     Models {
         #[command(subcommand)]
-        command: models_cmd::ModelsCommand,
+        command: models::ModelsCommand,
     },
     /// Run a whole tutoring session headless from a script, printing JSON lines
-    Session(session_cmd::SessionArgs),
+    Session(session::SessionArgs),
     /// Long-term memory: ingest memory datasets into the knowledge graph and the RAG index
     Memory {
         #[command(subcommand)]
-        command: memory_cmd::MemoryCommand,
+        command: memory::MemoryCommand,
     },
     /// Answer a question from long-term memory (rag, naive-graph, graph-query, hybrid)
-    Ask(ask_cmd::AskArgs),
+    Ask(ask::AskArgs),
     /// Query, export or describe the knowledge graph
     Graph {
         #[command(subcommand)]
-        command: graph_cmd::GraphCommand,
+        command: graph::GraphCommand,
     },
     /// Remove a person's facts, sessions and index entries everywhere
-    Forget(memory_cmd::ForgetArgs),
+    Forget(forget::ForgetArgs),
     /// The virtual study: synthetic users, simulated sessions, retrieval evaluation
     Eval {
         #[command(subcommand)]
-        command: eval_cmd::EvalCommand,
+        command: eval::EvalCommand,
     },
     /// Transcribe a WAV file (or one utterance from the microphone) with whisper
-    Listen(perceive_cmd::ListenArgs),
+    Listen(listen::ListenArgs),
     /// Keypoints and segment angles from an image, a directory, a video or a camera
-    Pose(perceive_cmd::PoseArgs),
+    Pose(pose::PoseArgs),
     /// Speak text with the Piper voice into a WAV file
-    Say(say_cmd::SayArgs),
+    Say(say::SayArgs),
     /// The face database: enroll, identify, list
     Face {
         #[command(subcommand)]
-        command: face_cmd::FaceCommand,
+        command: face::FaceCommand,
     },
     /// The operator's console: run and steer a session in the terminal
     Tui(tui::TuiArgs),
@@ -100,20 +85,20 @@ fn main() -> std::process::ExitCode {
         .with_writer(std::io::stderr)
         .init();
     let cli = Cli::parse();
-    let home = home::resolve(cli.home);
+    let home = wiring::home::resolve(cli.home);
     let result = match cli.command {
-        Command::Models { command } => models_cmd::run(&home, command),
-        Command::Session(args) => session_cmd::run(&home, args),
-        Command::Memory { command } => memory_cmd::run(&home, command),
-        Command::Ask(args) => ask_cmd::run(&home, args),
-        Command::Graph { command } => graph_cmd::run(&home, command),
-        Command::Forget(args) => memory_cmd::forget(&home, args),
-        Command::Eval { command } => eval_cmd::run(&home, command),
+        Command::Models { command } => models::run(&home, command),
+        Command::Session(args) => session::run(&home, args),
+        Command::Memory { command } => memory::run(&home, command),
+        Command::Ask(args) => ask::run(&home, args),
+        Command::Graph { command } => graph::run(&home, command),
+        Command::Forget(args) => forget::run(&home, args),
+        Command::Eval { command } => eval::run(&home, command),
         Command::Bench { command } => bench::run(&home, command),
-        Command::Listen(args) => perceive_cmd::listen(&home, args),
-        Command::Pose(args) => perceive_cmd::pose(&home, args),
-        Command::Face { command } => face_cmd::run(&home, command),
-        Command::Say(args) => say_cmd::run(&home, args),
+        Command::Listen(args) => listen::run(&home, args),
+        Command::Pose(args) => pose::run(&home, args),
+        Command::Face { command } => face::run(&home, command),
+        Command::Say(args) => say::run(&home, args),
         Command::Tui(args) => tui::run(&home, args),
     };
     match result {

@@ -4,7 +4,8 @@
 //!
 //! | module | owns | seams |
 //! |---|---|---|
-//! | [`agent`] | the interaction manager, the stage machine, tools, working memory, prompts, language | |
+//! | [`agent`] | the interaction manager, the stage machine, intents, facts, tools, working memory, prompts, what goes into the summary | |
+//! | [`lang`] | the session language and its detection, used by the agent and the trainer | |
 //! | [`llm`] | the language model seam and its grammars | [`llm::LanguageModel`] |
 //! | [`memory`] | long-term memory: the memory dataset, the knowledge graph, RAG, recall, embeddings, questions | [`memory::embed::Embedder`], [`memory::recall::MemoryRecall`] |
 //! | [`session`] | the session runner, scripts, timing, senses, the body, the operator's controls | |
@@ -15,12 +16,15 @@
 //! | [`eval`] | synthetic users, the study, questions and scores | |
 //! | [`shared`] | one loaded model lent to several owners ([`shared::Shared`]) | |
 //! | [`testing`] | every FAKE (`Fake*`), and the contract suite of each seam | |
-//! | [`util`] | atomic writes and hashing, used by all | |
+//! | [`util`] | atomic writes, hashing and the clock, used by all | |
 //!
-//! Arrows go one way: `session` → `agent` → `llm`/`memory` → `util`.
+//! Arrows go one way: `eval` → `session` → `agent` → `llm`/`memory`/`trainer` →
+//! `lang`/`util`; `testing` uses the seams (and the seams' own unit tests use
+//! `testing`).
 
 pub mod agent;
 pub mod eval;
+pub mod lang;
 pub mod llm;
 pub mod memory;
 pub mod perception;
@@ -32,10 +36,10 @@ pub mod trainer;
 pub mod util;
 pub mod voice;
 
-pub use agent::lang::Lang;
 pub use agent::tools::{Reply, Tool, ToolCall};
 pub use agent::working_memory::{Status, WorkingMemory};
 pub use agent::{Manager, ManagerConfig};
+pub use lang::Lang;
 pub use llm::LanguageModel;
 pub use memory::dataset::Dataset;
 pub use session::event::SessionEvent;

@@ -4,10 +4,13 @@
 //! with the same words measures them exactly; `tutor eval dialogues` runs the
 //! same corpus through the whole runner on the real model.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use tutor_engine::agent::intent::Intent;
 use tutor_engine::agent::prompts::Prompts;
+use tutor_engine::agent::summary::fields_from_facts;
 use tutor_engine::agent::{Effect, Manager, ManagerConfig, StageDecider};
+use tutor_engine::eval::dialogues::{score_field, DialogueReport, FACT_FIELDS};
 use tutor_engine::memory::recall::{MemoryRecall, SummaryRecall};
 use tutor_engine::session::script::{Event, FrameSource, Script};
 use tutor_engine::testing::llm::FakeLlm;
@@ -50,8 +53,20 @@ fn outcome(pose: &str, success: bool) -> PoseOutcome {
     }
 }
 
-/// (right, annotated, misses) over one split.
-fn replay(split: &str) -> (usize, usize, Vec<String>) {
+/// What one split's replay measured.
+struct Replay {
+    right: usize,
+    total: usize,
+    misses: Vec<String>,
+    /// Summary fields (from the facts code filed) against `meta.facts`.
+    summaries: DialogueReport,
+    /// Stated facts not found and written items not stated, per dialogue.
+    fact_misses: Vec<String>,
+}
+
+fn replay(split: &str) -> Replay {
+    let mut summaries = DialogueReport::default();
+    let mut fact_misses = Vec::new();
     let mut right = 0;
     let mut total = 0;
     let mut misses = Vec::new();
@@ -137,13 +152,39 @@ fn replay(split: &str) -> (usize, usize, Vec<String>) {
                 _ => {}
             }
         }
+        if let Some(stated) = &script.meta.facts {
+            let written: BTreeMap<String, String> = fields_from_facts(&m.wm).into_iter().collect();
+            summaries.add_summary(stated, &written);
+            let name = path.file_name().unwrap().to_string_lossy().to_string();
+            for field in FACT_FIELDS {
+                let facts = stated.get(field).cloned().unwrap_or_default();
+                let value = written.get(field).cloned().unwrap_or_default();
+                let s = score_field(&facts, &value);
+                if s.found < s.stated || s.supported < s.written {
+                    fact_misses.push(format!(
+                        "{name}: {field}: stated {facts:?} written {value:?}"
+                    ));
+                }
+            }
+        }
     }
-    (right, total, misses)
+    Replay {
+        right,
+        total,
+        misses,
+        summaries,
+        fact_misses,
+    }
 }
 
 #[test]
 fn development_dialogues_get_their_stages() {
-    let (right, total, misses) = replay("dev");
+    let Replay {
+        right,
+        total,
+        misses,
+        ..
+    } = replay("dev");
     for m in &misses {
         eprintln!("{m}");
     }
@@ -156,13 +197,54 @@ fn development_dialogues_get_their_stages() {
     assert!(acc >= 0.97, "stage accuracy {acc:.3} on dev");
 }
 
-/// Measured, never tuned on: the figure goes in the README.
+/// The summary's fields come from the facts code filed as the user spoke;
+/// on the development corpus they must hold what the users said and nothing
+/// else.
+#[test]
+fn development_summaries_hold_what_was_said() {
+    let r = replay("dev");
+    for m in &r.fact_misses {
+        eprintln!("{m}");
+    }
+    let (recall, precision) = (r.summaries.field_recall(), r.summaries.field_precision());
+    eprintln!("dev summaries: recall {recall:.3}, precision {precision:.3}");
+    for (field, s) in &r.summaries.fields {
+        eprintln!(
+            "  {field}: recall {}/{}, precision {}/{}",
+            s.found, s.stated, s.supported, s.written
+        );
+    }
+    // The bar is 0.95 on unseen dialogues; this guards what the
+    // rules reach on the corpus they were written against (0.914 / 0.914).
+    assert!(recall >= 0.90, "summary field recall {recall:.3} on dev");
+    assert!(
+        precision >= 0.90,
+        "summary field precision {precision:.3} on dev"
+    );
+}
+
+/// Measured, never tuned on: the figures go in the README.
 #[test]
 #[ignore = "the held-out split is for measuring: run with --ignored"]
 fn held_out_dialogues_measured() {
-    let (right, total, misses) = replay("held");
-    for m in &misses {
+    let r = replay("held");
+    for m in &r.misses {
         eprintln!("{m}");
     }
-    eprintln!("held: {right}/{total} = {:.3}", right as f64 / total as f64);
+    // Only the figures per field: what was missed is not read, so the
+    // split stays unseen by the rules.
+    for (field, s) in &r.summaries.fields {
+        eprintln!(
+            "  {field}: recall {}/{}, precision {}/{}",
+            s.found, s.stated, s.supported, s.written
+        );
+    }
+    eprintln!(
+        "held: stages {}/{} = {:.3}; summaries recall {:.3}, precision {:.3}",
+        r.right,
+        r.total,
+        r.right as f64 / r.total as f64,
+        r.summaries.field_recall(),
+        r.summaries.field_precision()
+    );
 }

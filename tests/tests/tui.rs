@@ -226,8 +226,9 @@ fn an_operator_steers_a_scripted_session() {
     assert!(end.contains("→ goodbye"), "{end}");
     t.keys(&["q"]);
     let out = t.shows("exit=0", 10);
+    // The pane wraps the report's one long line wherever its width falls.
     assert!(
-        out.contains("\"summary_written\":true"),
+        out.replace('\n', "").contains("\"summary_written\":true"),
         "the report is printed after the screen is restored:\n{out}"
     );
     let dir = session_dir(&home, "ada");
@@ -286,7 +287,7 @@ fn a_small_terminal_gets_a_message_and_ctrl_c_ends_cleanly() {
     t.keys(&["C-c"]);
     let out = t.shows("exit=0", 30);
     assert!(
-        out.contains("\"turns\""),
+        out.replace('\n', "").contains("\"turns\""),
         "ended cleanly with a report:\n{out}"
     );
     // The terminal is back to normal: the shell's output is on the main screen.

@@ -2,8 +2,8 @@
 //! `data/fixtures/tui/events.jsonl` (recorded with `tutor session`) fed to a
 //! [`View`]. The snapshot tests draw it; `tutor bench tui` times drawing it.
 
-use super::engine::ToUi;
 use super::view::{Limits, View};
+use super::worker::ToUi;
 use serde_json::Value;
 use tutor_engine::SessionEvent;
 

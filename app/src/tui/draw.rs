@@ -50,7 +50,7 @@ pub fn render(view: &View, keys: &Keymap, area: Rect, buf: &mut Buffer) {
     panes::timeline::render(view, timeline, buf);
     panes::status::render(view, status, buf);
     panes::pose::render(view, pose, buf);
-    panes::memory::render(view, wm, buf);
+    panes::working_memory::render(view, wm, buf);
     panes::recall::render(view, recall, buf);
     footer(view, keys, foot, buf);
     if view.help {

@@ -2,9 +2,9 @@
 //! being typed, scrolling) and says what the loop must do; the loop sends
 //! commands to the engine and works the approval gate.
 
-use super::engine::Command;
 use super::keys::{Action, Keymap};
 use super::view::{Input, Phase, View};
+use super::worker::Command;
 use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 use tutor_engine::agent::tools::Tool;
 

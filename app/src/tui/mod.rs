@@ -5,23 +5,22 @@
 
 pub mod demo;
 pub mod draw;
-pub mod engine;
 pub mod input;
 pub mod keys;
 pub mod panes;
 pub mod view;
+pub mod worker;
 
 #[cfg(test)]
 mod snapshot_tests;
 
-use crate::home::Home;
+use crate::wiring::home::Home;
 use anyhow::{anyhow, Context, Result};
 use clap::Args;
 use crossterm::event::{Event, KeyEventKind};
 use crossterm::terminal::{
     disable_raw_mode, enable_raw_mode, EnterAlternateScreen, LeaveAlternateScreen,
 };
-use engine::{Command, ToUi};
 use input::Out;
 use ratatui::backend::CrosstermBackend;
 use ratatui::Terminal;
@@ -30,6 +29,7 @@ use std::path::PathBuf;
 use std::sync::mpsc::{self, RecvTimeoutError, Sender};
 use std::time::{Duration, Instant};
 use tutor_engine::robot::approve::ApprovalHandle;
+use worker::{Command, ToUi};
 
 #[derive(Args)]
 pub struct TuiArgs {
@@ -62,13 +62,13 @@ pub struct TuiArgs {
     #[arg(long)]
     pub no_ingest: bool,
     #[command(flatten)]
-    pub senses: crate::senses::SenseArgs,
+    pub senses: crate::wiring::senses::SenseArgs,
     #[command(flatten)]
-    pub body: crate::body::BodyArgs,
+    pub body: crate::wiring::body::BodyArgs,
     #[command(flatten)]
-    pub embed: crate::memory_cmd::EmbedArgs,
+    pub embed: crate::wiring::embed::EmbedArgs,
     #[command(flatten)]
-    pub engine: crate::session_cmd::EngineArgs,
+    pub engine: crate::wiring::engine::EngineArgs,
 }
 
 /// Everything the loop hears: the session, the keyboard, the terminal.
@@ -190,7 +190,7 @@ pub fn run(home: &Home, args: TuiArgs) -> Result<()> {
         prev(info);
     }));
     tracing::info!(log = %log_file.display(), "console started");
-    let setup = engine::Setup {
+    let setup = worker::Setup {
         home: home.clone(),
         engine: args.engine.clone(),
         senses: args.senses.clone(),
@@ -214,7 +214,7 @@ pub fn run(home: &Home, args: TuiArgs) -> Result<()> {
             crossterm::cursor::Hide
         )?;
         let mut terminal = Terminal::new(CrosstermBackend::new(std::io::stdout()))?;
-        let _engine = engine::spawn(setup, engine::Ui(tx.clone()), cmd_rx, cmd_tx.clone());
+        let _worker = worker::spawn(setup, worker::Ui(tx.clone()), cmd_rx, cmd_tx.clone());
         spawn_reader(tx);
         run_loop(&mut terminal, rx, cmd_tx, &keys, limits)?
     };

@@ -3,9 +3,9 @@
 
 use super::demo::{figure, view_at};
 use super::draw;
-use super::engine::ToUi;
 use super::keys::Keymap;
 use super::view::{Input, View};
+use super::worker::ToUi;
 use ratatui::backend::TestBackend;
 use ratatui::Terminal;
 

@@ -2,7 +2,7 @@
 //! the session's messages and the operator's input. Drawing is a pure
 //! function of it, so tests feed it events without a terminal or a model.
 
-use super::engine::ToUi;
+use super::worker::ToUi;
 use serde_json::Value;
 use std::collections::VecDeque;
 use tutor_engine::robot::{Action, Expression, LinkState, RobotReport};

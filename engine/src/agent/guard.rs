@@ -4,8 +4,8 @@
 
 use crate::agent::facts::Slot;
 use crate::agent::intent::normalise;
-use crate::agent::lang::{self, Lang};
 use crate::agent::tools::Tool;
+use crate::lang::{self, Lang};
 
 /// What one utterance is checked against.
 #[derive(Debug, Clone)]

@@ -7,9 +7,9 @@
 //! allowed tools and the user's words. Only that tail is evaluated each turn.
 
 use crate::agent::prompts::{fill, Prompts};
+use crate::lang::{self, Lang};
 use facts::{Facts, Slot};
 use intent::Intent;
-use lang::Lang;
 
 use crate::agent::tools::{Reply, Tool, ToolCall};
 use crate::agent::working_memory::{Status, WorkingMemory};
@@ -21,10 +21,12 @@ use std::time::Instant;
 pub mod facts;
 pub mod guard;
 pub mod intent;
-pub mod lang;
+mod model_turn;
 pub mod prompts;
 pub mod stage;
+pub mod summary;
 pub mod tools;
+mod words;
 pub mod working_memory;
 
 #[derive(Debug, Clone)]
@@ -331,11 +333,11 @@ impl Manager {
                     }
                 }
             }
-            Status::FeedbackAsked if intent != Intent::Ask => {
-                facts::capture_feedback(&mut wm.facts, user_text)
-            }
+            // Questions and requests in these turns state nothing; the
+            // clauses beside them may.
+            Status::FeedbackAsked => facts::capture_talk(&mut wm.facts, user_text, true),
             Status::TrainingStarted | Status::PoseInProgress | Status::TrainingFinished => {
-                facts::capture_difficulties(&mut wm.facts, user_text)
+                facts::capture_talk(&mut wm.facts, user_text, false)
             }
             _ => {}
         }
@@ -385,17 +387,8 @@ impl Manager {
         if !self.wm.stages_by_code {
             return self.turn_model(user_text, forced, on_say);
         }
-        if self.wm.status == Status::Closed {
-            return Err(ManagerError::Closed);
-        }
+        self.open_turn(user_text)?;
         let t0 = Instant::now();
-        if !self.lang_fixed {
-            if let Some(l) = lang::detect(user_text) {
-                self.wm.language = l;
-                self.lang_fixed = true;
-                self.refresh_goal();
-            }
-        }
         let mut intent = known_intent.unwrap_or_else(|| self.classify(user_text));
         let over = matches!(
             self.wm.status,
@@ -493,6 +486,22 @@ impl Manager {
     /// the next prompt shares the cached prefix; the reply as JSON, tool first:
     /// the model follows the sequence of stages better than from words alone)
     /// and into the transcript.
+    /// A turn starts only while the session is open; the first words that
+    /// show a language fix it (both stage deciders).
+    fn open_turn(&mut self, user_text: &str) -> Result<(), ManagerError> {
+        if self.wm.status == Status::Closed {
+            return Err(ManagerError::Closed);
+        }
+        if !self.lang_fixed {
+            if let Some(l) = lang::detect(user_text) {
+                self.wm.language = l;
+                self.lang_fixed = true;
+                self.refresh_goal();
+            }
+        }
+        Ok(())
+    }
+
     fn record(&mut self, message: Message, user_text: &str, reply: &Reply) {
         self.history.push(message);
         self.history
@@ -503,557 +512,6 @@ impl Manager {
             .push_str(&format!("{who}: {user_text}\ntutor: {}\n", reply.say));
         self.last_say = Some(reply.say.clone());
         self.refresh_goal();
-    }
-
-    /// One of a phrase's variants, turning with the session.
-    fn pick<'a>(&self, variants: &'a [String]) -> &'a str {
-        if variants.is_empty() {
-            return "";
-        }
-        &variants[self.turns % variants.len()]
-    }
-
-    fn pose_display(&self, name: &str) -> String {
-        self.poses
-            .get(name)
-            .map(|p| p.display.get(self.wm.language).to_string())
-            .unwrap_or_else(|_| name.replace('_', " "))
-    }
-
-    /// The utterance for a decided call: the stage's own words, after the
-    /// model's answer when the user asked something.
-    fn compose(
-        &mut self,
-        call: &ToolCall,
-        answer: Option<&str>,
-        intent: Intent,
-        before: &Status,
-    ) -> String {
-        let lang = self.wm.language;
-        let p = self.prompts.lang(lang).phrases.clone();
-        let name = self.wm.user_name.clone().unwrap_or_default();
-        let first_left = |m: &Self| {
-            m.wm.poses_remaining
-                .iter()
-                .find(|x| Some(*x) != m.wm.current_pose.as_ref())
-                .map(|x| m.pose_display(x))
-                .unwrap_or_default()
-        };
-        let s = match call {
-            ToolCall::Identify { name } => {
-                let greet = if self.wm.known_user {
-                    self.pick(&p.greet_known)
-                } else {
-                    self.pick(&p.greet_new)
-                };
-                let mut s = fill(greet, &[("name", name)]);
-                if self.wm.known_user {
-                    s.push(' ');
-                    s.push_str(&p.back_plan);
-                }
-                s
-            }
-            ToolCall::Profile => {
-                let slot = self.wm.missing_slot().unwrap_or(Slot::Yoga);
-                self.wm.asked = Some(slot);
-                let q = match slot {
-                    Slot::Sports => self.pick(&p.ask_sports),
-                    Slot::Yoga => self.pick(&p.ask_yoga),
-                };
-                if self.wm.profile_questions == 0 && self.wm.facts == Facts::default() {
-                    q.to_string()
-                } else {
-                    format!("{} {q}", self.pick(&p.ack))
-                }
-            }
-            ToolCall::Plan { level } => {
-                let count = self.poses.level(*level).len().to_string();
-                let pose = self
-                    .poses
-                    .level(*level)
-                    .first()
-                    .map(|x| x.display.get(lang).to_string())
-                    .unwrap_or_default();
-                fill(
-                    self.pick(&p.plan),
-                    &[
-                        ("level", &level.to_string()),
-                        ("count", &count),
-                        ("pose", &pose),
-                    ],
-                )
-            }
-            ToolCall::ShowPose { pose } => {
-                let d = self.pose_display(pose);
-                let skipped = intent == Intent::Skip;
-                let t = if skipped {
-                    self.pick(&p.skip_pose)
-                } else {
-                    self.pick(&p.show_pose)
-                };
-                fill(t, &[("pose", &d)])
-            }
-            ToolCall::Feedback => {
-                let early = matches!(intent, Intent::Stop)
-                    || (matches!(before, Status::PoseInProgress | Status::TrainingStarted)
-                        && !self.wm.poses_remaining.is_empty());
-                if early {
-                    self.pick(&p.stop_feedback).to_string()
-                } else {
-                    self.pick(&p.feedback).to_string()
-                }
-            }
-            ToolCall::Goodbye => fill(self.pick(&p.goodbye), &[("name", &name)])
-                .replace(" , ", " ")
-                .replace(",  ", " "),
-            ToolCall::Chat => {
-                let back = match self.wm.status {
-                    _ if !self.wm.greeted => {
-                        if self.wm.user_name.is_none() && answer.is_none() {
-                            return self.pick(&p.ask_name).to_string();
-                        }
-                        p.back_identify.clone()
-                    }
-                    Status::NotStarted => match stage::goal_tool(&self.wm) {
-                        Some(Tool::Profile) => match self.wm.missing_slot() {
-                            Some(Slot::Sports) => self.pick(&p.ask_sports).to_string(),
-                            _ => self.pick(&p.ask_yoga).to_string(),
-                        },
-                        _ => p.back_plan.clone(),
-                    },
-                    Status::TrainingStarted if !self.wm.poses_remaining.is_empty() => {
-                        fill(&p.back_pose, &[("pose", &first_left(self))])
-                    }
-                    Status::PoseInProgress => fill(
-                        &p.back_holding,
-                        &[(
-                            "pose",
-                            &self
-                                .wm
-                                .current_pose
-                                .clone()
-                                .map(|c| self.pose_display(&c))
-                                .unwrap_or_default(),
-                        )],
-                    ),
-                    Status::FeedbackAsked => p.back_feedback.clone(),
-                    _ => p.back_feedback.clone(),
-                };
-                match answer {
-                    Some(a) if !a.is_empty() => format!("{a} {back}"),
-                    _ => format!("{} {back}", self.pick(&p.ack)),
-                }
-            }
-        };
-        // Never the same words twice running: the other variant, or a lead.
-        if guard::repeats(&s, self.last_say.as_deref()) {
-            self.turns += 1;
-            return format!("{} {s}", self.pick(&p.ack));
-        }
-        s
-    }
-
-    /// The model's answer to a question, checked: no human life, in the
-    /// session's language, not the last utterance again; sampled a second
-    /// time warmer, then a phrase from prompts/ when both fail.
-    fn chat_words(&mut self, user_text: &str, call: &ToolCall) -> Result<String, ManagerError> {
-        let lang = self.wm.language;
-        let prefix = format!("{{\"tool\":\"{}\",\"say\":\"", call.tool());
-        self.llm.push(&prefix)?;
-        let mut best = None;
-        for attempt in 0..2 {
-            if attempt == 1 {
-                // Back to the open reply, the prefix evaluated once more.
-                let mut messages = vec![self.system_message()];
-                messages.extend(self.history.iter().cloned());
-                messages.push(self.turn_message(user_text, call.tool()));
-                self.llm.start(&messages)?;
-                self.llm.push(&prefix)?;
-            }
-            let opts = SampleOpts {
-                max_tokens: self.cfg.say_tokens,
-                temperature: self.cfg.temperature + 0.4 * attempt as f32,
-                avoid: Some(user_text.to_string()),
-                prefer: Vec::new(),
-            };
-            let raw = self.llm.sample(
-                &Grammar::text(self.cfg.max_say_chars, "\""),
-                &opts,
-                &mut |_| {},
-            )?;
-            let a = first_sentences(raw.trim_end_matches('"').trim(), 1);
-            // The greeting is code's job: an answer that opens with one lost
-            // the thread ("Hello Anna!" to a question).
-            let n = intent::normalise(&a);
-            let greets = [
-                " hello ",
-                " hi ",
-                " hey ",
-                " ciao ",
-                " salve ",
-                " welcome ",
-                " benvenut",
-            ]
-            .iter()
-            .any(|g| n.starts_with(g));
-            let a = a.trim_end_matches('?').trim().to_string();
-            // "I'm sorry to hear that" to a question, "I can't assist with
-            // that": the model's refusals and condolences answer nothing.
-            let refuses = [
-                " i'm sorry",
-                " im sorry",
-                " sorry",
-                " i can't assist",
-                " i cannot assist",
-                " i can't help",
-                " mi dispiace",
-                " non posso aiutarti",
-                " scusa",
-            ]
-            .iter()
-            .any(|g| n.starts_with(g))
-                || n.contains(" assist ");
-            let ok = !a.is_empty()
-                && !greets
-                && !refuses
-                && !guard::claims_human(&a)
-                && guard::in_language(&a, lang)
-                && !guard::repeats(&a, self.last_say.as_deref())
-                && !a.contains('?');
-            if ok {
-                best = Some(ensure_stop(&a));
-                break;
-            }
-            if guard::claims_human(&a) {
-                best = Some(self.prompts.lang(lang).phrases.chat_robot.clone());
-            }
-        }
-        Ok(best.unwrap_or_else(|| self.prompts.lang(lang).phrases.chat_unsure.clone()))
-    }
-
-    /// Questions about the robot itself (its name, age, whether it is a
-    /// robot) get the truth from prompts/, never a model's invented life.
-    fn identity_answer(&self, user_text: &str) -> Option<String> {
-        let n = intent::normalise(user_text);
-        let p = &self.prompts.lang(self.wm.language).phrases;
-        let any = |cues: &[&str]| cues.iter().any(|c| n.contains(c));
-        if any(&[
-            " your name ",
-            " come ti chiami ",
-            " il tuo nome ",
-            " who are you ",
-            " chi sei ",
-        ]) {
-            Some(p.chat_name.clone())
-        } else if any(&[
-            " how old ",
-            " your age ",
-            " quanti anni ",
-            " are you a robot ",
-            " are you human ",
-            " are you real ",
-            " sei un robot ",
-            " sei umano ",
-            " sei vero ",
-            " sei una persona ",
-            " do you have a family ",
-            " hai una famiglia ",
-            " are you married ",
-            " sei sposat",
-        ]) {
-            Some(p.chat_robot.clone())
-        } else {
-            None
-        }
-    }
-
-    /// A returning user asks about an earlier session: the answer comes from
-    /// what memory recalled, not from the model (the 0.5B said it had no
-    /// information while the recollection sat in its prompt).
-    fn memory_answer(&self, user_text: &str) -> Option<String> {
-        let n = intent::normalise(user_text);
-        let cue = [
-            " last time ",
-            " last session ",
-            " previous session ",
-            " remember ",
-            " did i do ",
-            " last week ",
-            " l'ultima volta ",
-            " ultima volta ",
-            " scorsa volta ",
-            " la volta scorsa ",
-            " ricordi ",
-            " ti ricordi ",
-            " sessione precedente ",
-            " ultima sessione ",
-            " com'ero andato ",
-            " com'era andata ",
-            " l'altra volta ",
-        ]
-        .iter()
-        .any(|c| n.contains(c));
-        if !cue {
-            return None;
-        }
-        let p = &self.prompts.lang(self.wm.language).phrases;
-        let Some(r) = &self.recollection else {
-            return Some(p.memory_none.clone());
-        };
-        let field = |k: &str| {
-            r.facts.lines().find_map(|l| {
-                let (key, v) = l.split_once(':')?;
-                (key.trim().eq_ignore_ascii_case(k)
-                    && !crate::memory::graph::sources::is_none(v.trim()))
-                .then(|| v.trim().to_string())
-            })
-        };
-        let mut s = String::new();
-        if let Some(done) = field("Poses done") {
-            let level = r.level.map(|l| l.to_string()).unwrap_or_else(|| "1".into());
-            let done = done
-                .split(',')
-                .map(|x| self.pose_display(x.trim()))
-                .collect::<Vec<_>>()
-                .join(", ");
-            s.push_str(&fill(&p.memory_last, &[("level", &level), ("done", &done)]));
-        }
-        if let Some(failed) = field("Poses failed") {
-            let failed = failed
-                .split(',')
-                .map(|x| self.pose_display(x.trim()))
-                .collect::<Vec<_>>()
-                .join(", ");
-            s.push(' ');
-            s.push_str(&fill(&p.memory_failed, &[("failed", &failed)]));
-        }
-        if let Some(d) = field("Difficulties") {
-            s.push(' ');
-            s.push_str(&fill(&p.memory_difficulties, &[("difficulties", &d)]));
-        }
-        let s = s.trim().to_string();
-        Some(if s.is_empty() {
-            p.memory_none.clone()
-        } else {
-            s
-        })
-    }
-
-    fn turn_message_model(&self, user_text: &str, legal: &[Tool], refusals: &[String]) -> Message {
-        let p = &self.prompts.lang(self.wm.language).phrases;
-        let mut s = format!("[{}]\n", self.wm.render(stage::goal_tool(&self.wm)));
-        if let Some(goal) = stage::goal_tool(&self.wm) {
-            let text = self.stage_text(goal);
-            for l in text.lines().skip(1).filter(|l| !l.trim().is_empty()) {
-                s.push_str(l);
-                s.push('\n');
-            }
-        }
-        for r in refusals {
-            s.push_str(&fill(&p.refused, &[("reason", r)]));
-            s.push('\n');
-        }
-        let names: Vec<&str> = legal.iter().map(|t| t.name()).collect();
-        s.push_str(&format!("{}: {}\n", p.allowed, names.join(", ")));
-        s.push_str(&format!(
-            "{}: \"{}\"",
-            p.user_says,
-            user_text.replace('"', "'")
-        ));
-        Message::new(Role::User, s)
-    }
-
-    /// The design before stages were decided by code: the model picks the
-    /// tool among the legal ones (`--stages model`, the reference in
-    /// `tutor eval dialogues`).
-    fn turn_model(
-        &mut self,
-        user_text: &str,
-        forced: Option<Tool>,
-        on_say: &mut dyn FnMut(&str),
-    ) -> Result<Result<TurnResult, stage::Refusal>, ManagerError> {
-        if self.wm.status == Status::Closed {
-            return Err(ManagerError::Closed);
-        }
-        let t0 = Instant::now();
-        if !self.lang_fixed {
-            if let Some(l) = lang::detect(user_text) {
-                self.wm.language = l;
-                self.lang_fixed = true;
-                self.refresh_goal();
-            }
-        }
-        let mut legal = match forced {
-            Some(t) => vec![t],
-            None => stage::legal_tools(&self.wm),
-        };
-        let mut refusals: Vec<String> = Vec::new();
-        let mut evaluated = 0;
-        let mut chosen: Option<(ToolCall, PromptStats)> = None;
-        // The message of the last attempt is the one the history keeps.
-        let mut sent = None;
-        for _attempt in 0..2 {
-            if legal.is_empty() {
-                break;
-            }
-            let message = self.turn_message_model(user_text, &legal, &refusals);
-            let mut messages = vec![self.system_message()];
-            messages.extend(self.history.iter().cloned());
-            messages.push(message.clone());
-            sent = Some(message);
-            let stats = self.llm.start(&messages)?;
-            evaluated += stats.evaluated;
-            let call = self.choose_call(&legal)?;
-            match stage::check(&self.wm, &call, user_text) {
-                Ok(()) => {
-                    chosen = Some((call, stats));
-                    break;
-                }
-                Err(r) if forced.is_some() => return Ok(Err(r)),
-                Err(r) => {
-                    tracing::info!(refusal = %r, "tool call refused");
-                    legal.retain(|t| *t != call.tool());
-                    refusals.push(r.to_string());
-                }
-            }
-        }
-        let lang = self.wm.language;
-        let mut first_sentence_ms = None;
-        let (call, stats, say) = match chosen {
-            Some((call, stats)) => {
-                let mut said = String::new();
-                let say_raw = {
-                    let mut sink = |piece: &str| {
-                        said.push_str(piece);
-                        if first_sentence_ms.is_none() && ends_sentence(&said) {
-                            first_sentence_ms = Some(t0.elapsed().as_secs_f64() * 1000.0);
-                        }
-                        on_say(piece);
-                    };
-                    let opts = SampleOpts {
-                        max_tokens: self.cfg.say_tokens,
-                        temperature: self.cfg.temperature,
-                        avoid: Some(user_text.to_string()),
-                        prefer: Vec::new(),
-                    };
-                    self.llm.sample(
-                        &Grammar::text(self.cfg.max_say_chars, "\""),
-                        &opts,
-                        &mut sink,
-                    )?
-                };
-                (
-                    call,
-                    stats,
-                    say_raw.trim_end_matches('"').trim().to_string(),
-                )
-            }
-            None => {
-                // Every attempt was refused: a safe, always-legal reply from code.
-                let say = self.prompts.lang(lang).phrases.fallback.clone();
-                on_say(&say);
-                (
-                    ToolCall::Chat,
-                    PromptStats {
-                        total: 0,
-                        evaluated: 0,
-                    },
-                    say,
-                )
-            }
-        };
-        let latency_ms = t0.elapsed().as_secs_f64() * 1000.0;
-        let first_sentence_ms = first_sentence_ms.or(Some(latency_ms));
-        let reply = Reply { call, say };
-        let effect = self.apply(&reply.call)?;
-        // The turn message goes into the history exactly as it was sent, so the
-        // next prompt shares the cached prefix up to this reply.
-        // Chat is legal in every open state, so the loop ran at least once.
-        self.record(sent.expect("at least one attempt"), user_text, &reply);
-        Ok(Ok(TurnResult {
-            reply,
-            legal: stage::legal_tools(&self.wm),
-            refusals,
-            prompt: PromptStats {
-                total: stats.total,
-                evaluated,
-            },
-            intent: Intent::Answer,
-            latency_ms,
-            first_sentence_ms,
-            effect,
-        }))
-    }
-
-    /// Sample the tool and its arguments on the open reply.
-    fn choose_call(&mut self, legal: &[Tool]) -> Result<ToolCall, ManagerError> {
-        let llm = self.llm.as_mut();
-        llm.push("{\"tool\":\"")?;
-        let names: Vec<&str> = legal.iter().map(|t| t.name()).collect();
-        let mut opts = SampleOpts::greedy(8);
-        if let Some(goal) = stage::goal_tool(&self.wm).filter(|g| legal.contains(g)) {
-            opts.prefer
-                .push((goal.name().to_string(), self.cfg.goal_bias));
-        }
-        let picked = llm.sample(&Grammar::one_of(&names, "\""), &opts, &mut |_| {})?;
-        let tool = Tool::from_name(picked.trim_end_matches('"'))
-            .ok_or_else(|| LlmError::Backend(format!("model chose {picked:?}, not a tool")))?;
-        let call = match tool {
-            Tool::Identify => match &self.wm.user_name {
-                Some(n) => {
-                    llm.push(&format!(",\"name\":\"{}\",\"say\":\"", n.replace('"', "")))?;
-                    ToolCall::Identify { name: n.clone() }
-                }
-                None => {
-                    llm.push(",\"name\":\"")?;
-                    let n = llm.sample(
-                        &Grammar::name(30, "\""),
-                        &SampleOpts::greedy(12),
-                        &mut |_| {},
-                    )?;
-                    llm.push(",\"say\":\"")?;
-                    ToolCall::Identify {
-                        name: n.trim_end_matches('"').trim().to_string(),
-                    }
-                }
-            },
-            Tool::Plan => {
-                llm.push(",\"level\":")?;
-                // A returning user's plan starts from the level memory holds.
-                let mut opts = SampleOpts::greedy(4);
-                if let Some(l) = self.recollection.as_ref().and_then(|r| r.level) {
-                    opts.prefer.push((l.to_string(), 2.0));
-                }
-                let l = llm.sample(&Grammar::one_of(&["1", "2", "3"], ","), &opts, &mut |_| {})?;
-                llm.push("\"say\":\"")?;
-                ToolCall::Plan {
-                    level: l.trim_end_matches(',').parse().unwrap_or(0),
-                }
-            }
-            Tool::ShowPose => {
-                llm.push(",\"pose\":\"")?;
-                let left: Vec<&str> = self.wm.poses_remaining.iter().map(String::as_str).collect();
-                let p = llm.sample(
-                    &Grammar::one_of(&left, "\""),
-                    &SampleOpts::greedy(12),
-                    &mut |_| {},
-                )?;
-                llm.push(",\"say\":\"")?;
-                ToolCall::ShowPose {
-                    pose: p.trim_end_matches('"').to_string(),
-                }
-            }
-            other => {
-                llm.push(",\"say\":\"")?;
-                match other {
-                    Tool::Profile => ToolCall::Profile,
-                    Tool::Chat => ToolCall::Chat,
-                    Tool::Feedback => ToolCall::Feedback,
-                    _ => ToolCall::Goodbye,
-                }
-            }
-        };
-        Ok(call)
     }
 
     /// Run a call the state machine allowed: update the working memory.
@@ -1143,34 +601,4 @@ impl Manager {
             self.history.drain(..drop);
         }
     }
-}
-
-/// The first `n` sentences of `text`.
-fn first_sentences(text: &str, n: usize) -> String {
-    let mut count = 0;
-    for (i, c) in text.char_indices() {
-        if matches!(c, '.' | '!' | '?') {
-            count += 1;
-            if count == n {
-                return text[..i + c.len_utf8()].to_string();
-            }
-        }
-    }
-    text.to_string()
-}
-
-/// A sentence that ends with a stop, so the stage's words can follow.
-fn ensure_stop(text: &str) -> String {
-    let t = text.trim_end_matches([',', ';', ':', ' ']);
-    if t.ends_with(['.', '!']) {
-        t.to_string()
-    } else {
-        format!("{t}.")
-    }
-}
-
-/// True once `text` holds a complete sentence (a terminator and a space after it).
-fn ends_sentence(text: &str) -> bool {
-    text.char_indices()
-        .any(|(i, c)| matches!(c, '.' | '!' | '?') && i >= 3 && text[i + 1..].starts_with(' '))
 }

@@ -1,8 +1,8 @@
 //! Prompt templates, one file per stage and language under `prompts/`. They are
 //! compiled in as defaults; `--prompts DIR` reads a directory of the same layout.
 
-use crate::agent::lang::Lang;
 use crate::agent::tools::Tool;
+use crate::lang::Lang;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 

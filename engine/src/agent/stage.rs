@@ -184,7 +184,7 @@ pub fn check(wm: &WorkingMemory, call: &ToolCall, user_text: &str) -> Result<(),
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::agent::lang::Lang;
+    use crate::lang::Lang;
 
     fn wm() -> WorkingMemory {
         WorkingMemory::new(Lang::En)

@@ -2,7 +2,7 @@
 //! to the model in every prompt and emitted with every turn event.
 
 use crate::agent::facts::{Facts, Slot};
-use crate::agent::lang::Lang;
+use crate::lang::Lang;
 use serde::Serialize;
 
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]

@@ -2,7 +2,7 @@
 //! and how often, job, Big Five traits, probability of yoga success, plus the
 //! language they speak. One TOML file per user in `data/users/`.
 
-use crate::agent::lang::Lang;
+use crate::lang::Lang;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};

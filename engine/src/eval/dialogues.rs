@@ -7,8 +7,8 @@
 use crate::agent::facts::Slot;
 use crate::agent::guard;
 use crate::agent::intent::{normalise, Intent};
-use crate::agent::lang::Lang;
 use crate::agent::tools::Tool;
+use crate::lang::Lang;
 use crate::llm::{Grammar, LanguageModel, LlmError, Message, Role, SampleOpts};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -73,15 +73,7 @@ pub struct Judged {
     pub pass: bool,
 }
 
-/// The summary fields a dialogue's `meta.facts` may name.
-pub const FACT_FIELDS: [&str; 6] = [
-    "current_sports",
-    "hobbies",
-    "past_sports",
-    "yoga_experience",
-    "difficulties",
-    "feedback",
-];
+pub use crate::memory::dataset::summary::FACT_FIELDS;
 
 /// One tutor turn as the evaluation sees it.
 #[derive(Debug, Clone)]

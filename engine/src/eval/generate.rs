@@ -5,7 +5,7 @@
 
 use super::bio::{duplicates, Bio, Personality, Sport, Trait};
 use super::rng::Rng;
-use crate::agent::lang::Lang;
+use crate::lang::Lang;
 use crate::llm::{Grammar, LanguageModel, LlmError, Message, Role, SampleOpts};
 
 const BIO_PROMPT: &str = include_str!("../../../prompts/eval/bio.md");
@@ -36,7 +36,7 @@ fn split_items(s: &str) -> Vec<String> {
     s.split([',', ';'])
         .flat_map(|p| p.split(" and "))
         .map(|p| p.trim().trim_end_matches('.').to_lowercase())
-        .filter(|p| !p.is_empty() && !crate::memory::graph::sources::is_none(p))
+        .filter(|p| !p.is_empty() && !crate::memory::dataset::summary::is_none(p))
         .collect()
 }
 

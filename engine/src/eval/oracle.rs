@@ -34,7 +34,7 @@ pub fn expected(wm: &WorkingMemory, user_text: &str) -> Vec<Tool> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::agent::lang::Lang;
+    use crate::lang::Lang;
 
     #[test]
     fn follows_the_session_arc() {

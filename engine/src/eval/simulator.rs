@@ -5,8 +5,8 @@
 
 use super::bio::{Bio, Trait};
 use super::rng::Rng;
-use crate::agent::lang::Lang;
 use crate::agent::tools::Tool;
+use crate::lang::Lang;
 use crate::llm::{Grammar, LanguageModel, LlmError, Message, Role, SampleOpts};
 use crate::trainer::synth::SynthSpec;
 use crate::trainer::{PoseSpec, TrainerConfig};

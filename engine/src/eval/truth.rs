@@ -3,7 +3,8 @@
 
 use super::bio::Bio;
 use crate::agent::tools::Tool;
-use crate::memory::graph::sources::{parse_meta, summary_fields, PoseAttempt};
+use crate::memory::dataset::summary::parse as summary_fields;
+use crate::memory::graph::sources::{parse_meta, PoseAttempt};
 use crate::session::SessionEvent;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};

@@ -91,7 +91,7 @@ impl MemoryRecall for SummaryRecall {
             source,
         })?;
         let facts: String = compact(&text).chars().take(self.max_chars).collect();
-        let level = crate::memory::graph::sources::summary_fields(&text)
+        let level = crate::memory::dataset::summary::parse(&text)
             .get("training level")
             .and_then(|l| l.trim().parse().ok())
             .filter(|l| (1..=3).contains(l));

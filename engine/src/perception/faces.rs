@@ -224,7 +224,7 @@ impl FaceDb {
         emb.append(&mut person.embeddings);
         emb.truncate(MAX_EMBEDDINGS);
         person.embeddings = emb;
-        person.updated = crate::session::timing::now_rfc3339();
+        person.updated = crate::util::now_rfc3339();
         let kept = person.embeddings.len();
         let file = person.clone();
         self.write(&key, &file)?;

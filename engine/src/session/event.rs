@@ -8,8 +8,8 @@
 //! through a [`Value`] (whose map sorts its keys): use [`SessionEvent::to_json`]
 //! or `Display`, never `serde_json::to_string` on the event itself.
 
-use crate::agent::lang::Lang;
 use crate::agent::tools::{Tool, ToolCall};
+use crate::lang::Lang;
 use crate::memory::graph::ingest::Outcome;
 use crate::perception::faces::Match;
 use crate::perception::{FaceQuality, Segment};

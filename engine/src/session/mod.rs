@@ -1,13 +1,18 @@
 //! Headless sessions: a script drives the manager and the trainer, every event
 //! goes out as one JSON line, and the memory dataset is written as it happens.
 
+use crate::agent::summary;
 use crate::agent::tools::Tool;
 use crate::agent::working_memory::Status;
 use crate::agent::{Effect, Manager, ManagerError};
-use crate::memory::dataset::summary;
+use crate::memory::dataset::summary::render;
 use crate::memory::dataset::{Dataset, DatasetError};
 use crate::session::script::{Event, FrameSource, Script, ScriptError, ScriptLine};
 pub use crate::session::timing::{new_session_id, Percentiles};
+
+/// The stages a good tutor may choose for a turn, from the working memory
+/// before it and the user's words.
+pub type Oracle = fn(&crate::agent::working_memory::WorkingMemory, &str) -> Vec<Tool>;
 use crate::trainer::{Coach, PoseSpec, TrainerConfig};
 pub use body::BodyReport;
 pub use event::SessionEvent;
@@ -159,7 +164,7 @@ pub struct Runner<'a> {
     poses: Vec<PoseResult>,
     tally: Tally,
     said: Vec<String>,
-    oracle: bool,
+    oracle: Option<Oracle>,
     source: String,
     last_stage: Option<Tool>,
     senses: crate::perception::Senses,
@@ -204,7 +209,7 @@ impl<'a> Runner<'a> {
             poses: Vec::new(),
             tally: Tally::default(),
             said: Vec::new(),
-            oracle: false,
+            oracle: None,
             source: String::new(),
             last_stage: None,
             senses: Default::default(),
@@ -323,9 +328,10 @@ impl<'a> Runner<'a> {
         self.dataset.dir()
     }
 
-    /// Judge every turn with the stage oracle, not only annotated ones.
-    pub fn with_oracle(mut self) -> Self {
-        self.oracle = true;
+    /// Judge every turn with a stage oracle (the study's is
+    /// `eval::oracle::expected`), not only annotated ones.
+    pub fn with_oracle(mut self, oracle: Oracle) -> Self {
+        self.oracle = Some(oracle);
         self
     }
 
@@ -405,9 +411,7 @@ impl<'a> Runner<'a> {
             stage: None,
             t: None,
         })?;
-        let oracle = self
-            .oracle
-            .then(|| crate::eval::oracle::expected(&self.manager.wm, text));
+        let oracle = self.oracle.map(|expected| expected(&self.manager.wm, text));
         let r = if self.manager.wm.stages_by_code {
             // A stop or a skip during a pose ends it before the reply, so the
             // reply is decided in the state that follows ("stop" → feedback,
@@ -613,7 +617,7 @@ impl<'a> Runner<'a> {
             };
             match fields {
                 Ok(fields) => {
-                    let text = summary::render(&self.manager.wm, &self.session_id, &fields);
+                    let text = render(&summary::head(&self.manager.wm, &self.session_id), &fields);
                     self.dataset.write_summary(&text)?;
                     let path = self
                         .dataset

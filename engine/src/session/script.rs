@@ -15,8 +15,8 @@
 //! {"wait": 5}
 //! ```
 
-use crate::agent::lang::Lang;
 use crate::agent::tools::Tool;
+use crate::lang::Lang;
 use crate::perception::VisualSource;
 use crate::trainer::synth::SynthSpec;
 use crate::trainer::Frame;
@@ -31,7 +31,7 @@ pub struct ScriptMeta {
     /// home before the run when the home lacks them: a returning user's past.
     pub memories: Option<PathBuf>,
     /// What the user states in an annotated dialogue, by summary field
-    /// (`name` and the keys of [`crate::eval::dialogues::FACT_FIELDS`]).
+    /// (`name` and the keys of [`crate::memory::dataset::summary::FACT_FIELDS`]).
     pub facts: Option<std::collections::BTreeMap<String, Vec<String>>>,
 }
 
@@ -170,14 +170,15 @@ impl Script {
                                 let mut facts = std::collections::BTreeMap::new();
                                 for (field, val) in m {
                                     let allowed = field == "name"
-                                        || crate::eval::dialogues::FACT_FIELDS
+                                        || crate::memory::dataset::summary::FACT_FIELDS
                                             .contains(&field.as_str());
                                     if !allowed {
                                         return Err(err(
                                             &format!("meta.facts.{field}"),
                                             format!(
                                                 "unknown field; allowed: name, {}",
-                                                crate::eval::dialogues::FACT_FIELDS.join(", ")
+                                                crate::memory::dataset::summary::FACT_FIELDS
+                                                    .join(", ")
                                             ),
                                         ));
                                     }

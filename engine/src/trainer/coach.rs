@@ -3,7 +3,7 @@
 
 use super::angles::{angle_deg, angular_difference, segment_direction, Joint, Keypoint};
 use super::pose::PoseSpec;
-use crate::agent::lang::Lang;
+use crate::lang::Lang;
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 

@@ -2,7 +2,7 @@
 //! be visible, and spoken corrections per joint in each language.
 
 use super::angles::Joint;
-use crate::agent::lang::Lang;
+use crate::lang::Lang;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

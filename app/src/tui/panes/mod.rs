@@ -2,12 +2,12 @@
 //! buffer area and nothing else, so each is tested against a `Buffer`.
 
 pub mod help;
-pub mod memory;
 pub mod pose;
 pub mod recall;
 pub mod status;
 pub mod timeline;
 pub mod transcript;
+pub mod working_memory;
 
 use ratatui::style::{Color, Modifier, Style};
 use ratatui::widgets::{Block, BorderType};

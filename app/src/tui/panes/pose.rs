@@ -228,9 +228,9 @@ pub fn render(view: &View, area: Rect, buf: &mut Buffer) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::tui::engine::ToUi;
     use crate::tui::panes::testing::rows;
     use crate::tui::view::Limits;
+    use crate::tui::worker::ToUi;
     use tutor_engine::SessionEvent;
 
     #[test]

@@ -92,9 +92,9 @@ fn entry(who: Who, text: &str, live: bool, width: usize) -> Vec<Line<'static>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::tui::engine::ToUi;
     use crate::tui::panes::testing::{self, rows};
     use crate::tui::view::{Limits, View};
+    use crate::tui::worker::ToUi;
     use tutor_engine::ToolCall;
 
     fn view() -> View {

@@ -1,13 +1,11 @@
-//! `Summary.txt`: the structured summary of the architecture note. The general
-//! section comes from the working memory (facts the code knows); the model
-//! fills the interests and training sections field by field from the chat.
+//! `Summary.txt`: the structured summary of the architecture note, written
+//! and read here. What goes in it is the agent's business
+//! (`crate::agent::summary`); its layout, headings and the words that mean
+//! "nothing" are defined once, here.
 
-use crate::agent::lang::Lang;
-use crate::agent::prompts::Prompts;
-use crate::agent::working_memory::WorkingMemory;
-use crate::llm::{Grammar, LanguageModel, LlmError, Message, Role, SampleOpts};
+use std::collections::BTreeMap;
 
-/// Fields the model writes, in order, with their headings.
+/// The free-text fields, in order, with their headings.
 pub const FIELDS: [(&str, &str); 7] = [
     ("hobbies", "Hobbies"),
     ("current_sports", "Current sports"),
@@ -18,53 +16,16 @@ pub const FIELDS: [(&str, &str); 7] = [
     ("other", "Other"),
 ];
 
-/// The summary's fields from the facts the user stated, as code filed them
-/// during the session ([`crate::agent::facts`]): nothing here is written by a
-/// model, so nothing is invented or copied from a prompt's example.
-pub fn fields_from_facts(wm: &WorkingMemory) -> Vec<(String, String)> {
-    FIELDS
-        .iter()
-        .map(|(key, _)| {
-            let items = wm.facts.field(key);
-            let v = if items.is_empty() {
-                "none".to_string()
-            } else {
-                items.join(", ")
-            };
-            (key.to_string(), v)
-        })
-        .collect()
-}
-
-/// Ask the model for the summary fields (the design before facts were
-/// captured by code; kept for comparison runs). The chat is the whole transcript.
-pub fn write_fields(
-    llm: &mut dyn LanguageModel,
-    prompts: &Prompts,
-    lang: Lang,
-    transcript: &str,
-) -> Result<Vec<(String, String)>, LlmError> {
-    let p = prompts.lang(lang);
-    let messages = [
-        Message::new(Role::System, p.summary.clone()),
-        Message::new(Role::User, transcript.to_string()),
-    ];
-    llm.start(&messages)?;
-    let mut out = Vec::new();
-    for (i, (key, _)) in FIELDS.iter().enumerate() {
-        let lead = if i == 0 { "{" } else { "," };
-        llm.push(&format!("{lead}\"{key}\":\""))?;
-        // Short spans: greedy decoding of a small model loops ("none, none, ...")
-        // when given room. A mild bias against "none" makes the model look for the
-        // fact first; it still writes "none" when nothing fits.
-        let mut opts = SampleOpts::greedy(20);
-        opts.prefer.push(("none".to_string(), -1.5));
-        let raw = llm.sample(&Grammar::text(80, "\""), &opts, &mut |_| {})?;
-        out.push((key.to_string(), tidy(raw.trim_end_matches('"'))));
-    }
-    llm.push("}")?;
-    Ok(out)
-}
+/// The fields a user states facts for (the free-text fields but `other`):
+/// the keys of a dialogue's `meta.facts` besides `name`.
+pub const FACT_FIELDS: [&str; 6] = [
+    "current_sports",
+    "hobbies",
+    "past_sports",
+    "yoga_experience",
+    "difficulties",
+    "feedback",
+];
 
 /// A small model loops within a short span ("none, none, none," or the same
 /// clause three times): keep each comma-separated item once, drop empty ones
@@ -78,11 +39,7 @@ pub fn tidy(raw: &str) -> String {
         }
         items.push(p.to_string());
     }
-    let real: Vec<String> = items
-        .iter()
-        .filter(|i| !crate::memory::graph::sources::is_none(i))
-        .cloned()
-        .collect();
+    let real: Vec<String> = items.iter().filter(|i| !is_none(i)).cloned().collect();
     if real.is_empty() {
         "none".to_string()
     } else {
@@ -90,8 +47,21 @@ pub fn tidy(raw: &str) -> String {
     }
 }
 
+/// The general section: what the session knows for sure.
+#[derive(Debug, Clone, Default)]
+pub struct Head {
+    pub name: Option<String>,
+    pub session: String,
+    /// The session language's code (`en`, `it`).
+    pub language: String,
+    pub level: Option<u8>,
+    pub done: Vec<String>,
+    pub failed: Vec<String>,
+    pub not_reached: Vec<String>,
+}
+
 /// The whole summary text.
-pub fn render(wm: &WorkingMemory, session_id: &str, fields: &[(String, String)]) -> String {
+pub fn render(head: &Head, fields: &[(String, String)]) -> String {
     let none = "none";
     let list = |v: &Vec<String>| {
         if v.is_empty() {
@@ -104,34 +74,19 @@ pub fn render(wm: &WorkingMemory, session_id: &str, fields: &[(String, String)])
     s.push_str("# General information\n");
     s.push_str(&format!(
         "Name: {}\n",
-        wm.user_name.as_deref().unwrap_or("unknown")
+        head.name.as_deref().unwrap_or("unknown")
     ));
-    s.push_str(&format!("Session: {session_id}\n"));
-    s.push_str(&format!("Language: {}\n", wm.language));
+    s.push_str(&format!("Session: {}\n", head.session));
+    s.push_str(&format!("Language: {}\n", head.language));
     s.push_str(&format!(
         "Training level: {}\n",
-        wm.training_level
+        head.level
             .map(|l| l.to_string())
             .unwrap_or_else(|| "not chosen".into())
     ));
-    let done: Vec<String> = wm
-        .poses_shown
-        .iter()
-        .filter(|p| !wm.poses_failed.contains(p))
-        .cloned()
-        .collect();
-    s.push_str(&format!("Poses done: {}\n", list(&done)));
-    s.push_str(&format!("Poses failed: {}\n", list(&wm.poses_failed)));
-    s.push_str(&format!(
-        "Poses not reached: {}\n",
-        list(
-            &wm.poses_remaining
-                .iter()
-                .chain(&wm.poses_skipped)
-                .cloned()
-                .collect()
-        )
-    ));
+    s.push_str(&format!("Poses done: {}\n", list(&head.done)));
+    s.push_str(&format!("Poses failed: {}\n", list(&head.failed)));
+    s.push_str(&format!("Poses not reached: {}\n", list(&head.not_reached)));
     let field = |k: &str| {
         fields
             .iter()
@@ -149,6 +104,48 @@ pub fn render(wm: &WorkingMemory, session_id: &str, fields: &[(String, String)])
         s.push_str(&format!("{h}: {}\n", field(k)));
     }
     s
+}
+
+/// The `Key: value` lines of a summary, keys lowercased (any layout: the
+/// dataset's own, or a plain per-user summary file).
+pub fn parse(text: &str) -> BTreeMap<String, String> {
+    text.lines()
+        .filter_map(|l| l.split_once(':'))
+        .filter(|(k, _)| !k.trim().is_empty() && k.len() < 40 && !k.contains('#'))
+        .map(|(k, v)| (k.trim().to_lowercase(), v.trim().to_string()))
+        .collect()
+}
+
+/// The free-text fields of a summary by key ([`FIELDS`]), as written.
+pub fn fields(text: &str) -> BTreeMap<String, String> {
+    let lines = parse(text);
+    FIELDS
+        .iter()
+        .filter_map(|(key, heading)| {
+            lines
+                .get(&heading.to_lowercase())
+                .map(|v| (key.to_string(), v.clone()))
+        })
+        .collect()
+}
+
+/// Words that mean "nothing" in the summary's fields and the model's answers.
+pub fn is_none(s: &str) -> bool {
+    matches!(
+        s.trim()
+            .to_lowercase()
+            .trim_matches(|c: char| !c.is_alphanumeric()),
+        "" | "none"
+            | "nessuno"
+            | "nessuna"
+            | "niente"
+            | "n/a"
+            | "na"
+            | "unknown"
+            | "nothing"
+            | "no"
+            | "null"
+    )
 }
 
 #[cfg(test)]

@@ -6,8 +6,9 @@
 use super::ingest::{ExtractError, Extractor, Fact};
 use super::model::Props;
 use super::schema::{ExtractDef, Schema};
-use super::sources::{is_none, SessionDoc};
+use super::sources::SessionDoc;
 use crate::llm::{Grammar, LanguageModel, Message, Role, SampleOpts};
+use crate::memory::dataset::summary::is_none;
 use serde_json::{json, Value};
 
 /// Characters per item: small models loop when given room.
@@ -224,7 +225,7 @@ impl Extractor for LlmExtractor<'_> {
         ];
         self.llm.start(&messages)?;
         let mut facts = Vec::new();
-        let lines = super::sources::summary_fields(&doc.summary);
+        let lines = crate::memory::dataset::summary::parse(&doc.summary);
         let structured = lines.contains_key("current sports") && lines.contains_key("hobbies");
         for (i, def) in schema.extract.iter().enumerate() {
             let lead = if i == 0 { "{" } else { "," };

@@ -7,8 +7,9 @@
 use super::model::{Graph, Node, Props, StoredEdge};
 use super::resolve::{normalise, Resolver};
 use super::schema::{Schema, RELATED_TO};
-use super::sources::{is_none, SessionDoc};
+use super::sources::SessionDoc;
 use super::store::{node_id, ChangeSet, GraphStore, StoreError};
+use crate::memory::dataset::summary::is_none;
 use serde_json::{json, Value};
 use std::collections::HashMap;
 

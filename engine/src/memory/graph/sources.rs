@@ -3,6 +3,7 @@
 //! and folders of plain per-user summary files with no performance data.
 
 use super::store::hex;
+use crate::memory::dataset::summary::is_none;
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -47,15 +48,6 @@ fn serr(path: &Path, message: impl Into<String>) -> SourceError {
     }
 }
 
-/// The `Key: value` lines of a summary, keys lowercased.
-pub fn summary_fields(text: &str) -> BTreeMap<String, String> {
-    text.lines()
-        .filter_map(|l| l.split_once(':'))
-        .filter(|(k, _)| !k.trim().is_empty() && k.len() < 40 && !k.contains('#'))
-        .map(|(k, v)| (k.trim().to_lowercase(), v.trim().to_string()))
-        .collect()
-}
-
 fn list(v: Option<&String>) -> Vec<String> {
     v.map(|s| {
         s.split(',')
@@ -64,25 +56,6 @@ fn list(v: Option<&String>) -> Vec<String> {
             .collect()
     })
     .unwrap_or_default()
-}
-
-/// Words that mean "nothing" in the summary's fields and the model's answers.
-pub fn is_none(s: &str) -> bool {
-    matches!(
-        s.trim()
-            .to_lowercase()
-            .trim_matches(|c: char| !c.is_alphanumeric()),
-        "" | "none"
-            | "nessuno"
-            | "nessuna"
-            | "niente"
-            | "n/a"
-            | "na"
-            | "unknown"
-            | "nothing"
-            | "no"
-            | "null"
-    )
 }
 
 /// Parse `Meta_Performance.csv` as written by the dataset writer.
@@ -185,7 +158,7 @@ fn doc(
     if summary.trim().is_empty() {
         return Err(serr(path, "the summary is empty"));
     }
-    let f = summary_fields(summary);
+    let f = crate::memory::dataset::summary::parse(summary);
     let user = f
         .get("name")
         .or(f.get("nome"))

@@ -2,12 +2,13 @@
 //! (`--mic`) or by typing. With no microphone the session says so once and
 //! goes on typed: never a crash, never a silent tutor.
 
-use crate::home::Home;
-use crate::session_cmd::SessionArgs;
+use crate::wiring::home::Home;
+use crate::wiring::senses::SenseArgs;
 use anyhow::Result;
 use serde_json::Value;
 use std::io::{BufRead, Write};
 use std::path::Path;
+use tutor_engine::lang::Lang;
 use tutor_engine::perception::{HearingEvent, PerceptionError};
 use tutor_engine::session::script::{Event, ScriptLine};
 use tutor_engine::session::{Runner, SessionReport};
@@ -34,10 +35,16 @@ pub fn show(ev: &SessionEvent) {
     let _ = std::io::stdout().flush();
 }
 
-pub fn run(home: &Home, args: &SessionArgs, mut runner: Runner<'_>) -> Result<SessionReport> {
-    let mut mic = args.mic;
+pub fn run(
+    home: &Home,
+    senses: &SenseArgs,
+    lang: Option<Lang>,
+    mut mic: bool,
+    device: Option<&str>,
+    mut runner: Runner<'_>,
+) -> Result<SessionReport> {
     if mic {
-        match crate::senses::ears(home, &args.senses, args.engine.lang) {
+        match crate::wiring::senses::ears(home, senses, lang) {
             Ok(e) => runner.senses_mut().ears = Some(e),
             Err(e) => {
                 eprintln!("no speech to text ({e:#}); type instead");
@@ -62,7 +69,7 @@ pub fn run(home: &Home, args: &SessionArgs, mut runner: Runner<'_>) -> Result<Se
         if mic {
             let lang = runner.hearing_lang();
             let mut ears = runner.senses_mut().ears.take().expect("ears");
-            let r = ears.listen(args.device.as_deref(), lang, 30.0, &mut |e| {
+            let r = ears.listen(device, lang, 30.0, &mut |e| {
                 if let HearingEvent::Listening = e {
                     eprintln!("(listening…)")
                 }

@@ -1,10 +1,6 @@
-//! `tutor bench robot` and `tutor bench voice`: the action side's speed.
-//! Robot: rpc round trips to a real `yarp rpcserver --echo` on loopback,
-//! with a plain TCP echo in the same process as the floor. Voice: time to
-//! first audio and real-time factor, Piper against espeak-ng in the same run.
+//! `tutor bench robot`: rpc round trips to a real `yarp rpcserver --echo` on
+//! loopback, with a plain TCP echo in the same process as the floor.
 
-use crate::body::{synthesizer, VoiceArgs, VoiceKind};
-use crate::home::Home;
 use anyhow::{anyhow, Context, Result};
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
@@ -12,7 +8,6 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 use tutor_engine::robot::{Action, Backoff, Expression, RobotDriver, RobotReport, Supervised};
 use tutor_engine::session::Percentiles;
-use tutor_engine::voice::{AudioSink, Speaker, SpeechEvent, VoiceError};
 use tutor_yarp::{bottle, Carrier, Connection, Dialect, NameServer};
 
 fn ms(v: &[f64]) -> String {
@@ -32,7 +27,7 @@ impl Drop for Kill {
 
 /// Re-runs itself inside `unshare -n` (YARP tries multicast; it must stay on
 /// loopback), then starts yarpserver and an echo port from `yarp_bin`.
-pub fn robot(yarp_bin: &Path, n: usize) -> Result<()> {
+pub fn run(yarp_bin: &Path, n: usize) -> Result<()> {
     if std::env::var_os("TUTOR_BENCH_NETNS").is_none() {
         let exe = std::env::current_exe()?;
         let status = Command::new("unshare")
@@ -164,74 +159,5 @@ pub fn robot(yarp_bin: &Path, n: usize) -> Result<()> {
     }
     println!("  {:<28} {}", "reference: bare TCP echo", ms(&t));
     let _ = std::fs::remove_dir_all(&conf);
-    Ok(())
-}
-
-/// A sink that keeps nothing: the bench times the voice, not a device.
-struct Discard;
-impl AudioSink for Discard {
-    fn name(&self) -> String {
-        "nothing".into()
-    }
-    fn play(&mut self, _a: &[f32], _rate: u32) -> Result<(), VoiceError> {
-        Ok(())
-    }
-}
-
-/// Replies as the tutor gives them (several sentences each).
-const SENTENCES: [&str; 6] = [
-    "Welcome back, Anna. Last time we worked on the tree pose.",
-    "Stand on your right leg, place your left foot on the inner thigh, and join your hands above your head.",
-    "Lift your left arm up at an angle above your head.",
-    "Well done, you held the tree pose! Let us rest for a moment.",
-    "How did you like today's session? Was anything too hard?",
-    "Breathe in slowly, and keep your back straight while you bend your knees.",
-];
-
-pub fn voice(home: &Home, args: &VoiceArgs) -> Result<()> {
-    println!("Voice: time from the text to its first audio, and real-time factor (synthesis s / audio s):");
-    // Piper as sessions use it (the first clause of an utterance on its own),
-    // Piper by whole sentences (the reference), and espeak-ng.
-    for (kind, clause) in [
-        (VoiceKind::Piper, true),
-        (VoiceKind::Piper, false),
-        (VoiceKind::Espeak, true),
-    ] {
-        let mut a = args.clone();
-        a.voice = kind;
-        let synth = synthesizer(home, &a)?;
-        let name = format!(
-            "{}{}",
-            synth.name(),
-            if clause { "" } else { ", whole sentences" }
-        );
-        let mut sp = Speaker::new(synth, Box::new(Discard)).first_clause(clause);
-        // One utterance first, so model loading and caches are not timed.
-        sp.say("Hello.");
-        sp.wait(Duration::from_secs(60));
-        let (mut first, mut synth_s, mut audio_s) = (vec![], 0.0, 0.0);
-        for s in SENTENCES {
-            sp.say(s);
-            for e in sp.wait(Duration::from_secs(60)) {
-                match e {
-                    SpeechEvent::Started { first_audio_ms, .. } => first.push(first_audio_ms),
-                    SpeechEvent::Finished {
-                        synth_s: s,
-                        audio_s: a,
-                        ..
-                    } => {
-                        synth_s += s;
-                        audio_s += a;
-                    }
-                    SpeechEvent::Error { error, .. } => return Err(anyhow!("{name}: {error}")),
-                }
-            }
-        }
-        println!(
-            "  {name:<58} first audio {}; RTF {:.3} ({audio_s:.1} s of speech)",
-            ms(&first),
-            synth_s / audio_s.max(1e-9)
-        );
-    }
     Ok(())
 }

@@ -2,8 +2,8 @@
 //! sentence by sentence, the first played while the next is synthesised.
 //! To the sound card, or into a WAV file.
 
-use crate::body::{sink, synthesizer, VoiceArgs};
-use crate::home::Home;
+use crate::wiring::body::{sink, synthesizer, VoiceArgs};
+use crate::wiring::home::Home;
 use anyhow::{anyhow, Result};
 use clap::Args;
 use std::path::PathBuf;

@@ -1,110 +1,18 @@
-//! `tutor listen` and `tutor pose`: the ear and the eye on their own.
+//! `tutor pose`: the eye on its own.
 
-use crate::home::Home;
-use crate::senses::{ears, pose_model, SenseArgs};
+use crate::wiring::home::Home;
+use crate::wiring::senses::{pose_model, SenseArgs};
 use anyhow::{anyhow, Result};
 use clap::Args;
 use serde_json::{json, Value};
 use std::io::Write;
 use std::path::PathBuf;
 use std::time::Instant;
-use tutor_engine::agent::lang::Lang;
 use tutor_engine::perception::track::Tracker;
-use tutor_engine::perception::{
-    FrameReader, HearingEvent, PerceptionError, Person, PoseEstimator, Transcript, VisualSource,
-};
+use tutor_engine::perception::{FrameReader, Person, PoseEstimator, VisualSource};
 use tutor_engine::trainer::angles::{angle_deg, segment_direction, KEYPOINT_NAMES};
 use tutor_engine::trainer::Joint;
 use tutor_models::vision::frames::FrameFiles;
-
-#[derive(Args)]
-pub struct ListenArgs {
-    /// A WAV file (any rate, any channels); absent with --mic
-    #[arg(required_unless_present = "mic")]
-    pub wav: Option<PathBuf>,
-    /// Listen on the microphone for one utterance instead
-    #[arg(long, conflicts_with = "wav")]
-    pub mic: bool,
-    /// Input device (a part of its name) for --mic
-    #[arg(long)]
-    pub device: Option<String>,
-    /// Endpoint the file as if it were live: partial results and the
-    /// end-of-speech to transcript latency
-    #[arg(long)]
-    pub stream: bool,
-    /// Language (en, it); Italian needs the multilingual whisper-base
-    #[arg(long)]
-    pub lang: Option<Lang>,
-    /// Print one JSON object: text, segments, audio_s, elapsed_s
-    #[arg(long)]
-    pub json: bool,
-    #[command(flatten)]
-    pub senses: SenseArgs,
-}
-
-fn progress(json: bool) -> impl FnMut(&HearingEvent) {
-    move |e| {
-        if json {
-            return;
-        }
-        match e {
-            HearingEvent::Listening => eprintln!("(listening…)"),
-            HearingEvent::Thinking { .. } => eprintln!("(thinking…)"),
-            HearingEvent::Partial { text } => eprintln!("… {text}"),
-            HearingEvent::Restarted { reason } => {
-                eprintln!("(the speech process restarted: {reason})")
-            }
-            HearingEvent::SpeechStart { .. } | HearingEvent::Level { .. } => {}
-        }
-    }
-}
-
-/// What to do when there is no microphone: ask for the words instead.
-pub fn typed_fallback(why: &str) -> Result<Option<String>> {
-    eprintln!("no microphone ({why}); type what you would say instead, then Enter:");
-    let mut line = String::new();
-    if std::io::stdin().read_line(&mut line)? == 0 {
-        return Ok(None);
-    }
-    Ok(Some(line.trim().to_string()))
-}
-
-pub fn listen(home: &Home, args: ListenArgs) -> Result<()> {
-    let mut ear = ears(home, &args.senses, args.lang)?;
-    let lang = args.lang.map(|l| l.code());
-    let mut on = progress(args.json);
-    let result = match &args.wav {
-        Some(w) => ear.transcribe(w, lang, args.stream, &mut on),
-        None => ear.listen(args.device.as_deref(), lang, 30.0, &mut on),
-    };
-    let (t, typed): (Transcript, bool) = match result {
-        Ok(t) => (t, false),
-        Err(PerceptionError::NoDevice(why)) => match typed_fallback(&why)? {
-            Some(text) => (
-                Transcript {
-                    text,
-                    segments: vec![],
-                    audio_s: 0.0,
-                    elapsed_s: 0.0,
-                    end_to_final_s: None,
-                },
-                true,
-            ),
-            None => return Err(anyhow!("no microphone and no typed input")),
-        },
-        Err(e) => return Err(anyhow!("{e}")),
-    };
-    if args.json {
-        let mut v = serde_json::to_value(&t)?;
-        if typed {
-            v["typed"] = json!(true);
-        }
-        println!("{v}");
-    } else {
-        println!("{}", t.text);
-    }
-    Ok(())
-}
 
 #[derive(Args)]
 pub struct PoseArgs {
@@ -150,7 +58,7 @@ fn round3(x: f64) -> f64 {
     (x * 1000.0).round() / 1000.0
 }
 
-pub fn pose(home: &Home, args: PoseArgs) -> Result<()> {
+pub fn run(home: &Home, args: PoseArgs) -> Result<()> {
     let mut model = pose_model(home, &args.senses)?;
     let src = match VisualSource::guess(&args.source) {
         VisualSource::Camera { device, fps, .. } => VisualSource::Camera {

@@ -2,9 +2,9 @@
 //! scored exactly and for faithfulness (two modes) by a local judge, written
 //! as `report.md`, `results.csv` and SVG charts.
 
-use crate::home::Home;
-use crate::memory_cmd::{load_embedder, EmbedArgs};
-use crate::session_cmd::{load_llm, model_path, EngineArgs};
+use crate::wiring::embed::{load_embedder, EmbedArgs};
+use crate::wiring::engine::{load_llm, model_path, EngineArgs};
+use crate::wiring::home::Home;
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -158,7 +158,7 @@ pub fn run(home: &Home, args: QaArgs) -> Result<()> {
     let study_dir = args
         .study
         .clone()
-        .unwrap_or_else(|| crate::eval_study::default_out(home));
+        .unwrap_or_else(|| super::study::default_out(home));
     let out = args
         .out
         .clone()
@@ -328,7 +328,7 @@ pub fn run(home: &Home, args: QaArgs) -> Result<()> {
             .iter()
             .map(|m| get(m, sc).faith_grounded.mean)
             .collect();
-        crate::charts::grouped_bars(
+        super::charts::grouped_bars(
             &out.join(file),
             title,
             &names,
@@ -348,7 +348,7 @@ pub fn run(home: &Home, args: QaArgs) -> Result<()> {
         .iter()
         .map(|m| get(m, Scope::Population).accuracy.mean)
         .collect();
-    crate::charts::grouped_bars(
+    super::charts::grouped_bars(
         &out.join("accuracy.svg"),
         "Exact accuracy, countable questions",
         &names,
@@ -395,7 +395,7 @@ pub fn run(home: &Home, args: QaArgs) -> Result<()> {
     let meta = ReportMeta {
         title: "tutor: the virtual study, retrieval evaluation".into(),
         setup: setup_lines,
-        study: study.as_ref().map(crate::eval_study::study_markdown),
+        study: study.as_ref().map(super::study::study_markdown),
         wall_s: started.elapsed().as_secs_f64(),
         stages,
         charts,

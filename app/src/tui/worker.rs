@@ -4,7 +4,7 @@
 //! speed: waits and frames take their time, and the operator's commands are
 //! taken between any two frames.
 
-use crate::home::Home;
+use crate::wiring::home::Home;
 use anyhow::{Context, Result};
 use serde_json::Value;
 use std::collections::VecDeque;
@@ -77,10 +77,10 @@ impl Ui {
 /// Everything the engine thread needs to build the session.
 pub struct Setup {
     pub home: Home,
-    pub engine: crate::session_cmd::EngineArgs,
-    pub senses: crate::senses::SenseArgs,
-    pub body: crate::body::BodyArgs,
-    pub embed: crate::memory_cmd::EmbedArgs,
+    pub engine: crate::wiring::engine::EngineArgs,
+    pub senses: crate::wiring::senses::SenseArgs,
+    pub body: crate::wiring::body::BodyArgs,
+    pub embed: crate::wiring::embed::EmbedArgs,
     pub script: Option<PathBuf>,
     pub ingest: bool,
     /// Seconds between a script's utterances, for the reader.
@@ -109,7 +109,7 @@ pub fn spawn_mic(
     std::thread::Builder::new()
         .name("mic".into())
         .spawn(move || {
-            let mut ears = match crate::senses::ears(&home, &senses, lang) {
+            let mut ears = match crate::wiring::senses::ears(&home, &senses, lang) {
                 Ok(e) => e,
                 Err(e) => return off(&ui, format!("no speech to text: type instead ({e:#})")),
             };
@@ -180,10 +180,10 @@ fn run(setup: Setup, tx: &Ui, rx: Receiver<Command>, cmds: Sender<Command>) -> R
         let _ = tx.send(m);
     };
     send(ToUi::Status("loading the model…".into()));
-    let llm = crate::session_cmd::load_llm(&setup.home, &setup.engine)?;
+    let llm = crate::wiring::engine::load_llm(&setup.home, &setup.engine)?;
     let script = setup.script.as_deref().map(Script::load).transpose()?;
     let ingest = setup.ingest.then(|| {
-        let embedder = match crate::memory_cmd::load_embedder(&setup.home, &setup.embed) {
+        let embedder = match crate::wiring::embed::load_embedder(&setup.home, &setup.embed) {
             Ok(e) => Some(e),
             Err(e) => {
                 tracing::warn!("the RAG index will not be updated: {e:#}");
@@ -197,9 +197,9 @@ fn run(setup: Setup, tx: &Ui, rx: Receiver<Command>, cmds: Sender<Command>) -> R
     });
     let senses = match (&script, &setup.camera) {
         (Some(s), _) => {
-            crate::senses::for_script(&setup.home, &setup.senses, s, setup.engine.lang)?
+            crate::wiring::senses::for_script(&setup.home, &setup.senses, s, setup.engine.lang)?
         }
-        (None, Some(_)) => crate::senses::for_camera(&setup.home, &setup.senses)?,
+        (None, Some(_)) => crate::wiring::senses::for_camera(&setup.home, &setup.senses)?,
         (None, None) => Default::default(),
     };
     let (lang, seed) = match &script {
@@ -210,7 +210,7 @@ fn run(setup: Setup, tx: &Ui, rx: Receiver<Command>, cmds: Sender<Command>) -> R
     let mut emit = move |ev: &SessionEvent| {
         let _ = events.send(ToUi::Event(ev.clone()));
     };
-    let runner = crate::session_cmd::new_runner(
+    let runner = crate::wiring::engine::new_runner(
         &setup.home,
         &setup.engine,
         llm,
@@ -220,7 +220,7 @@ fn run(setup: Setup, tx: &Ui, rx: Receiver<Command>, cmds: Sender<Command>) -> R
         &mut emit,
     )?;
     let approvals = tx.clone();
-    let runner = crate::body::equip_with(&setup.home, &setup.body, runner, |r| {
+    let runner = crate::wiring::body::equip_with(&setup.home, &setup.body, runner, |r| {
         let (gate, handle) = Approval::new(r);
         let _ = approvals.send(ToUi::Approval(handle));
         Box::new(gate)

@@ -1,13 +1,13 @@
-//! `tutor session --script FILE`: a whole session headless, as JSON lines.
+//! The engine as the commands use it: which model, which manager, which
+//! runner. Every command, bench and the console build their session here.
 
-use crate::home::Home;
+use crate::wiring::home::Home;
 use anyhow::{anyhow, Context, Result};
 use clap::Args;
-use std::io::Write;
 use std::path::{Path, PathBuf};
-use tutor_engine::agent::lang::Lang;
 use tutor_engine::agent::prompts::Prompts;
 use tutor_engine::agent::{Manager, ManagerConfig};
+use tutor_engine::lang::Lang;
 use tutor_engine::llm::LanguageModel;
 use tutor_engine::memory::graph::recall::GraphRecall;
 use tutor_engine::memory::graph_path;
@@ -18,7 +18,6 @@ use tutor_engine::session::{
 };
 use tutor_engine::testing::FakeLlm;
 use tutor_engine::trainer::{PoseLibrary, TrainerConfig};
-use tutor_engine::SessionEvent;
 use tutor_models::fetch::manifest::Manifest;
 use tutor_models::llama::{LlamaConfig, LlamaLm};
 
@@ -74,37 +73,6 @@ pub struct EngineArgs {
 pub enum Stages {
     Code,
     Model,
-}
-
-#[derive(Args)]
-pub struct SessionArgs {
-    /// The script to run (JSON lines; see data/scripts/)
-    #[arg(long, required_unless_present = "interactive")]
-    pub script: Option<PathBuf>,
-    /// Talk to the tutor yourself: through the microphone with --mic, else
-    /// by typing (also when there is no microphone)
-    #[arg(long, conflicts_with = "script")]
-    pub interactive: bool,
-    /// With --interactive: speak instead of typing
-    #[arg(long, requires = "interactive")]
-    pub mic: bool,
-    /// Input device (a part of its name) for --mic
-    #[arg(long, requires = "mic")]
-    pub device: Option<String>,
-    #[command(flatten)]
-    pub senses: crate::senses::SenseArgs,
-    #[command(flatten)]
-    pub body: crate::body::BodyArgs,
-    /// Print only the final report line
-    #[arg(long)]
-    pub quiet: bool,
-    /// Do not ingest the finished session into the knowledge graph and the RAG index
-    #[arg(long)]
-    pub no_ingest: bool,
-    #[command(flatten)]
-    pub embed: crate::memory_cmd::EmbedArgs,
-    #[command(flatten)]
-    pub engine: EngineArgs,
 }
 
 pub fn model_path(home: &Home, args: &EngineArgs) -> Result<PathBuf> {
@@ -212,12 +180,15 @@ pub fn run_script(
     llm: Box<dyn LanguageModel>,
     ingest: Option<IngestTarget>,
     // The perception and the robot and voice a live session has.
-    devices: Option<(&crate::senses::SenseArgs, &crate::body::BodyArgs)>,
+    devices: Option<(
+        &crate::wiring::senses::SenseArgs,
+        &crate::wiring::body::BodyArgs,
+    )>,
     emit: Observer<'_>,
 ) -> Result<SessionReport> {
     let script = Script::load(script_path)?;
     let senses = match devices {
-        Some((a, _)) => crate::senses::for_script(home, a, &script, args.lang)?,
+        Some((a, _)) => crate::wiring::senses::for_script(home, a, &script, args.lang)?,
         None => Default::default(),
     };
     let runner = new_runner(
@@ -230,7 +201,7 @@ pub fn run_script(
         emit,
     )?;
     let runner = match devices {
-        Some((_, b)) => crate::body::equip(home, b, runner)?,
+        Some((_, b)) => crate::wiring::body::equip(home, b, runner)?,
         None => runner,
     };
     Ok(runner.with_senses(senses).run(&script)?)
@@ -273,60 +244,21 @@ pub fn new_runner<'a>(
     })
 }
 
-pub fn run(home: &Home, args: SessionArgs) -> Result<()> {
-    let llm = load_llm(home, &args.engine)?;
-    let stdout = std::io::stdout();
-    let quiet = args.quiet;
-    let interactive = args.interactive;
-    let mut emit = |ev: &SessionEvent| {
-        if interactive {
-            // People read this one: what the tutor says, and that it heard.
-            crate::interactive::show(ev);
-        } else if !quiet {
-            let mut out = stdout.lock();
-            let _ = writeln!(out, "{ev}");
-            let _ = out.flush();
-        }
+/// The LLM with the sampler seeded from `--seed`, so generation is repeatable.
+pub fn load_llm_seeded(
+    home: &Home,
+    args: &EngineArgs,
+    seed: u64,
+) -> Result<Box<dyn tutor_engine::llm::LanguageModel>> {
+    if args.fake_llm.is_some() {
+        return load_llm(home, args);
+    }
+    let path = model_path(home, args)?;
+    let cfg = tutor_models::llama::LlamaConfig {
+        threads: args.threads,
+        context: args.ctx,
+        seed: seed as u32,
+        ..Default::default()
     };
-    let ingest = if args.no_ingest {
-        None
-    } else {
-        let embedder = match crate::memory_cmd::load_embedder(home, &args.embed) {
-            Ok(e) => Some(e),
-            Err(e) => {
-                eprintln!("note: the RAG index will not be updated: {e:#}");
-                None
-            }
-        };
-        Some(IngestTarget {
-            home: home.root.clone(),
-            embedder,
-        })
-    };
-    let report = match &args.script {
-        Some(script) => run_script(
-            home,
-            &args.engine,
-            script,
-            llm,
-            ingest,
-            Some((&args.senses, &args.body)),
-            &mut emit,
-        )?,
-        None => {
-            let runner = new_runner(
-                home,
-                &args.engine,
-                llm,
-                ingest,
-                args.engine.lang,
-                None,
-                &mut emit,
-            )?;
-            let runner = crate::body::equip(home, &args.body, runner)?;
-            crate::interactive::run(home, &args, runner)?
-        }
-    };
-    println!("{}", serde_json::to_string(&report)?);
-    Ok(())
+    Ok(Box::new(tutor_models::llama::LlamaLm::load(&path, cfg)?))
 }

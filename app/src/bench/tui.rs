@@ -4,7 +4,7 @@
 //! previous frame. The reference in the same run is a plain full-screen
 //! paragraph of the same size, which is what any ratatui frame costs at least.
 
-use crate::tui::{demo, draw, engine::ToUi, keys::Keymap, view::Who};
+use crate::tui::{demo, draw, keys::Keymap, view::Who, worker::ToUi};
 use anyhow::Result;
 use ratatui::backend::TestBackend;
 use ratatui::widgets::{Paragraph, Widget};

@@ -1,28 +1,13 @@
-//! `tutor eval users|study|qa|dialogues`: the virtual study and the dialogue corpus.
+//! `tutor eval users`: more synthetic users, written by the LLM and validated.
 
-use crate::home::Home;
-use crate::session_cmd::{load_llm, EngineArgs};
+use crate::wiring::engine::{load_llm_seeded, EngineArgs};
+use crate::wiring::home::Home;
 use anyhow::{anyhow, Context, Result};
-use clap::{Args, Subcommand};
+use clap::Args;
 use std::path::PathBuf;
 use tutor_engine::eval::bio::{load_dir, Bio};
 use tutor_engine::eval::generate;
 use tutor_engine::eval::rng::Rng;
-
-#[derive(Subcommand)]
-pub enum EvalCommand {
-    /// Generate more synthetic users with the LLM, validated, as TOML bios
-    Users(UsersArgs),
-    /// Run every synthetic user's session headless with the user simulator,
-    /// write their memory datasets and ingest them
-    Study(crate::eval_study::StudyArgs),
-    /// Ask the study's questions with each method and write report.md,
-    /// results.csv and charts
-    Qa(crate::eval_qa::QaArgs),
-    /// Replay an annotated dialogue corpus: stages against the annotation,
-    /// utterance checks, summary field recall and precision, latency
-    Dialogues(crate::eval_dialogues::DialoguesArgs),
-}
 
 #[derive(Args)]
 pub struct UsersArgs {
@@ -41,16 +26,7 @@ pub struct UsersArgs {
     pub engine: EngineArgs,
 }
 
-pub fn run(home: &Home, cmd: EvalCommand) -> Result<()> {
-    match cmd {
-        EvalCommand::Users(a) => users(home, a),
-        EvalCommand::Study(a) => crate::eval_study::run(home, a),
-        EvalCommand::Qa(a) => crate::eval_qa::run(home, a),
-        EvalCommand::Dialogues(a) => crate::eval_dialogues::run(home, a),
-    }
-}
-
-fn users(home: &Home, args: UsersArgs) -> Result<()> {
+pub fn run(home: &Home, args: UsersArgs) -> Result<()> {
     let out = args
         .out
         .clone()
@@ -90,23 +66,4 @@ fn users(home: &Home, args: UsersArgs) -> Result<()> {
         serde_json::json!({"written": written, "out": out.display().to_string()})
     );
     Ok(())
-}
-
-/// The LLM with the sampler seeded from `--seed`, so generation is repeatable.
-pub fn load_llm_seeded(
-    home: &Home,
-    args: &EngineArgs,
-    seed: u64,
-) -> Result<Box<dyn tutor_engine::llm::LanguageModel>> {
-    if args.fake_llm.is_some() {
-        return load_llm(home, args);
-    }
-    let path = crate::session_cmd::model_path(home, args)?;
-    let cfg = tutor_models::llama::LlamaConfig {
-        threads: args.threads,
-        context: args.ctx,
-        seed: seed as u32,
-        ..Default::default()
-    };
-    Ok(Box::new(tutor_models::llama::LlamaLm::load(&path, cfg)?))
 }

@@ -1,7 +1,7 @@
 //! `tutor face enroll|identify|list|forget`: the face database by hand.
 
-use crate::home::Home;
-use crate::senses::{face_db, face_model, SenseArgs};
+use crate::wiring::home::Home;
+use crate::wiring::senses::{face_db, face_model, SenseArgs};
 use anyhow::{anyhow, Result};
 use clap::Subcommand;
 use serde_json::json;

@@ -2,9 +2,9 @@
 //! user simulator; their memory datasets are written and ingested into the
 //! study's own home (`OUT/home`), and `OUT/study.json` records what happened.
 
-use crate::home::Home;
-use crate::memory_cmd::{load_embedder, EmbedArgs};
-use crate::session_cmd::{build_manager, load_llm, trainer_config, EngineArgs};
+use crate::wiring::embed::{load_embedder, EmbedArgs};
+use crate::wiring::engine::{build_manager, load_llm, trainer_config, EngineArgs};
+use crate::wiring::home::Home;
 use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -130,7 +130,7 @@ pub fn run(home: &Home, args: StudyArgs) -> Result<()> {
     std::fs::create_dir_all(&memories)?;
 
     let load_t = Instant::now();
-    let tutor_llm = tutor_engine::shared::Shared::new(crate::eval_cmd::load_llm_seeded(
+    let tutor_llm = tutor_engine::shared::Shared::new(crate::wiring::engine::load_llm_seeded(
         home,
         &args.engine,
         args.seed,
@@ -143,7 +143,7 @@ pub fn run(home: &Home, args: StudyArgs) -> Result<()> {
     let mut sim_llm = if sim_args.fake_llm.is_some() {
         load_llm(home, &sim_args)?
     } else {
-        crate::eval_cmd::load_llm_seeded(home, &sim_args, args.seed.wrapping_add(1))?
+        crate::wiring::engine::load_llm_seeded(home, &sim_args, args.seed.wrapping_add(1))?
     };
     let embedder = tutor_engine::shared::Shared::new(load_embedder(home, &args.embed)?);
     let load_s = load_t.elapsed().as_secs_f64();
@@ -197,7 +197,7 @@ pub fn run(home: &Home, args: StudyArgs) -> Result<()> {
             },
             &mut emit,
         )?
-        .with_oracle()
+        .with_oracle(tutor_engine::eval::oracle::expected)
         .ingest_into(IngestTarget {
             home: study_home.clone(),
             embedder: Some(Box::new(embedder.clone())),

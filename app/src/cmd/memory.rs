@@ -1,34 +1,16 @@
-//! `tutor memory ingest` and `tutor forget`: feeding and pruning long-term
-//! memory (the knowledge graph and the RAG index under $TUTOR_HOME).
+//! `tutor memory ingest`: feeding long-term memory (the knowledge graph and
+//! the RAG index under $TUTOR_HOME).
 
-use crate::home::Home;
-use crate::session_cmd::{load_llm, EngineArgs};
+use crate::wiring::embed::{load_embedder, EmbedArgs};
+use crate::wiring::engine::{load_llm, EngineArgs};
+use crate::wiring::home::Home;
 use anyhow::{anyhow, Result};
-use clap::{Args, Subcommand};
+use clap::Subcommand;
 use std::path::PathBuf;
-use tutor_engine::memory::embed::Embedder;
 use tutor_engine::memory::graph::extract::LlmExtractor;
 use tutor_engine::memory::graph::ingest::{Extractor, NoExtractor, Outcome};
 use tutor_engine::memory::Memory;
-use tutor_engine::testing::FakeEmbedder;
 use tutor_engine::trainer::PoseLibrary;
-use tutor_models::minilm::MiniLm;
-
-#[derive(Args, Clone, Default)]
-pub struct EmbedArgs {
-    /// Use the FAKE hashed-words embedder instead of MiniLM. For tests only.
-    #[arg(long)]
-    pub fake_embedder: bool,
-}
-
-/// The embedder for the RAG index: MiniLM from the models folder.
-pub fn load_embedder(home: &Home, args: &EmbedArgs) -> Result<Box<dyn Embedder>> {
-    if args.fake_embedder {
-        eprintln!("note: using the FAKE hashed-words embedder");
-        return Ok(Box::new(FakeEmbedder { dim: 384 }));
-    }
-    Ok(Box::new(MiniLm::load(&home.models())?))
-}
 
 #[derive(Subcommand)]
 pub enum MemoryCommand {
@@ -124,48 +106,6 @@ pub fn run(home: &Home, cmd: MemoryCommand) -> Result<()> {
             "{} session(s) could not be ingested (see above); the graph holds the others",
             report.failed()
         ));
-    }
-    Ok(())
-}
-
-#[derive(Args)]
-pub struct ForgetArgs {
-    /// The person to forget
-    pub name: String,
-    #[arg(long)]
-    pub json: bool,
-}
-
-pub fn forget(home: &Home, args: ForgetArgs) -> Result<()> {
-    let mut mem = Memory::open(&home.root, None, &PoseLibrary::embedded())?;
-    let r = mem.forget(&args.name, &home.memories())?;
-    // The face too: an embedding is biometric data. No face models are
-    // needed to delete one, only the database's files.
-    let face = tutor_engine::perception::faces::FaceDb::remove(
-        &crate::senses::faces_dir(home),
-        &args.name,
-    )
-    .map_err(|e| anyhow::anyhow!("{e}"))?;
-    if args.json {
-        let mut v = serde_json::to_value(&r)?;
-        v["face"] = serde_json::json!(face);
-        println!("{v}");
-    } else if !r.found() && !face {
-        println!("nothing is known about {:?}: nothing removed", args.name);
-    } else {
-        println!(
-            "forgot {}: {} graph nodes ({} sessions) and {} relationships, {} RAG chunks, {} memory dataset folder(s){}",
-            args.name,
-            r.graph.nodes,
-            r.graph.sessions,
-            r.graph.relationships,
-            r.chunks,
-            r.dataset_sessions,
-            r.dataset_dir.as_deref().map(|d| format!(" in {d}")).unwrap_or_default()
-        );
-        if face {
-            println!("forgot {}'s face", args.name);
-        }
     }
     Ok(())
 }

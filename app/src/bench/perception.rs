@@ -3,8 +3,8 @@
 //! real models. Speech is made by espeak-ng from the test sentences; the
 //! photos come from `tutor models fetch --with photos`.
 
-use crate::home::Home;
-use crate::senses::{face_model, model_file, pose_model, stt_command, SenseArgs};
+use crate::wiring::home::Home;
+use crate::wiring::senses::{face_model, model_file, pose_model, stt_command, SenseArgs};
 use anyhow::{anyhow, Context, Result};
 use std::path::Path;
 use std::process::Command;

@@ -1,11 +1,11 @@
 //! Building the senses from the fetched models: the speech child process,
 //! the pose model, the face models and the face database.
 
-use crate::home::Home;
+use crate::wiring::home::Home;
 use anyhow::{anyhow, Context, Result};
 use clap::Args;
 use std::path::PathBuf;
-use tutor_engine::agent::lang::Lang;
+use tutor_engine::lang::Lang;
 use tutor_engine::perception::faces::FaceDb;
 use tutor_engine::perception::stt_child::{SttChild, SttCommand};
 use tutor_engine::perception::{Senses, SpeechToText};

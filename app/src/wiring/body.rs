@@ -2,8 +2,8 @@
 //! the simulator) performs the stages; the voice (Piper, espeak-ng as the
 //! fallback) speaks to the sound card, a WAV file, or the robot itself.
 
-use crate::home::Home;
-use crate::senses::model_file;
+use crate::wiring::home::Home;
+use crate::wiring::senses::model_file;
 use anyhow::{anyhow, Context, Result};
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;

@@ -1,8 +1,8 @@
 //! `tutor ask`: answer a question from long-term memory with one method.
 
-use crate::home::Home;
-use crate::memory_cmd::{load_embedder, EmbedArgs};
-use crate::session_cmd::{load_llm, EngineArgs};
+use crate::wiring::embed::{load_embedder, EmbedArgs};
+use crate::wiring::engine::{load_llm, EngineArgs};
+use crate::wiring::home::Home;
 use anyhow::Result;
 use clap::Args;
 use tutor_engine::memory::qa::{ask, AskOpts, Method};

@@ -1,6 +1,6 @@
 //! `tutor graph query|export|schema`: the knowledge graph for operators.
 
-use crate::home::Home;
+use crate::wiring::home::Home;
 use anyhow::{Context, Result};
 use clap::Subcommand;
 use std::path::PathBuf;

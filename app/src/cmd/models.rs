@@ -1,6 +1,6 @@
 //! `tutor models fetch|list`.
 
-use crate::home::Home;
+use crate::wiring::home::Home;
 use anyhow::{anyhow, Result};
 use clap::Subcommand;
 use std::path::PathBuf;

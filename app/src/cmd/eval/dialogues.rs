@@ -5,11 +5,10 @@
 //! fields against the facts the user stated, and the latency.
 //! `OUT/dialogues.md` and `OUT/dialogues.json`.
 
-use crate::home::Home;
-use crate::session_cmd::{load_llm, run_script, EngineArgs};
+use crate::wiring::engine::{load_llm, run_script, EngineArgs};
+use crate::wiring::home::Home;
 use anyhow::{Context, Result};
 use clap::Args;
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use tutor_engine::agent::facts::Slot;
 use tutor_engine::eval::dialogues::{self, DialogueReport, TurnRecord};
@@ -51,27 +50,6 @@ fn corpus(dir: &Path) -> Result<Vec<PathBuf>> {
         anyhow::bail!("{} holds no .jsonl dialogues", dir.display());
     }
     Ok(v)
-}
-
-/// `Summary.txt` fields by summary key.
-fn summary_fields(text: &str) -> BTreeMap<String, String> {
-    let heads = [
-        ("Hobbies", "hobbies"),
-        ("Current sports", "current_sports"),
-        ("Past sports", "past_sports"),
-        ("Yoga experience", "yoga_experience"),
-        ("Difficulties", "difficulties"),
-        ("Feedback", "feedback"),
-    ];
-    let mut out = BTreeMap::new();
-    for line in text.lines() {
-        if let Some((k, v)) = line.split_once(':') {
-            if let Some((_, key)) = heads.iter().find(|(h, _)| *h == k.trim()) {
-                out.insert(key.to_string(), v.trim().to_string());
-            }
-        }
-    }
-    out
 }
 
 pub fn run(home: &Home, args: DialoguesArgs) -> Result<()> {
@@ -188,7 +166,10 @@ pub fn run(home: &Home, args: DialoguesArgs) -> Result<()> {
                 Path::new(&r.session_dir).join(tutor_engine::memory::dataset::SUMMARY),
             )
             .unwrap_or_default();
-            report.add_summary(stated, &summary_fields(&summary));
+            report.add_summary(
+                stated,
+                &tutor_engine::memory::dataset::summary::fields(&summary),
+            );
         }
         eprintln!(
             "{name}: {}/{} stages",
@@ -223,8 +204,8 @@ pub fn run(home: &Home, args: DialoguesArgs) -> Result<()> {
         "Dialogues: {} ({})",
         args.corpus.display(),
         match args.engine.stages {
-            crate::session_cmd::Stages::Code => "stages by code",
-            crate::session_cmd::Stages::Model => "stages by the model",
+            crate::wiring::engine::Stages::Code => "stages by code",
+            crate::wiring::engine::Stages::Model => "stages by the model",
         }
     );
     let md = dialogues::markdown(&report, &title);
