@@ -6,7 +6,7 @@ use super::keys::{Action, Keymap};
 use super::view::{Input, Phase, View};
 use super::worker::Command;
 use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
-use tutor_engine::agent::tools::Tool;
+use tutor_engine::Tool;
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum Out {

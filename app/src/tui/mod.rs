@@ -161,7 +161,7 @@ pub fn run(home: &Home, args: TuiArgs) -> Result<()> {
     let keys = keymap(home, &args)?;
     if let Some(s) = &args.script {
         // Fail before the screen is taken, with the file and line.
-        tutor_engine::session::script::Script::load(s)?;
+        tutor_engine::Script::load(s)?;
     }
     let log_file = log_path(home, &args)?;
     let log = std::fs::OpenOptions::new()

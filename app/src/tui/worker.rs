@@ -13,12 +13,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use tutor_engine::agent::tools::Tool;
 use tutor_engine::perception::{PerceptionError, VisualSource};
 use tutor_engine::robot::approve::{Approval, ApprovalHandle};
 use tutor_engine::session::script::{Event, FrameSource, Script, ScriptLine};
 use tutor_engine::session::{IngestTarget, Runner};
 use tutor_engine::SessionEvent;
+use tutor_engine::Tool;
 
 /// What the operator asks of the session.
 #[derive(Debug, Clone, PartialEq)]

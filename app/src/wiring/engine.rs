@@ -12,12 +12,12 @@ use tutor_engine::llm::LanguageModel;
 use tutor_engine::memory::graph::recall::GraphRecall;
 use tutor_engine::memory::graph_path;
 use tutor_engine::memory::recall::{FirstOf, SummaryRecall};
-use tutor_engine::session::script::Script;
 use tutor_engine::session::{
     seed_memories, IngestTarget, Observer, Runner, SessionConfig, SessionReport,
 };
 use tutor_engine::testing::FakeLlm;
 use tutor_engine::trainer::{PoseLibrary, TrainerConfig};
+use tutor_engine::Script;
 use tutor_models::fetch::manifest::Manifest;
 use tutor_models::llama::{LlamaConfig, LlamaLm};
 

@@ -12,8 +12,8 @@ use clap::Args;
 use std::path::{Path, PathBuf};
 use tutor_engine::agent::facts::Slot;
 use tutor_engine::eval::dialogues::{self, DialogueReport, TurnRecord};
-use tutor_engine::session::script::Script;
 use tutor_engine::trainer::PoseLibrary;
+use tutor_engine::Script;
 use tutor_engine::{Lang, SessionEvent, Tool, ToolCall};
 
 #[derive(Args)]

@@ -143,7 +143,7 @@ fn statements(text: &str) -> Vec<Sentence> {
             })
             .map(|(_, p)| Piece::new(p))
             .filter(|p| !p.norm.trim().is_empty())
-            .filter(|p| !is_ack(&p.norm) && !introduces(&p.norm))
+            .filter(|p| !is_ack(&p.norm) && !introduces(p))
             .filter(|p| !is_request(&p.text) || is_difficulty(&p.norm))
             .filter(|p| !about_the_robot(&p.norm))
             .collect();
@@ -166,13 +166,13 @@ fn is_question(norm: &str, sentence_asks: bool) -> bool {
 }
 
 /// "I'm Anika", "mi chiamo Tommaso": the name, already known.
-fn introduces(norm: &str) -> bool {
-    has(
-        norm,
-        &["my name", "name's", "names", "mi chiamo", "this is"],
-    ) || (words_count(norm) <= 2
-        && has(norm, &["i'm", "im", "sono", "i am"])
-        && intent::extract_name(norm).is_some())
+fn introduces(p: &Piece) -> bool {
+    // "This is hard" is no introduction: only a short clause with a name
+    // written as one.
+    has(&p.norm, &["my name", "name's", "mi chiamo"])
+        || (words_count(&p.norm) <= 3
+            && has(&p.norm, &["i'm", "im", "sono", "i am", "this is"])
+            && intent::extract_name(&p.text).is_some_and(|n| p.text.contains(&n)))
 }
 
 fn is_ack(norm: &str) -> bool {
