@@ -112,7 +112,7 @@ pub(super) const SPORTS: &[&str] = &[
     "riding",
     "equitazione",
     "archery",
-    "tiro con l'arco",
+    "tiro con l' arco",
     "gymnastics",
     "ginnastica",
     "aerobics",
@@ -297,7 +297,7 @@ pub(super) const PAST: &[&str] = &[
     "da bambino",
     "da bambina",
     "a scuola",
-    "all'universita",
+    "all' universita",
     "anni fa",
     "una volta",
     "in passato",
@@ -522,7 +522,7 @@ pub(super) const POSITIVE: &[&str] = &[
     "i made it",
     "managed",
     "ce l'ho fatta",
-    "ce l'abbiamo fatta",
+    "ce l' abbiamo fatta",
 ];
 
 /// A whole clause of these words only acknowledges; it states nothing.
@@ -855,7 +855,7 @@ pub(super) const SPORTS_MORE: &[&str] = &[
     "acquagym",
     "aquafit",
     "archery",
-    "tiro con l'arco",
+    "tiro con l' arco",
     "horse riding",
     "riding",
     "equitazione",

@@ -73,14 +73,15 @@ impl Piece {
 
 /// [`normalise`], with Italian elisions cut off the word they join
 /// ("sull'equilibrio" → "sull' equilibrio"), so cues match the word.
-/// English contractions ("can't", "I'm") are left whole: no vowel follows.
+/// English contractions ("can't", "I'm") and "l'ho" are left whole: no
+/// vowel follows.
 fn norm(text: &str) -> String {
     let n = normalise(text);
     let mut out = String::with_capacity(n.len() + 8);
     let mut chars = n.chars().peekable();
     while let Some(c) = chars.next() {
         out.push(c);
-        if c == '\'' && chars.peek().is_some_and(|v| "aeiouh".contains(*v)) {
+        if c == '\'' && chars.peek().is_some_and(|v| "aeiou".contains(*v)) {
             out.push(' ');
         }
     }
@@ -308,7 +309,7 @@ fn starts_anew(norm: &str) -> bool {
 /// Whether an answer to the sports question answers it ("no" does; "bananas
 /// are my favourite colour" does not).
 fn answers_sports(text: &str) -> bool {
-    let n = normalise(text);
+    let n = norm(text);
     has(&n, SPORTS)
         || has(&n, SPORTS_MORE)
         || has(&n, HOBBIES)
@@ -471,7 +472,7 @@ fn never_word(norm: &str) -> &'static str {
 /// A yoga answer that says "never" is filed as that word ("mai" in Italian),
 /// anything with some experience in it as the user said it.
 fn never_or(clause: &str) -> String {
-    let n = normalise(clause);
+    let n = norm(clause);
     // "Never tried it": the experience word is itself denied.
     let some = has(&n, SOME_EXPERIENCE) && !negated(&n, SOME_EXPERIENCE);
     if has(&n, NEGATIVE) && !some {
@@ -658,11 +659,7 @@ mod tests {
         ] {
             for cue in list {
                 let bare = cue.trim_end_matches('*');
-                assert_eq!(
-                    normalise(bare).trim(),
-                    bare,
-                    "cue {cue:?} would never match"
-                );
+                assert_eq!(norm(bare).trim(), bare, "cue {cue:?} would never match");
             }
         }
     }
