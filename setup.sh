@@ -51,6 +51,6 @@ cargo build --workspace --all-targets --quiet
 
 # The default models for sessions (LLM, speech, pose, faces), the tiny LLM
 # the tests use, and the test photos.
-# The binary just built, run directly: `cargo run -p tutor-app` would resolve
-# features for that one package and build llama.cpp a second time.
+# The binary just built, run directly (`cargo run -p tutor-app` reuses the same
+# build: .ci/same-features checks that the features agree).
 "${CARGO_TARGET_DIR:-target}/debug/tutor" models fetch --with tiny --with photos
