@@ -10,7 +10,7 @@ use tutor_engine::agent::intent::Intent;
 use tutor_engine::agent::prompts::Prompts;
 use tutor_engine::agent::summary::fields_from_facts;
 use tutor_engine::agent::{Effect, Manager, ManagerConfig, StageDecider};
-use tutor_engine::eval::dialogues::{score_field, DialogueReport, FACT_FIELDS};
+use tutor_engine::eval::dialogues::{field_misses, score_field, DialogueReport, FACT_FIELDS};
 use tutor_engine::memory::recall::{MemoryRecall, SummaryRecall};
 use tutor_engine::session::script::{Event, FrameSource, Script};
 use tutor_engine::testing::llm::FakeLlm;
@@ -161,8 +161,9 @@ fn replay(split: &str) -> Replay {
                 let value = written.get(field).cloned().unwrap_or_default();
                 let s = score_field(&facts, &value);
                 if s.found < s.stated || s.supported < s.written {
+                    let (missed, unsupported) = field_misses(&facts, &value);
                     fact_misses.push(format!(
-                        "{name}: {field}: stated {facts:?} written {value:?}"
+                        "{name}: {field}: missed {missed:?} unsupported {unsupported:?} (written {value:?})"
                     ));
                 }
             }
@@ -215,7 +216,8 @@ fn development_summaries_hold_what_was_said() {
         );
     }
     // The bar is 0.95 on unseen dialogues; this guards what the
-    // rules reach on the corpus they were written against (0.914 / 0.914).
+    // rules reach on the corpus they were written against (0.928 / 0.905 on
+    // the 53 dialogues; 0.845 / 0.816 before the rules met the last 13).
     assert!(recall >= 0.90, "summary field recall {recall:.3} on dev");
     assert!(
         precision >= 0.90,

@@ -337,7 +337,8 @@ impl Manager {
             // clauses beside them may.
             Status::FeedbackAsked => facts::capture_talk(&mut wm.facts, user_text, true),
             Status::TrainingStarted | Status::PoseInProgress | Status::TrainingFinished => {
-                facts::capture_talk(&mut wm.facts, user_text, false)
+                facts::capture_talk(&mut wm.facts, user_text, false);
+                facts::capture_past(&mut wm.facts, user_text);
             }
             _ => {}
         }

@@ -293,8 +293,31 @@ fn content(s: &str) -> Vec<String> {
     normalise(s)
         .split_whitespace()
         .filter(|w| !STOP_WORDS.contains(w))
-        .map(|w| w.chars().take(5).collect())
+        .map(stem)
         .collect()
+}
+
+/// A crude stem, enough to match a fact across word forms ("I knit" and
+/// "knitting", "reads" and "read", "baking" and "bake"): English endings
+/// off, a doubled last consonant undone, then the first five letters. The
+/// five letters alone (the first scorer) missed those three.
+fn stem(w: &str) -> String {
+    let mut w = w.to_string();
+    if w.chars().count() > 4 {
+        for suffix in ["ing", "ed", "es", "s", "e"] {
+            if w.ends_with(suffix) && w.chars().count() - suffix.len() >= 3 {
+                w.truncate(w.len() - suffix.len());
+                break;
+            }
+        }
+    } else if w.chars().count() == 4 && w.ends_with('e') {
+        w.pop();
+    }
+    let c: Vec<char> = w.chars().collect();
+    if c.len() >= 4 && c[c.len() - 1] == c[c.len() - 2] && !"aeiou".contains(c[c.len() - 1]) {
+        w.pop();
+    }
+    w.chars().take(5).collect()
 }
 
 fn is_none_fact(s: &str) -> bool {
@@ -348,6 +371,35 @@ pub fn score_field(stated: &[String], written: &str) -> FieldScore {
         supported,
         written: real.len(),
     }
+}
+
+/// What [`score_field`] counted against a field: the stated facts not
+/// found, and the written items no stated fact supports.
+pub fn field_misses(stated: &[String], written: &str) -> (Vec<String>, Vec<String>) {
+    let items: Vec<String> = written
+        .split([',', ';'])
+        .map(|x| x.trim().to_string())
+        .filter(|x| !x.is_empty())
+        .collect();
+    let value_is_none = items.iter().all(|x| is_none_fact(x));
+    let missed = stated
+        .iter()
+        .filter(|f| {
+            if is_none_fact(f) {
+                !value_is_none
+            } else {
+                !(same_fact(written, f) || items.iter().any(|i| same_fact(i, f)))
+            }
+        })
+        .cloned()
+        .collect();
+    let unsupported = items
+        .iter()
+        .filter(|i| !is_none_fact(i))
+        .filter(|i| !stated.iter().any(|f| same_fact(f, i) || same_fact(i, f)))
+        .cloned()
+        .collect();
+    (missed, unsupported)
 }
 
 /// Median and 95th percentile.

@@ -112,16 +112,15 @@ fn statements(text: &str) -> Vec<Sentence> {
             " però ",
             " pero ",
             " also ",
+            " anche se ",
+            " even though ",
             " anche ",
-            " while ",
             " mentre ",
         ] {
-            parts = parts
-                .iter()
-                .flat_map(|p| p.split(sep).map(str::to_string).collect::<Vec<_>>())
-                .collect();
+            parts = parts.iter().flat_map(|p| split_at(p, sep)).collect();
         }
         let single = parts.len() == 1;
+        let mut yoga_topic = false;
         let pieces: Vec<Piece> = parts
             .iter()
             .enumerate()
@@ -137,20 +136,79 @@ fn statements(text: &str) -> Vec<Sentence> {
             })
             // "Yoga?" echoed, or "And yoga, …" opening what follows.
             .filter(|(_, p)| {
-                !matches!(
+                let echo = matches!(
                     norm(p).trim(),
-                    "yoga" | "and yoga" | "e lo yoga" | "lo yoga"
-                )
+                    "yoga"
+                        | "and yoga"
+                        | "e lo yoga"
+                        | "lo yoga"
+                        | "as for yoga"
+                        | "quanto allo yoga"
+                );
+                yoga_topic |= echo;
+                !echo && !matches!(norm(p).trim(), "sport" | "sports" | "lo sport")
             })
             .map(|(_, p)| Piece::new(p))
             .filter(|p| !p.norm.trim().is_empty())
-            .filter(|p| !is_ack(&p.norm) && !introduces(p))
+            .filter(|p| !is_ack(&p.norm) && !introduces(p) && !is_hedge(&p.norm))
+            // ", which is murder on my back": an aside about the clause before;
+            // "I'll tell my daughter": news for someone else, no opinion.
+            .filter(|p| {
+                !has_lead(
+                    &p.norm,
+                    &[
+                        "which",
+                        "che mi",
+                        "che e",
+                        "che ci",
+                        "i'll tell",
+                        "ill tell",
+                        "lo diro",
+                    ],
+                )
+            })
             .filter(|p| !is_request(&p.text) || is_difficulty(&p.norm))
             .filter(|p| !about_the_robot(&p.norm))
             .collect();
         if !pieces.is_empty() {
-            out.push(Sentence { pieces, whole });
+            out.push(Sentence {
+                pieces,
+                whole,
+                yoga_topic,
+            });
         }
+    }
+    out
+}
+
+/// `text` cut at `sep`, except inside fixed pairs ("on and off", "now and
+/// then", "vero e proprio"), which are one phrase.
+fn split_at(text: &str, sep: &str) -> Vec<String> {
+    const PAIRS: &[&str] = &[
+        "on and off",
+        "off and on",
+        "now and then",
+        "now and again",
+        "veri e propri",
+        "vero e proprio",
+        "vera e propria",
+        "vere e proprie",
+    ];
+    let mut out: Vec<String> = Vec::new();
+    for part in text.split(sep) {
+        if let Some(prev) = out.last_mut() {
+            let joined = format!("{prev}{sep}{part}").to_lowercase();
+            let (a, b) = (prev.to_lowercase(), part.to_lowercase());
+            if PAIRS
+                .iter()
+                .any(|p| joined.contains(p) && !a.contains(p) && !b.contains(p))
+            {
+                prev.push_str(sep);
+                prev.push_str(part);
+                continue;
+            }
+        }
+        out.push(part.to_string());
     }
     out
 }
@@ -159,6 +217,8 @@ fn statements(text: &str) -> Vec<Sentence> {
 struct Sentence {
     pieces: Vec<Piece>,
     whole: String,
+    /// It opened with "and yoga, …": what follows is about yoga.
+    yoga_topic: bool,
 }
 
 fn is_question(norm: &str, sentence_asks: bool) -> bool {
@@ -207,7 +267,6 @@ fn tidy_clause(p: &str) -> String {
             "so ",
             "yes ",
             "yeah ",
-            "no ",
             "um ",
             "hmm ",
             "ok ",
@@ -224,6 +283,8 @@ fn tidy_clause(p: &str) -> String {
             "mah ",
             "e ",
             "ma ",
+            "però ",
+            "pero ",
             "poi ",
             "anche ",
             "guardi ",
@@ -251,7 +312,36 @@ fn tidy_clause(p: &str) -> String {
             None => break,
         }
     }
+    // "un po' corta però": a conjunction left at the end joins nothing.
+    loop {
+        let lower = s.to_lowercase();
+        let cut = [" però", " pero", " though", " anyway", " comunque", " too"]
+            .iter()
+            .find(|t| lower.ends_with(*t) && !(**t == " too" && words_count(s) <= 2));
+        match cut {
+            Some(t) => s = s[..s.len() - t.len()].trim_end(),
+            None => break,
+        }
+    }
     s.trim().to_string()
+}
+
+fn has_lead(norm: &str, leads: &[&str]) -> bool {
+    leads.iter().any(|w| norm.starts_with(&format!(" {w} ")))
+}
+
+/// "If that counts", "se conta": the clause hedges and states nothing.
+fn is_hedge(norm: &str) -> bool {
+    let t = norm.trim();
+    HEDGES.contains(&t)
+}
+
+/// A clause about someone else ("my husband plays golf", "lei fa yoga").
+fn about_someone_else(norm: &str) -> bool {
+    OTHER_PERSON
+        .iter()
+        .any(|w| norm.starts_with(&format!(" {w} ")))
+        && !has(norm, WITH_ME)
 }
 
 fn words_count(s: &str) -> usize {
@@ -341,19 +431,39 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
     for Sentence {
         pieces: sentence,
         whole,
+        yoga_topic,
     } in statements(text)
     {
         // Yoga said about this session ("let's start the yoga") is no experience.
         let about_yoga = whole.contains(" yoga ") && !has(&whole, SESSION_YOGA);
+        // What someone else does is not the user's fact.
+        let sentence: Vec<Piece> = sentence
+            .into_iter()
+            .filter(|p| !about_someone_else(&p.norm))
+            .collect();
+        if sentence.is_empty() {
+            continue;
+        }
+        let topic_filed = std::cell::Cell::new(false);
         let groups = group(&sentence, true, |p| {
             let n = &p.norm;
+            if has(n, HOBBY_FIRST) && !(asked == Some(Slot::Yoga) || n.contains(" yoga ")) {
+                return Some(Profile::Hobby);
+            }
             let sport = has(n, SPORTS) || has(n, SPORTS_MORE);
+            if yoga_topic && !sport {
+                // One fact: the clauses after the first are its details.
+                return (!topic_filed.replace(true) || starts_anew(n)).then_some(Profile::Yoga);
+            }
             if (about_yoga || asked == Some(Slot::Yoga))
                 && (n.contains(" yoga ")
                     || has(n, SOME_EXPERIENCE) && !has(n, PAST_SPORT_ONLY)
                     || (asked == Some(Slot::Yoga) && !sport))
             {
-                return Some(Profile::Yoga);
+                // "Off and on for a decade, nothing fancy" is one answer.
+                // A clause with its own subject is a fact of its own.
+                return (!topic_filed.replace(true) || n.contains(" yoga ") || starts_anew(n))
+                    .then_some(Profile::Yoga);
             }
             let past = has(n, PAST);
             let strong_past = has(n, STRONG_PAST);
@@ -400,7 +510,9 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
         filed.extend(groups);
     }
     filed.extend(last);
+    let mut current_filed = false;
     for (field, fact) in filed {
+        current_filed |= field == Profile::Current;
         match field {
             Profile::Current => Facts::add(&mut facts.current_sports, fact),
             Profile::Past => Facts::add(&mut facts.past_sports, fact),
@@ -421,12 +533,15 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
     }
     match asked {
         Some(Slot::Sports) if answers_sports(text) || none_said => {
-            if !sport_seen && (has(&all, NONE) || none_said) {
+            if none_said && !current_filed {
+                // "No sport, but I paint": the hobby does not answer for sport.
+                Facts::add(&mut facts.current_sports, never_word_sport(&all).into());
+            } else if !sport_seen && has(&all, NONE) {
                 Facts::add(&mut facts.current_sports, never_word_sport(&all).into());
             } else if !sport_seen {
                 // "twice a week, on Sundays": an answer without a sport word.
                 let c = tidy_clause(text);
-                if words_count(&c) > 0 && !is_ack(&norm(&c)) {
+                if words_count(&c) > 0 && !is_ack(&norm(&c)) && !is_request(text) {
                     Facts::add(&mut facts.current_sports, c);
                 }
             }
@@ -576,6 +691,20 @@ pub fn capture_talk(facts: &mut Facts, text: &str, asked: bool) {
     }
 }
 
+/// A past sport volunteered during the training ("I was a gymnast until I
+/// was fifteen"): filed as the profiling answers file it. Only the past:
+/// a sport or pastime named now ("stiff from all the gardening") is about
+/// the pose.
+pub fn capture_past(facts: &mut Facts, text: &str) {
+    let mut said = Facts::default();
+    capture(&mut said, text, None);
+    for p in said.past_sports {
+        if !is_difficulty(&norm(&p)) {
+            Facts::add(&mut facts.past_sports, p);
+        }
+    }
+}
+
 /// The level a new user's yoga experience points to: 1 for none or a little,
 /// 2 for regular practice, 3 for teachers and advanced practitioners.
 pub fn level_for(facts: &Facts) -> u8 {
@@ -656,6 +785,10 @@ mod tests {
             PAST_SPORT_ONLY,
             WISH,
             PAST_VERBS,
+            HEDGES,
+            OTHER_PERSON,
+            WITH_ME,
+            HOBBY_FIRST,
         ] {
             for cue in list {
                 let bare = cue.trim_end_matches('*');
@@ -704,6 +837,69 @@ mod tests {
         );
         assert_eq!(g.current_sports, vec!["I do CrossFit".to_string()]);
         assert_eq!(g.yoga_experience.len(), 1, "{g:?}");
+    }
+
+    #[test]
+    fn someone_elses_sport_hedges_and_asides_state_nothing() {
+        let mut f = Facts::default();
+        capture(
+            &mut f,
+            "My brother plays rugby but I don't do any sport. I paint, if that counts.",
+            Some(Slot::Sports),
+        );
+        assert!(
+            f.past_sports.is_empty() && f.hobbies == ["I paint"],
+            "{f:?}"
+        );
+        assert_eq!(f.current_sports, ["none"], "{f:?}");
+        let mut g = Facts::default();
+        capture(
+            &mut g,
+            "Mia moglie fa yoga da anni. Io mai.",
+            Some(Slot::Yoga),
+        );
+        assert_eq!(g.yoga_experience, ["mai"], "{g:?}");
+        let mut h = Facts::default();
+        capture(
+            &mut h,
+            "I go climbing on Saturdays, which my knees hate.",
+            Some(Slot::Sports),
+        );
+        assert_eq!(h.current_sports, ["I go climbing on Saturdays"], "{h:?}");
+    }
+
+    #[test]
+    fn a_yoga_topic_keeps_its_details_together() {
+        let mut f = Facts::default();
+        let filled = capture(
+            &mut f,
+            "I cycle to work. Oh, and yoga, only three times, with my aunt, last spring.",
+            Some(Slot::Sports),
+        );
+        assert!(filled.contains(&Slot::Yoga), "{filled:?}");
+        assert_eq!(
+            f.yoga_experience,
+            ["only three times, with my aunt, last spring"],
+            "{f:?}"
+        );
+        let mut g = Facts::default();
+        capture(
+            &mut g,
+            "Off and on for a decade, nothing fancy.",
+            Some(Slot::Yoga),
+        );
+        assert_eq!(g.yoga_experience.len(), 1, "{g:?}");
+        assert!(g.yoga_experience[0].starts_with("Off and on"), "{g:?}");
+    }
+
+    #[test]
+    fn a_past_sport_said_during_the_training_is_kept() {
+        let mut f = Facts::default();
+        capture_past(&mut f, "Ha, I was a rower until I was twenty. Next one!");
+        assert_eq!(f.past_sports.len(), 1, "{f:?}");
+        let mut g = Facts::default();
+        capture_past(&mut g, "My legs are stiff from all the gardening.");
+        assert!(g.is_empty(), "{g:?}");
     }
 
     #[test]

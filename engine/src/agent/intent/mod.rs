@@ -350,7 +350,22 @@ fn stop_is_about_something_else(n: &str) -> bool {
 fn is_rhetorical(n: &str) -> bool {
     matches!(
         n.trim(),
-        "why not" | "perche no" | "right" | "ok" | "yes" | "si" | "vero" | "giusto"
+        "why not"
+            | "perche no"
+            | "right"
+            | "ok"
+            | "yes"
+            | "si"
+            | "vero"
+            | "giusto"
+            // The topic echoed before the answer: "Lo yoga? No, mai provato."
+            | "yoga"
+            | "lo yoga"
+            | "and yoga"
+            | "e lo yoga"
+            | "sport"
+            | "sports"
+            | "lo sport"
     )
 }
 
@@ -416,13 +431,47 @@ pub fn extract_name(text: &str) -> Option<String> {
             }
         }
     }
-    // "Hi, Nathaniel here".
+    // "Hi, Nathaniel here", but not "a class here, a class there": the
+    // name is written as one, unless the user writes nothing in capitals.
+    let lowercase_writer = !text.chars().any(char::is_uppercase);
     for i in 1..words.len() {
         if (lower[i] == "here" || lower[i] == "qui")
             && is_name(words[i - 1])
             && !is_greeting(&lower[i - 1])
+            && (lowercase_writer || words[i - 1].chars().next().is_some_and(char::is_uppercase))
+            && !(i >= 2 && ARTICLES.contains(&lower[i - 2].as_str()))
         {
             return Some(clean(words[i - 1]));
+        }
+    }
+    // "Good evening. Martin Hughes.": a sentence of its own that is only a
+    // name (one to three words, each written as a name), after a greeting
+    // or as first and last name; "Cool. What's your name?" names nobody.
+    let mut greeted = false;
+    for sentence in text.split(['.', '!', ';', '\n']) {
+        let said: Vec<String> = sentence
+            .split(|c: char| c.is_whitespace() || c == ',')
+            .filter(|w| !w.is_empty())
+            .map(|w| w.to_lowercase())
+            .collect();
+        if !said.is_empty() && said.iter().all(|w| is_greeting(w) || w == "good") {
+            greeted = true;
+            continue;
+        }
+        let ws: Vec<&str> = sentence
+            .split(|c: char| c.is_whitespace() || c == ',')
+            .filter(|w| !w.is_empty())
+            .collect();
+        if (1..=3).contains(&ws.len())
+            && ws.iter().all(|w| {
+                w.chars().next().is_some_and(char::is_uppercase)
+                    && is_name(w)
+                    && !is_greeting(&w.to_lowercase())
+            })
+            && (greeted || ws.len() >= 2)
+            && !text.contains('?')
+        {
+            return Some(clean(ws[0]));
         }
     }
     // "Ciao, Martina.", "Hi Jo".
@@ -443,6 +492,9 @@ pub fn extract_name(text: &str) -> Option<String> {
     None
 }
 
+/// Words before a noun: "a class here" names nobody.
+const ARTICLES: &[&str] = &["a", "an", "the", "un", "una", "uno", "il", "lo", "la"];
+
 fn is_greeting(w: &str) -> bool {
     matches!(
         w,
@@ -453,6 +505,8 @@ fn is_greeting(w: &str) -> bool {
             | "buongiorno"
             | "buonasera"
             | "morning"
+            | "evening"
+            | "afternoon"
             | "yes"
             | "no"
             | "ok"
@@ -526,6 +580,22 @@ mod tests {
         assert_eq!(extract_name("Sono curiosa di provare"), None);
         assert_eq!(extract_name("Marco."), Some("Marco".into()));
         assert_eq!(extract_name("Hello."), None);
+        assert_eq!(
+            extract_name("Good evening. Martin Hughes."),
+            Some("Martin".into())
+        );
+        assert_eq!(
+            extract_name("Good afternoon. Desmond."),
+            Some("Desmond".into())
+        );
+        assert_eq!(
+            extract_name("On and off for years. A class here, a class there."),
+            None
+        );
+        assert_eq!(extract_name("Hi, Nathaniel here"), Some("Nathaniel".into()));
+        assert_eq!(extract_name("Good morning."), None);
+        assert_eq!(extract_name("Evening. Yes, fine."), None);
+        assert_eq!(extract_name("Cool. What's your name?"), None);
         assert_eq!(
             classify_with("Hi, I'm Anna, what's your name?", true),
             Intent::Name
