@@ -6,6 +6,7 @@ pub mod memory;
 pub mod perception;
 pub mod robot;
 pub mod tui;
+pub mod turn;
 pub mod voice;
 
 use crate::wiring::engine::EngineArgs;
@@ -26,6 +27,25 @@ pub enum BenchCommand {
         keep: bool,
         #[command(flatten)]
         engine: EngineArgs,
+    },
+    /// A spoken turn end to end: the scripts' user lines spoken (espeak-ng)
+    /// into the real ear in real time, the session, and Piper's first audio;
+    /// last voiced sample to first reply audio, with its breakdown, against
+    /// the earlier pipeline (stages and words by the model) in the same run
+    Turn {
+        /// Scripts whose `say` lines are spoken [default: new_user, digression
+        /// and stop_early: 27 turns]
+        #[arg(long)]
+        script: Vec<PathBuf>,
+        /// Leave out the reference pipelines
+        #[arg(long)]
+        no_reference: bool,
+        #[command(flatten)]
+        engine: EngineArgs,
+        #[command(flatten)]
+        senses: crate::wiring::senses::SenseArgs,
+        #[command(flatten)]
+        voice: crate::wiring::body::VoiceArgs,
     },
     /// Long-term memory on a generated population: identity retrieval, a
     /// two-hop Cypher aggregation, a RAG query, ingesting one session
@@ -81,6 +101,23 @@ pub fn run(home: &Home, cmd: BenchCommand) -> Result<()> {
             keep,
             engine,
         } => agent::run(home, &script, keep, &engine),
+        BenchCommand::Turn {
+            script,
+            no_reference,
+            engine,
+            senses,
+            voice,
+        } => {
+            let scripts = if script.is_empty() {
+                ["new_user", "digression", "stop_early"]
+                    .iter()
+                    .map(|s| PathBuf::from(format!("data/scripts/{s}.jsonl")))
+                    .collect()
+            } else {
+                script
+            };
+            turn::run(home, &scripts, !no_reference, &engine, &senses, &voice)
+        }
         BenchCommand::Memory { users, seed, query } => {
             let minilm = tutor_models::minilm::MiniLm::load(&home.models())
                 .map(|m| Box::new(m) as Box<dyn tutor_engine::memory::embed::Embedder>)

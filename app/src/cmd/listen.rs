@@ -79,6 +79,7 @@ pub fn run(home: &Home, args: ListenArgs) -> Result<()> {
                     audio_s: 0.0,
                     elapsed_s: 0.0,
                     end_to_final_s: None,
+                    final_s: None,
                 },
                 true,
             ),

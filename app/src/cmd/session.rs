@@ -89,7 +89,8 @@ pub fn run(home: &Home, args: SessionArgs) -> Result<()> {
                 args.engine.lang,
                 None,
                 &mut emit,
-            )?;
+            )?
+            .evaluate_ahead(args.engine.ahead(true));
             let runner = crate::wiring::body::equip(home, &args.body, runner)?;
             super::interactive::run(
                 home,

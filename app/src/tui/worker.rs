@@ -218,7 +218,8 @@ fn run(setup: Setup, tx: &Ui, rx: Receiver<Command>, cmds: Sender<Command>) -> R
         lang,
         seed.as_deref(),
         &mut emit,
-    )?;
+    )?
+    .evaluate_ahead(setup.engine.ahead(true));
     let approvals = tx.clone();
     let runner = crate::wiring::body::equip_with(&setup.home, &setup.body, runner, |r| {
         let (gate, handle) = Approval::new(r);

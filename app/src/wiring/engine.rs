@@ -67,6 +67,28 @@ pub struct EngineArgs {
     /// Seconds before a pose counts as failed
     #[arg(long, default_value_t = 60.0)]
     pub time_limit: f64,
+    /// Evaluate the next answer's prompt between turns, while the tutor
+    /// speaks and the user answers [default: on for live sessions (typed,
+    /// the microphone, the console), off for scripted replays]
+    #[arg(long, value_enum, value_name = "on|off")]
+    pub evaluate_ahead: Option<Toggle>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Toggle {
+    On,
+    Off,
+}
+
+impl EngineArgs {
+    /// Whether to evaluate ahead: as asked, else only where the time
+    /// between turns is a live user's.
+    pub fn ahead(&self, live: bool) -> bool {
+        match self.evaluate_ahead {
+            Some(t) => t == Toggle::On,
+            None => live,
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -237,7 +259,9 @@ pub fn new_runner<'a>(
             summary_attempts: 3,
         },
         emit,
-    )?;
+    )?
+    // A live session's caller turns it on (`EngineArgs::ahead(true)`).
+    .evaluate_ahead(args.ahead(false));
     Ok(match ingest {
         Some(t) => runner.ingest_into(t),
         None => runner,

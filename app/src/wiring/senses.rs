@@ -34,6 +34,11 @@ pub struct SenseArgs {
     /// CPU threads for speech and vision models
     #[arg(long, default_value_t = 2)]
     pub sense_threads: u32,
+    /// Play streamed WAV files (`"stream": true` hear lines) into the ear in
+    /// real time, as a microphone delivers them, and time the end of speech
+    /// from the last voiced sample
+    #[arg(long)]
+    pub stt_realtime: bool,
 }
 
 impl Default for SenseArgs {
@@ -44,6 +49,7 @@ impl Default for SenseArgs {
             pose_size: 256,
             face_threshold: tutor_engine::perception::faces::DEFAULT_THRESHOLD,
             sense_threads: 2,
+            stt_realtime: false,
         }
     }
 }
@@ -97,6 +103,9 @@ pub fn stt_command(home: &Home, args: &SenseArgs, lang: Option<Lang>) -> Result<
         args.sense_threads,
     );
     cmd.log = Some(home.root.join("logs").join("tutor-stt.log"));
+    if args.stt_realtime {
+        cmd.args.push("--realtime".into());
+    }
     Ok(cmd)
 }
 

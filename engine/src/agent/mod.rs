@@ -185,6 +185,21 @@ impl Manager {
         Ok(self.llm.prefill(&[sys])?)
     }
 
+    /// Evaluate the next answer's prompt up to the user's words, between
+    /// turns, while the tutor speaks and the user answers: with stages by
+    /// code the model runs only for answers to questions, so without this
+    /// an answer evaluated every turn since the last one (4-8 s measured).
+    /// `None` where there is nothing to do (stages by the model, which
+    /// evaluate every turn anyway, or a closed session).
+    pub fn evaluate_ahead(&mut self) -> Result<Option<PromptStats>, ManagerError> {
+        if !self.wm.stages_by_code || self.wm.status == Status::Closed {
+            return Ok(None);
+        }
+        let mut messages = vec![self.system_message()];
+        messages.extend(self.history.iter().cloned());
+        Ok(Some(self.llm.prefill(&messages)?))
+    }
+
     fn system_message(&self) -> Message {
         let p = self.prompts.lang(self.wm.language);
         let mut text = if self.wm.stages_by_code {

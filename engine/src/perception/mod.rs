@@ -233,6 +233,9 @@ pub struct Transcript {
     pub elapsed_s: f64,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub end_to_final_s: Option<f64>,
+    /// Of `end_to_final_s`, the final transcription pass.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_s: Option<f64>,
 }
 
 pub trait SpeechToText {

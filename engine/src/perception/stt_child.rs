@@ -313,6 +313,7 @@ fn transcript(ev: Event) -> Result<Transcript, PerceptionError> {
             audio_s,
             elapsed_s,
             end_to_final_s,
+            final_s,
             ..
         } => Ok(Transcript {
             text,
@@ -320,6 +321,7 @@ fn transcript(ev: Event) -> Result<Transcript, PerceptionError> {
             audio_s,
             elapsed_s,
             end_to_final_s,
+            final_s,
         }),
         other => Err(unexpected(&other)),
     }

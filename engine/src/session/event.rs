@@ -217,6 +217,9 @@ pub enum SessionEvent {
         audio_s: f64,
         elapsed_s: f64,
         end_to_final_s: Option<f64>,
+        /// Of that, the final transcription pass (absent in older records).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        final_s: Option<f64>,
     },
     HearError {
         line: usize,

@@ -165,6 +165,7 @@ pub struct Runner<'a> {
     tally: Tally,
     said: Vec<String>,
     oracle: Option<Oracle>,
+    ahead: bool,
     source: String,
     last_stage: Option<Tool>,
     senses: crate::perception::Senses,
@@ -210,6 +211,7 @@ impl<'a> Runner<'a> {
             tally: Tally::default(),
             said: Vec::new(),
             oracle: None,
+            ahead: false,
             source: String::new(),
             last_stage: None,
             senses: Default::default(),
@@ -539,7 +541,26 @@ impl<'a> Runner<'a> {
             Effect::StartPose(spec) => self.start_pose(*spec)?,
             Effect::Closed | Effect::None => {}
         }
+        if self.ahead {
+            let t0 = std::time::Instant::now();
+            if let Some(stats) = self.manager.evaluate_ahead()? {
+                tracing::debug!(
+                    evaluated = stats.evaluated,
+                    total = stats.total,
+                    ms = t0.elapsed().as_secs_f64() * 1000.0,
+                    "evaluated ahead"
+                );
+            }
+        }
         Ok(())
+    }
+
+    /// Evaluate the next answer's prompt between turns (see
+    /// [`crate::agent::Manager::evaluate_ahead`]): for live sessions, where the time
+    /// between turns is the user's; a scripted replay has none to spare.
+    pub fn evaluate_ahead(mut self, on: bool) -> Self {
+        self.ahead = on;
+        self
     }
 
     /// What memory gave the greeting and the plan, for the console.

@@ -92,6 +92,7 @@ impl<'a> Runner<'a> {
                     audio_s: t.audio_s,
                     elapsed_s: t.elapsed_s,
                     end_to_final_s: t.end_to_final_s,
+                    final_s: t.final_s,
                 })?;
                 self.say(line, &t.text, expect)
             }

@@ -38,6 +38,7 @@ impl FakeSpeech {
             audio_s: 1.0,
             elapsed_s: 0.0,
             end_to_final_s: None,
+            final_s: None,
         })
     }
 }

@@ -133,6 +133,10 @@ pub enum Event {
         /// From the end of speech (VAD) to this transcript, where streamed.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         end_to_final_s: Option<f64>,
+        /// Of that, the final transcription pass (the rest is the silence
+        /// the endpointer waits for, and any lag behind the audio).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        final_s: Option<f64>,
     },
     Devices {
         id: u64,
@@ -276,6 +280,7 @@ mod tests {
                     audio_s: 2.9,
                     elapsed_s: 3.1,
                     end_to_final_s: Some(1.4),
+                    final_s: None,
                 },
                 r#"{"event":"final","id":2,"text":"Hello.","segments":[{"start_s":0.4,"end_s":2.2,"text":"Hello."}],"audio_s":2.9,"elapsed_s":3.1,"end_to_final_s":1.4}"#,
             ),
@@ -287,6 +292,7 @@ mod tests {
                     audio_s: 2.0,
                     elapsed_s: 0.5,
                     end_to_final_s: None,
+                    final_s: None,
                 },
                 r#"{"event":"final","id":1,"text":"","segments":[],"audio_s":2.0,"elapsed_s":0.5}"#,
             ),

@@ -22,12 +22,16 @@ struct Args {
     ort: Option<PathBuf>,
     threads: i32,
     full_window: bool,
+    /// Feed WAV files to the endpointer at the speed a microphone delivers
+    /// them, so a streamed file's latency is what a live user waits.
+    realtime: bool,
 }
 
 fn parse_args() -> Result<Args, String> {
     let mut a = std::env::args().skip(1);
     let (mut model, mut vad, mut ort, mut threads) = (None, None, None, 2);
     let mut full_window = false;
+    let mut realtime = false;
     while let Some(k) = a.next() {
         let mut v = || a.next().ok_or_else(|| format!("{k} needs a value"));
         match k.as_str() {
@@ -36,8 +40,9 @@ fn parse_args() -> Result<Args, String> {
             "--ort" => ort = Some(PathBuf::from(v()?)),
             "--threads" => threads = v()?.parse().map_err(|_| "--threads needs a number".to_string())?,
             "--full-window" => full_window = true,
+            "--realtime" => realtime = true,
             "-h" | "--help" => {
-                return Err("usage: tutor-stt --model GGML.bin [--vad silero_vad.onnx --ort libonnxruntime.so] [--threads N] [--full-window]".into())
+                return Err("usage: tutor-stt --model GGML.bin [--vad silero_vad.onnx --ort libonnxruntime.so] [--threads N] [--full-window] [--realtime]".into())
             }
             other => return Err(format!("unknown argument {other:?} (try --help)")),
         }
@@ -52,6 +57,7 @@ fn parse_args() -> Result<Args, String> {
         ort,
         threads,
         full_window,
+        realtime,
     })
 }
 
@@ -153,6 +159,7 @@ fn main() {
                     &wav,
                     lang.as_deref(),
                     stream,
+                    args.realtime,
                 ) {
                     error(Some(id), code, m);
                 }
@@ -195,6 +202,7 @@ fn transcribe(
     wav: &str,
     lang: Option<&str>,
     stream: bool,
+    realtime: bool,
 ) -> Result<(), Fail> {
     let started = Instant::now();
     let pcm = audio::read_wav(std::path::Path::new(wav))
@@ -203,8 +211,20 @@ fn transcribe(
     match (vad, stream) {
         (Some(vad), true) => {
             let mut u = stream::Utterances::new(whisper, vad, lang, id, false);
-            // Blocks of 100 ms, as a microphone delivers them.
-            for block in pcm.chunks(1_600) {
+            if realtime {
+                u.paced_from = Some(Instant::now());
+            }
+            // Blocks of 100 ms, as a microphone delivers them; in real time,
+            // each no sooner than its last sample was spoken (a block that
+            // falls behind, while a partial is transcribed, goes at once,
+            // as from a microphone's buffer).
+            for (k, block) in pcm.chunks(1_600).enumerate() {
+                if let Some(t0) = u.paced_from {
+                    let due = t0 + Duration::from_secs_f64((k + 1) as f64 * 0.1);
+                    if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                        std::thread::sleep(wait);
+                    }
+                }
                 u.push(block, &mut emit).map_err(model)?;
             }
             u.finish(started, &mut emit).map_err(model)
@@ -236,6 +256,7 @@ fn transcribe(
                 audio_s: pcm.len() as f64 / audio::RATE as f64,
                 elapsed_s: started.elapsed().as_secs_f64(),
                 end_to_final_s: None,
+                final_s: None,
             });
             Ok(())
         }

@@ -30,6 +30,10 @@ pub struct Utterances<'a> {
     text: Vec<String>,
     segments: Vec<Segment>,
     end_to_final: Option<f64>,
+    final_s: Option<f64>,
+    /// When the audio began, for audio that arrives in real time: latency is
+    /// then measured from when the last voiced sample was spoken.
+    pub paced_from: Option<Instant>,
     pub heard_speech: bool,
     pub done: bool,
 }
@@ -59,6 +63,8 @@ impl<'a> Utterances<'a> {
             text: vec![],
             segments: vec![],
             end_to_final: None,
+            final_s: None,
+            paced_from: None,
             heard_speech: false,
             done: false,
         }
@@ -119,8 +125,18 @@ impl<'a> Utterances<'a> {
         let t0 = Instant::now();
         let (text, segs) = self.whisper.transcribe(&self.utterance, self.lang, false)?;
         // What the user waits for: the silence the endpointer needs to be
-        // sure the turn is over, then the transcription.
-        self.end_to_final = Some(self.ep.end_silence_s + t0.elapsed().as_secs_f64());
+        // sure the turn is over, then the transcription; in real time, from
+        // the moment the last voiced sample was spoken to now (so any lag
+        // behind the audio counts too).
+        let final_s = t0.elapsed().as_secs_f64();
+        self.final_s = Some(final_s);
+        self.end_to_final = Some(match self.paced_from {
+            Some(began) => {
+                let last_voice = (self.seconds() - self.ep.end_silence_s).max(0.0);
+                began.elapsed().as_secs_f64() - last_voice
+            }
+            None => self.ep.end_silence_s + final_s,
+        });
         if !text.is_empty() {
             self.text.push(text);
         }
@@ -150,6 +166,7 @@ impl<'a> Utterances<'a> {
             audio_s,
             elapsed_s: started.elapsed().as_secs_f64(),
             end_to_final_s: self.end_to_final,
+            final_s: self.final_s,
         });
         Ok(())
     }
