@@ -5,8 +5,8 @@
 //! child with Silero VAD) in real time; the transcripts drive a real session
 //! (the manager, the LLM where the design uses it); each reply's first
 //! audio is then timed on Piper, as sessions speak it (first clause alone).
-//! The references, in the same run: the same pipeline without evaluating
-//! ahead between turns (`--evaluate-ahead off`), and the earlier pipeline,
+//! The references, in the same run: the same pipeline as it was before
+//! (`--evaluate-ahead off --stt-no-early-final`), and the earlier pipeline,
 //! where the model chooses each stage and writes every reply (`--stages
 //! model`).
 //!
@@ -240,6 +240,86 @@ fn run_pipeline(
     Ok(turns)
 }
 
+/// Sentences said in two parts with a pause between, which must stay one
+/// turn (the pause is shorter than the endpointer's 0.7 s).
+const PAUSED: [(&str, &str); 5] = [
+    (
+        "I play football twice a week.",
+        "And I go cycling on Sundays.",
+    ),
+    ("I used to swim.", "But I stopped last year."),
+    ("My shoulders are stiff", "from all the gardening."),
+    ("Can we skip this one?", "My wrist hurts."),
+    ("I have never done yoga", "before today."),
+];
+const PAUSES_S: [&str; 3] = ["0.3", "0.5", "0.62"];
+
+fn sox(args: &[&str]) -> Result<()> {
+    let o = Command::new("sox")
+        .args(args)
+        .output()
+        .context("sox (./setup.sh installs it)")?;
+    if !o.status.success() {
+        return Err(anyhow!("sox: {}", String::from_utf8_lossy(&o.stderr)));
+    }
+    Ok(())
+}
+
+/// The paused sentences, spoken, trimmed of espeak's own silence, joined
+/// with each pause and a microphone's tail.
+fn paused_wavs(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for (i, (a, b)) in PAUSED.iter().enumerate() {
+        let mut parts = Vec::new();
+        for (k, text) in [a, b].iter().enumerate() {
+            let raw = dir.join(format!("p{i}-{k}-raw.wav"));
+            let o = Command::new("espeak-ng")
+                .args(["-v", "en-us", "-s", "160", "-w"])
+                .arg(&raw)
+                .arg(text)
+                .output()
+                .context("espeak-ng (./setup.sh installs it)")?;
+            if !o.status.success() {
+                return Err(anyhow!("espeak-ng: {}", String::from_utf8_lossy(&o.stderr)));
+            }
+            let trimmed = dir.join(format!("p{i}-{k}.wav"));
+            let (r, t) = (raw.display().to_string(), trimmed.display().to_string());
+            sox(&[
+                &r, "-r", "16000", "-c", "1", &t, "silence", "1", "0.02", "0.5%", "reverse",
+                "silence", "1", "0.02", "0.5%", "reverse",
+            ])?;
+            parts.push(t);
+        }
+        for p in PAUSES_S {
+            let a = dir.join(format!("p{i}-a-{p}.wav")).display().to_string();
+            let b = dir.join(format!("p{i}-b.wav")).display().to_string();
+            let w = dir.join(format!("p{i}-{p}.wav"));
+            sox(&[&parts[0], &a, "pad", "0.3", p])?;
+            sox(&[&parts[1], &b, "pad", "0", TAIL_S])?;
+            sox(&[&a, &b, &w.display().to_string()])?;
+            out.push(w);
+        }
+    }
+    Ok(out)
+}
+
+/// Of the paused sentences, how many the ear cut into two turns.
+fn false_cuts(home: &Home, senses: &SenseArgs, wavs: &[PathBuf]) -> Result<usize> {
+    let mut ear = crate::wiring::senses::ears(home, senses, Some(tutor_engine::lang::Lang::En))?;
+    let mut cuts = 0;
+    for w in wavs {
+        let mut ends = 0;
+        ear.transcribe(w, Some("en"), true, &mut |e| {
+            if matches!(e, tutor_engine::perception::HearingEvent::Thinking { .. }) {
+                ends += 1;
+            }
+        })
+        .map_err(|e| anyhow!("{e}"))?;
+        cuts += (ends > 1) as usize;
+    }
+    Ok(cuts)
+}
+
 fn column(turns: &[Turn], f: impl Fn(&Turn) -> f64) -> Percentiles {
     Percentiles::of(&turns.iter().map(f).collect::<Vec<_>>())
 }
@@ -260,7 +340,6 @@ fn summary(name: &str, turns: &[Turn]) -> Value {
         "final_transcript_ms": p(|t| t.final_ms),
         "first_sentence_ms": p(|t| t.first_sentence_ms),
         "first_audio_ms": p(|t| t.first_audio_ms),
-        "transcript_to_first_sentence_ms": p(|t| t.final_ms + t.first_sentence_ms),
         "stages_right": right,
         "stages_annotated": annotated,
         "wer": (w * 1000.0).round() / 1000.0,
@@ -279,6 +358,7 @@ pub fn run(
     std::fs::create_dir_all(&dir)?;
     let result = (|| {
         let spoken = spoken_scripts(scripts, &dir)?;
+        let paused = paused_wavs(&dir)?;
         let senses = SenseArgs {
             stt_realtime: true,
             ..senses.clone()
@@ -292,14 +372,24 @@ pub fn run(
         if reference {
             let mut e = engine.clone();
             e.evaluate_ahead = Some(Toggle::Off);
-            pipelines.push(("code, not ahead", e.clone()));
+            pipelines.push(("code, as before", e.clone()));
             e.stages = Stages::Model;
             pipelines.push(("model (reference)", e));
         }
         let mut all = Vec::new();
         for (name, e) in &pipelines {
             eprintln!("bench turn: {name}: {} scripts in real time…", spoken.len());
+            // The references hear as before: the final pass after the hangover.
+            let senses = SenseArgs {
+                stt_no_early_final: senses.stt_no_early_final || *name != "code",
+                ..senses.clone()
+            };
             let turns = run_pipeline(home, e, &senses, voice, &spoken, &dir.join(name))?;
+            let cuts = if *name == "model (reference)" {
+                None // hears as "code, as before"
+            } else {
+                Some(false_cuts(home, &senses, &paused)?)
+            };
             println!("\n{name}: per turn (ms)");
             println!(
                 "  {:>3}  {:>8} {:>8} {:>8} {:>8} {:>8}  {:<10} heard",
@@ -323,7 +413,12 @@ pub fn run(
                     }
                 );
             }
-            all.push(summary(name, &turns));
+            let mut s = summary(name, &turns);
+            if let Some(c) = cuts {
+                s["false_cuts"] = json!(c);
+                s["paused_sentences"] = json!(paused.len());
+            }
+            all.push(s);
         }
         println!(
             "\n{:<20} {:>16} {:>14} {:>14} {:>14} {:>14} {:>8} {:>6}",
@@ -355,6 +450,16 @@ pub fn run(
                 format!("{}/{}", s["stages_right"], s["stages_annotated"]),
                 s["wer"].as_f64().unwrap_or(0.0) * 100.0
             );
+        }
+        for s in &all {
+            if let Some(c) = s.get("false_cuts") {
+                println!(
+                    "{}: {c} of {} sentences with a pause ({} s) cut in two",
+                    s["pipeline"].as_str().unwrap_or(""),
+                    s["paused_sentences"],
+                    PAUSES_S.join(", ")
+                );
+            }
         }
         println!(
             "{}",

@@ -39,6 +39,11 @@ pub struct SenseArgs {
     /// from the last voiced sample
     #[arg(long)]
     pub stt_realtime: bool,
+    /// Run the final speech pass only after the whole end-of-speech silence
+    /// (the earlier behaviour) instead of starting it early and keeping its
+    /// text when no speech follows
+    #[arg(long)]
+    pub stt_no_early_final: bool,
 }
 
 impl Default for SenseArgs {
@@ -50,6 +55,7 @@ impl Default for SenseArgs {
             face_threshold: tutor_engine::perception::faces::DEFAULT_THRESHOLD,
             sense_threads: 2,
             stt_realtime: false,
+            stt_no_early_final: false,
         }
     }
 }
@@ -105,6 +111,9 @@ pub fn stt_command(home: &Home, args: &SenseArgs, lang: Option<Lang>) -> Result<
     cmd.log = Some(home.root.join("logs").join("tutor-stt.log"));
     if args.stt_realtime {
         cmd.args.push("--realtime".into());
+    }
+    if args.stt_no_early_final {
+        cmd.args.push("--no-early-final".into());
     }
     Ok(cmd)
 }

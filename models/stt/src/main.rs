@@ -25,6 +25,9 @@ struct Args {
     /// Feed WAV files to the endpointer at the speed a microphone delivers
     /// them, so a streamed file's latency is what a live user waits.
     realtime: bool,
+    /// Run the final pass only after the whole hangover (the earlier
+    /// behaviour), not early with its text reused.
+    no_early_final: bool,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -32,6 +35,7 @@ fn parse_args() -> Result<Args, String> {
     let (mut model, mut vad, mut ort, mut threads) = (None, None, None, 2);
     let mut full_window = false;
     let mut realtime = false;
+    let mut no_early_final = false;
     while let Some(k) = a.next() {
         let mut v = || a.next().ok_or_else(|| format!("{k} needs a value"));
         match k.as_str() {
@@ -41,8 +45,9 @@ fn parse_args() -> Result<Args, String> {
             "--threads" => threads = v()?.parse().map_err(|_| "--threads needs a number".to_string())?,
             "--full-window" => full_window = true,
             "--realtime" => realtime = true,
+            "--no-early-final" => no_early_final = true,
             "-h" | "--help" => {
-                return Err("usage: tutor-stt --model GGML.bin [--vad silero_vad.onnx --ort libonnxruntime.so] [--threads N] [--full-window] [--realtime]".into())
+                return Err("usage: tutor-stt --model GGML.bin [--vad silero_vad.onnx --ort libonnxruntime.so] [--threads N] [--full-window] [--realtime] [--no-early-final]".into())
             }
             other => return Err(format!("unknown argument {other:?} (try --help)")),
         }
@@ -58,6 +63,7 @@ fn parse_args() -> Result<Args, String> {
         threads,
         full_window,
         realtime,
+        no_early_final,
     })
 }
 
@@ -159,7 +165,10 @@ fn main() {
                     &wav,
                     lang.as_deref(),
                     stream,
-                    args.realtime,
+                    Pacing {
+                        realtime: args.realtime,
+                        early: !args.no_early_final,
+                    },
                 ) {
                     error(Some(id), code, m);
                 }
@@ -185,6 +194,7 @@ fn main() {
                     device.as_deref(),
                     lang.as_deref(),
                     max_wait_s,
+                    !args.no_early_final,
                 ) {
                     error(Some(id), code, m);
                 }
@@ -195,6 +205,14 @@ fn main() {
 
 type Fail = (ErrorCode, String);
 
+/// How a streamed file is heard: in real time or as fast as it goes, and
+/// with the final pass started early or after the hangover.
+#[derive(Clone, Copy)]
+struct Pacing {
+    realtime: bool,
+    early: bool,
+}
+
 fn transcribe(
     whisper: &mut whisper::Whisper,
     vad: Option<&mut vad::Vad>,
@@ -202,7 +220,7 @@ fn transcribe(
     wav: &str,
     lang: Option<&str>,
     stream: bool,
-    realtime: bool,
+    pacing: Pacing,
 ) -> Result<(), Fail> {
     let started = Instant::now();
     let pcm = audio::read_wav(std::path::Path::new(wav))
@@ -211,7 +229,8 @@ fn transcribe(
     match (vad, stream) {
         (Some(vad), true) => {
             let mut u = stream::Utterances::new(whisper, vad, lang, id, false);
-            if realtime {
+            u.early = pacing.early;
+            if pacing.realtime {
                 u.paced_from = Some(Instant::now());
             }
             // Blocks of 100 ms, as a microphone delivers them; in real time,
@@ -270,6 +289,7 @@ fn listen(
     device: Option<&str>,
     lang: Option<&str>,
     max_wait_s: f64,
+    early: bool,
 ) -> Result<(), Fail> {
     let capture = mic::open(device).map_err(|e| match e {
         audio::AudioError::NoDevice(m) => (ErrorCode::NoDevice, m),
@@ -278,6 +298,7 @@ fn listen(
     let started = Instant::now();
     emit(Event::Listening { id });
     let mut u = stream::Utterances::new(whisper, vad, lang, id, true);
+    u.early = early;
     let mut meter = audio::Meter::new(1600);
     while !u.done {
         match capture.rx.recv_timeout(Duration::from_millis(500)) {

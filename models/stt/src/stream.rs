@@ -11,6 +11,19 @@ use std::time::Instant;
 const PRE_ROLL: usize = 16_000 * 4 / 10;
 /// New speech between two partial transcripts.
 const PARTIAL_EVERY: usize = 16_000 * 3 / 2;
+/// Silence after which the final pass starts, while the endpointer still
+/// waits: when no speech follows, its text is the final one (no second
+/// decode after the hangover). The turn still ends only after the whole
+/// hangover: ending it at 0.5 s when the text closed a sentence saved ~40
+/// ms here and cut 1 of 15 paused sentences in two (`tutor bench turn`).
+const EARLY_START_S: f64 = 0.1;
+
+/// The final pass started early, and how long it took.
+struct Tentative {
+    text: String,
+    segments: Vec<Segment>,
+    pass_s: f64,
+}
 
 pub struct Utterances<'a> {
     pub whisper: &'a mut Whisper,
@@ -31,6 +44,10 @@ pub struct Utterances<'a> {
     segments: Vec<Segment>,
     end_to_final: Option<f64>,
     final_s: Option<f64>,
+    /// Start the final pass early (see [`EARLY_START_S`]); off, the final
+    /// pass runs after the whole hangover (the earlier behaviour).
+    pub early: bool,
+    tentative: Option<Tentative>,
     /// When the audio began, for audio that arrives in real time: latency is
     /// then measured from when the last voiced sample was spoken.
     pub paced_from: Option<Instant>,
@@ -64,6 +81,8 @@ impl<'a> Utterances<'a> {
             segments: vec![],
             end_to_final: None,
             final_s: None,
+            early: true,
+            tentative: None,
             paced_from: None,
             heard_speech: false,
             done: false,
@@ -83,6 +102,10 @@ impl<'a> Utterances<'a> {
             let p = self.vad.prob(&chunk)?;
             let speaking_before = self.ep.speaking();
             let edge = self.ep.push(p);
+            if p >= self.ep.threshold {
+                // Speech again: the early final is not the end.
+                self.tentative = None;
+            }
             if speaking_before || edge == Edge::Start {
                 if edge == Edge::Start {
                     let keep = self.history.len().min(PRE_ROLL);
@@ -103,7 +126,24 @@ impl<'a> Utterances<'a> {
                 self.history.drain(..self.history.len() - PRE_ROLL);
             }
             match edge {
-                Edge::End => self.finish_utterance(emit)?,
+                Edge::End => {
+                    let silence = self.ep.end_silence_s;
+                    self.finish_utterance(emit, silence)?
+                }
+                _ if self.early
+                    && self.ep.speaking()
+                    && self.tentative.is_none()
+                    && self.ep.silence_s() >= EARLY_START_S =>
+                {
+                    let t0 = Instant::now();
+                    let (text, segments) =
+                        self.whisper.transcribe(&self.utterance, self.lang, false)?;
+                    self.tentative = Some(Tentative {
+                        text,
+                        segments,
+                        pass_s: t0.elapsed().as_secs_f64(),
+                    });
+                }
                 _ if self.ep.speaking() && self.since_partial >= PARTIAL_EVERY => {
                     self.since_partial = 0;
                     let (text, _) = self.whisper.transcribe(&self.utterance, self.lang, true)?;
@@ -117,25 +157,44 @@ impl<'a> Utterances<'a> {
         Ok(())
     }
 
-    fn finish_utterance(&mut self, emit: &mut dyn FnMut(Event)) -> Result<(), String> {
+    /// The utterance is over, `silence` seconds after its last speech.
+    fn finish_utterance(
+        &mut self,
+        emit: &mut dyn FnMut(Event),
+        silence: f64,
+    ) -> Result<(), String> {
         emit(Event::Thinking {
             id: self.id,
             t: self.seconds(),
         });
-        let t0 = Instant::now();
-        let (text, segs) = self.whisper.transcribe(&self.utterance, self.lang, false)?;
+        // The early pass heard the same speech (no voiced audio since): its
+        // text is final. `final_s` is the decode the user still waited for
+        // after the endpoint: only what of the pass outlasted the hangover.
+        let (text, segs, final_s, waited) = match self.tentative.take() {
+            Some(t) => {
+                // Without real time: the pass began at EARLY_START_S.
+                let done = EARLY_START_S + t.pass_s;
+                let final_s = (done - silence).max(0.0);
+                (t.text, t.segments, final_s, silence.max(done))
+            }
+            None => {
+                let t0 = Instant::now();
+                let (text, segs) = self.whisper.transcribe(&self.utterance, self.lang, false)?;
+                let final_s = t0.elapsed().as_secs_f64();
+                (text, segs, final_s, silence + final_s)
+            }
+        };
         // What the user waits for: the silence the endpointer needs to be
         // sure the turn is over, then the transcription; in real time, from
         // the moment the last voiced sample was spoken to now (so any lag
         // behind the audio counts too).
-        let final_s = t0.elapsed().as_secs_f64();
         self.final_s = Some(final_s);
         self.end_to_final = Some(match self.paced_from {
             Some(began) => {
-                let last_voice = (self.seconds() - self.ep.end_silence_s).max(0.0);
+                let last_voice = (self.seconds() - silence).max(0.0);
                 began.elapsed().as_secs_f64() - last_voice
             }
-            None => self.ep.end_silence_s + final_s,
+            None => waited,
         });
         if !text.is_empty() {
             self.text.push(text);
@@ -156,7 +215,8 @@ impl<'a> Utterances<'a> {
     /// The input has ended: close an utterance still open and report.
     pub fn finish(mut self, started: Instant, emit: &mut dyn FnMut(Event)) -> Result<(), String> {
         if self.ep.speaking() && !self.done {
-            self.finish_utterance(emit)?;
+            let silence = self.ep.silence_s();
+            self.finish_utterance(emit, silence)?;
         }
         let audio_s = self.seconds();
         emit(Event::Final {

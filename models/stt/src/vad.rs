@@ -98,6 +98,11 @@ impl Endpointer {
         self.speaking
     }
 
+    /// Silence since the last speech, while an utterance is open.
+    pub fn silence_s(&self) -> f64 {
+        self.silence_s
+    }
+
     pub fn push(&mut self, prob: f32) -> Edge {
         let dt = CHUNK as f64 / 16_000.0;
         if prob >= self.threshold {
