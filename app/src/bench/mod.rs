@@ -11,9 +11,38 @@ pub mod voice;
 
 use crate::wiring::engine::EngineArgs;
 use crate::wiring::home::Home;
-use anyhow::Result;
+use anyhow::{anyhow, Context, Result};
 use clap::Subcommand;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use tutor_engine::voice::{AudioSink, VoiceError};
+
+/// A sink that keeps nothing: the benches time the voice, not a device (the
+/// speaker reports when the first sample reached it).
+pub(crate) struct Discard;
+impl AudioSink for Discard {
+    fn name(&self) -> String {
+        "nothing".into()
+    }
+    fn play(&mut self, _a: &[f32], _rate: u32) -> Result<(), VoiceError> {
+        Ok(())
+    }
+}
+
+/// `text` spoken by espeak-ng into `out` (a voice unlike the tutor's, for
+/// the user's side of a bench).
+pub(crate) fn espeak(voice: &str, words_per_minute: u32, text: &str, out: &Path) -> Result<()> {
+    let o = Command::new("espeak-ng")
+        .args(["-v", voice, "-s", &words_per_minute.to_string(), "-w"])
+        .arg(out)
+        .arg(text)
+        .output()
+        .context("espeak-ng (./setup.sh installs it)")?;
+    if !o.status.success() {
+        return Err(anyhow!("espeak-ng: {}", String::from_utf8_lossy(&o.stderr)));
+    }
+    Ok(())
+}
 
 #[derive(Subcommand)]
 pub enum BenchCommand {

@@ -7,7 +7,6 @@ use crate::wiring::home::Home;
 use crate::wiring::senses::{face_model, model_file, pose_model, stt_command, SenseArgs};
 use anyhow::{anyhow, Context, Result};
 use std::path::Path;
-use std::process::Command;
 use std::time::Instant;
 use tutor_engine::perception::faces::{FaceDb, QualityGate};
 use tutor_engine::perception::stt_child::SttChild;
@@ -45,15 +44,7 @@ fn bench_speech(home: &Home, args: &SenseArgs, tmp: &Path) -> Result<()> {
     let mut wavs = vec![];
     for (i, s) in refs.iter().enumerate() {
         let w = tmp.join(format!("s{i:02}.wav"));
-        let o = Command::new("espeak-ng")
-            .args(["-v", "en-us", "-s", "150", "-w"])
-            .arg(&w)
-            .arg(s)
-            .output()
-            .context("espeak-ng (./setup.sh installs it)")?;
-        if !o.status.success() {
-            return Err(anyhow!("espeak-ng: {}", String::from_utf8_lossy(&o.stderr)));
-        }
+        super::espeak("en-us", 150, s, &w)?;
         wavs.push(w);
     }
     // tiny.en with whisper's full 30 s window is the reference the cut

@@ -18,6 +18,7 @@
 //! nothing else runs at that moment; on the model path the LLM would still be
 //! writing the rest of the reply, so there the live figure is somewhat worse.
 
+use super::{espeak, Discard};
 use crate::wiring::body::{synthesizer, BodyArgs, RobotKind, VoiceArgs};
 use crate::wiring::engine::{load_llm, run_script, EngineArgs, Stages, Toggle};
 use crate::wiring::home::Home;
@@ -30,7 +31,7 @@ use std::process::Command;
 use std::time::Duration;
 use tutor_engine::perception::wer::wer;
 use tutor_engine::session::Percentiles;
-use tutor_engine::voice::{AudioSink, Speaker, SpeechEvent, VoiceError};
+use tutor_engine::voice::{Speaker, SpeechEvent};
 use tutor_engine::SessionEvent;
 
 /// Silence after each spoken line: more than the endpointer's hangover, as
@@ -54,18 +55,6 @@ struct Turn {
 impl Turn {
     fn mouth_to_ear_ms(&self) -> f64 {
         self.endpoint_ms + self.final_ms + self.first_sentence_ms + self.first_audio_ms
-    }
-}
-
-/// The sink that timestamps the first sample (the speaker reports it) and
-/// keeps nothing.
-struct Discard;
-impl AudioSink for Discard {
-    fn name(&self) -> String {
-        "nothing (timed)".into()
-    }
-    fn play(&mut self, _a: &[f32], _rate: u32) -> Result<(), VoiceError> {
-        Ok(())
     }
 }
 
@@ -93,25 +82,9 @@ fn spoken_scripts(scripts: &[PathBuf], dir: &Path) -> Result<Vec<(PathBuf, Vec<S
                 let raw = dir.join(format!("s{si}-{li}-raw.wav"));
                 let wav = dir.join(format!("s{si}-{li}.wav"));
                 let voice = if lang == "it" { "it" } else { "en-us" };
-                let o = Command::new("espeak-ng")
-                    .args(["-v", voice, "-s", "160", "-w"])
-                    .arg(&raw)
-                    .arg(&s)
-                    .output()
-                    .context("espeak-ng (./setup.sh installs it)")?;
-                if !o.status.success() {
-                    return Err(anyhow!("espeak-ng: {}", String::from_utf8_lossy(&o.stderr)));
-                }
-                let o = Command::new("sox")
-                    .arg(&raw)
-                    .args(["-r", "16000", "-c", "1"])
-                    .arg(&wav)
-                    .args(["pad", "0.3", TAIL_S])
-                    .output()
-                    .context("sox (./setup.sh installs it)")?;
-                if !o.status.success() {
-                    return Err(anyhow!("sox: {}", String::from_utf8_lossy(&o.stderr)));
-                }
+                espeak(voice, 160, &s, &raw)?;
+                let (r, w) = (raw.display().to_string(), wav.display().to_string());
+                sox(&[&r, "-r", "16000", "-c", "1", &w, "pad", "0.3", TAIL_S])?;
                 let mut h = serde_json::Map::new();
                 h.insert("hear".into(), json!(wav.display().to_string()));
                 h.insert("stream".into(), json!(true));
@@ -273,15 +246,7 @@ fn paused_wavs(dir: &Path) -> Result<Vec<PathBuf>> {
         let mut parts = Vec::new();
         for (k, text) in [a, b].iter().enumerate() {
             let raw = dir.join(format!("p{i}-{k}-raw.wav"));
-            let o = Command::new("espeak-ng")
-                .args(["-v", "en-us", "-s", "160", "-w"])
-                .arg(&raw)
-                .arg(text)
-                .output()
-                .context("espeak-ng (./setup.sh installs it)")?;
-            if !o.status.success() {
-                return Err(anyhow!("espeak-ng: {}", String::from_utf8_lossy(&o.stderr)));
-            }
+            espeak("en-us", 160, text, &raw)?;
             let trimmed = dir.join(format!("p{i}-{k}.wav"));
             let (r, t) = (raw.display().to_string(), trimmed.display().to_string());
             sox(&[

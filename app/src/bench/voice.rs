@@ -6,23 +6,14 @@ use crate::wiring::home::Home;
 use anyhow::{anyhow, Result};
 use std::time::Duration;
 use tutor_engine::session::Percentiles;
-use tutor_engine::voice::{AudioSink, Speaker, SpeechEvent, VoiceError};
+use tutor_engine::voice::{Speaker, SpeechEvent};
 
 fn ms(v: &[f64]) -> String {
     let p = Percentiles::of(v);
     format!("median {:.3} ms, p95 {:.3} ms", p.median, p.p95)
 }
 
-/// A sink that keeps nothing: the bench times the voice, not a device.
-struct Discard;
-impl AudioSink for Discard {
-    fn name(&self) -> String {
-        "nothing".into()
-    }
-    fn play(&mut self, _a: &[f32], _rate: u32) -> Result<(), VoiceError> {
-        Ok(())
-    }
-}
+use super::Discard;
 
 /// Replies as the tutor gives them (several sentences each).
 const SENTENCES: [&str; 6] = [

@@ -342,45 +342,31 @@ fn same_fact(item: &str, fact: &str) -> bool {
     ratio(hit, b.len()) >= 0.5
 }
 
-/// Recall and precision of one field.
-pub fn score_field(stated: &[String], written: &str) -> FieldScore {
-    let items: Vec<String> = written
+/// The written value's items, as the scorer reads them.
+fn items(written: &str) -> Vec<String> {
+    written
         .split([',', ';'])
         .map(|x| x.trim().to_string())
         .filter(|x| !x.is_empty())
-        .collect();
-    let value_is_none = items.iter().all(|x| is_none_fact(x));
-    let real: Vec<&String> = items.iter().filter(|x| !is_none_fact(x)).collect();
-    let found = stated
-        .iter()
-        .filter(|f| {
-            if is_none_fact(f) {
-                value_is_none
-            } else {
-                same_fact(written, f) || items.iter().any(|i| same_fact(i, f))
-            }
-        })
-        .count();
-    let supported = real
-        .iter()
-        .filter(|i| stated.iter().any(|f| same_fact(f, i) || same_fact(i, f)))
-        .count();
+        .collect()
+}
+
+/// Recall and precision of one field.
+pub fn score_field(stated: &[String], written: &str) -> FieldScore {
+    let (missed, unsupported) = field_misses(stated, written);
+    let real = items(written).iter().filter(|x| !is_none_fact(x)).count();
     FieldScore {
-        found,
+        found: stated.len() - missed.len(),
         stated: stated.len(),
-        supported,
-        written: real.len(),
+        supported: real - unsupported.len(),
+        written: real,
     }
 }
 
 /// What [`score_field`] counted against a field: the stated facts not
 /// found, and the written items no stated fact supports.
 pub fn field_misses(stated: &[String], written: &str) -> (Vec<String>, Vec<String>) {
-    let items: Vec<String> = written
-        .split([',', ';'])
-        .map(|x| x.trim().to_string())
-        .filter(|x| !x.is_empty())
-        .collect();
+    let items = items(written);
     let value_is_none = items.iter().all(|x| is_none_fact(x));
     let missed = stated
         .iter()
