@@ -677,6 +677,19 @@ pub(super) const HEDGES: &[&str] = &[
     "piu o meno",
 ];
 
+/// Clause openings of an aside about the clause before (", which is
+/// murder on my back") or of news for someone else ("I'll tell my
+/// daughter"): no fact and no opinion.
+pub(super) const ASIDES: &[&str] = &[
+    "which",
+    "che mi",
+    "che e",
+    "che ci",
+    "i'll tell",
+    "ill tell",
+    "lo diro",
+];
+
 /// Someone else as the subject: "my husband plays golf" is not the user's
 /// sport. A clause that also says "me" ("my daughter showed me some
 /// stretches") is still the user's.

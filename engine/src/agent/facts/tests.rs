@@ -1,0 +1,199 @@
+use super::*;
+
+#[test]
+fn cues_are_written_as_normalised_words() {
+    for list in [
+        SPORTS,
+        SPORTS_MORE,
+        HOBBIES,
+        PAST,
+        NONE,
+        DIFFICULT,
+        DIFFICULT_MORE,
+        NEGATIVE_FORMS,
+        NEGATORS,
+        POSITIVE,
+        ACKS,
+        SECOND_PERSON,
+        QUESTION_LEADS_EN,
+        QUESTION_LEADS_IT,
+        SESSION_YOGA,
+        SOME_EXPERIENCE,
+        NEGATIVE,
+        ACTIVITY,
+        ACTIVITY_VERBS,
+        STRONG_PAST,
+        FEEDBACK_WORDS,
+        PAST_SPORT_ONLY,
+        WISH,
+        PAST_VERBS,
+        HEDGES,
+        ASIDES,
+        OTHER_PERSON,
+        WITH_ME,
+        HOBBY_FIRST,
+    ] {
+        for cue in list {
+            let bare = cue.trim_end_matches('*');
+            assert_eq!(norm(bare).trim(), bare, "cue {cue:?} would never match");
+        }
+    }
+}
+
+#[test]
+fn questions_requests_and_acknowledgements_state_nothing() {
+    let mut f = Facts::default();
+    capture_talk(
+        &mut f,
+        "Is it gonna be hard? Thanks, ok. Let's go on.",
+        false,
+    );
+    assert!(f.is_empty(), "{f:?}");
+    capture_talk(
+        &mut f,
+        "Vabbè, grazie. Mi è piaciuta, la spalla non mi ha dato problemi.",
+        true,
+    );
+    assert!(f.difficulties.is_empty(), "{f:?}");
+    assert_eq!(f.feedback.len(), 2, "{f:?}");
+    capture_talk(
+        &mut f,
+        "My calves are cramping, can we skip this one?",
+        false,
+    );
+    assert_eq!(f.difficulties, vec!["My calves are cramping".to_string()]);
+}
+
+#[test]
+fn a_detail_in_its_own_sentence_stays_with_its_sport() {
+    let mut f = Facts::default();
+    capture(&mut f, "boxing. three times a week.", Some(Slot::Sports));
+    assert_eq!(
+        f.current_sports,
+        vec!["boxing, three times a week".to_string()]
+    );
+    let mut g = Facts::default();
+    capture(
+        &mut g,
+        "I do CrossFit and I also did yoga for about a year at uni.",
+        None,
+    );
+    assert_eq!(g.current_sports, vec!["I do CrossFit".to_string()]);
+    assert_eq!(g.yoga_experience.len(), 1, "{g:?}");
+}
+
+#[test]
+fn someone_elses_sport_hedges_and_asides_state_nothing() {
+    let mut f = Facts::default();
+    capture(
+        &mut f,
+        "My brother plays rugby but I don't do any sport. I paint, if that counts.",
+        Some(Slot::Sports),
+    );
+    assert!(
+        f.past_sports.is_empty() && f.hobbies == ["I paint"],
+        "{f:?}"
+    );
+    assert_eq!(f.current_sports, ["none"], "{f:?}");
+    let mut g = Facts::default();
+    capture(
+        &mut g,
+        "Mia moglie fa yoga da anni. Io mai.",
+        Some(Slot::Yoga),
+    );
+    assert_eq!(g.yoga_experience, ["mai"], "{g:?}");
+    let mut h = Facts::default();
+    capture(
+        &mut h,
+        "I go climbing on Saturdays, which my knees hate.",
+        Some(Slot::Sports),
+    );
+    assert_eq!(h.current_sports, ["I go climbing on Saturdays"], "{h:?}");
+}
+
+#[test]
+fn a_yoga_topic_keeps_its_details_together() {
+    let mut f = Facts::default();
+    let filled = capture(
+        &mut f,
+        "I cycle to work. Oh, and yoga, only three times, with my aunt, last spring.",
+        Some(Slot::Sports),
+    );
+    assert!(filled.contains(&Slot::Yoga), "{filled:?}");
+    assert_eq!(
+        f.yoga_experience,
+        ["only three times, with my aunt, last spring"],
+        "{f:?}"
+    );
+    let mut g = Facts::default();
+    capture(
+        &mut g,
+        "Off and on for a decade, nothing fancy.",
+        Some(Slot::Yoga),
+    );
+    assert_eq!(g.yoga_experience.len(), 1, "{g:?}");
+    assert!(g.yoga_experience[0].starts_with("Off and on"), "{g:?}");
+}
+
+#[test]
+fn a_past_sport_said_during_the_training_is_kept() {
+    let mut f = Facts::default();
+    capture_past(&mut f, "Ha, I was a rower until I was twenty. Next one!");
+    assert_eq!(f.past_sports.len(), 1, "{f:?}");
+    let mut g = Facts::default();
+    capture_past(&mut g, "My legs are stiff from all the gardening.");
+    assert!(g.is_empty(), "{g:?}");
+}
+
+#[test]
+fn sports_hobbies_and_the_past() {
+    let mut f = Facts::default();
+    let filled = capture(
+        &mut f,
+        "I play football twice a week and I go cycling on Sundays.",
+        Some(Slot::Sports),
+    );
+    assert!(filled.contains(&Slot::Sports));
+    assert_eq!(f.current_sports.len(), 2, "{f:?}");
+    let mut g = Facts::default();
+    capture(
+        &mut g,
+        "I used to play volleyball at school, now I love painting.",
+        None,
+    );
+    assert_eq!(g.past_sports.len(), 1, "{g:?}");
+    assert_eq!(g.hobbies.len(), 1, "{g:?}");
+}
+
+#[test]
+fn a_non_answer_fills_nothing() {
+    let mut f = Facts::default();
+    let filled = capture(
+        &mut f,
+        "Bananas are my favourite colour.",
+        Some(Slot::Sports),
+    );
+    assert!(filled.is_empty());
+    let filled = capture(&mut f, "No, nessuno sport.", Some(Slot::Sports));
+    assert_eq!(filled, vec![Slot::Sports]);
+    assert_eq!(f.current_sports, vec!["nessuno".to_string()]);
+}
+
+#[test]
+fn yoga_answers() {
+    let mut f = Facts::default();
+    capture(
+        &mut f,
+        "No, I have never done yoga before.",
+        Some(Slot::Yoga),
+    );
+    assert_eq!(f.yoga_experience.len(), 1);
+    assert_eq!(level_for(&f), 1);
+    let mut g = Facts::default();
+    capture(
+        &mut g,
+        "Sì, lo pratico da anni ogni settimana",
+        Some(Slot::Yoga),
+    );
+    assert_eq!(level_for(&g), 2);
+}
