@@ -83,9 +83,17 @@ fn main() -> std::process::ExitCode {
                 .unwrap_or_else(|_| "warn".into()),
         )
         .with_writer(std::io::stderr)
+        // Colour only for a person at a terminal: logs and pipes get text.
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
     let cli = Cli::parse();
-    let home = wiring::home::resolve(cli.home);
+    let home = match wiring::home::resolve(cli.home) {
+        Ok(h) => h,
+        Err(e) => {
+            eprintln!("error: {}", chain(e.as_ref()));
+            return std::process::ExitCode::FAILURE;
+        }
+    };
     let result = match cli.command {
         Command::Models { command } => models::run(&home, command),
         Command::Session(args) => session::run(&home, args),
@@ -104,8 +112,54 @@ fn main() -> std::process::ExitCode {
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", chain(e.as_ref()));
             std::process::ExitCode::FAILURE
         }
+    }
+}
+
+/// An error and its causes, each said once: many library errors already put
+/// their cause in their own message ("x.wav: No such file (os error 2)"), and
+/// printing the cause again after it only repeats it.
+fn chain(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut out = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let s = c.to_string();
+        if !out.contains(&s) {
+            out.push_str(": ");
+            out.push_str(&s);
+        }
+        cause = c.source();
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::chain;
+
+    /// An error that says its cause in its message and also as its source.
+    #[derive(Debug)]
+    struct Repeats(std::io::Error);
+
+    impl std::fmt::Display for Repeats {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            write!(f, "x.wav: {}", self.0)
+        }
+    }
+
+    impl std::error::Error for Repeats {
+        fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+            Some(&self.0)
+        }
+    }
+
+    #[test]
+    fn each_cause_is_said_once() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "No such file");
+        assert_eq!(chain(&Repeats(io)), "x.wav: No such file");
+        let e = anyhow::anyhow!("inner").context("reading the script");
+        assert_eq!(chain(e.as_ref()), "reading the script: inner");
     }
 }

@@ -365,11 +365,32 @@ fn a_journal_record_torn_by_a_crash_is_a_change_that_never_happened() {
         "the last session (Anna) is gone"
     );
     assert!(torn.graph().person("marco").is_some());
+    let cut = &full[..last_start + (full.len() - last_start) / 2];
+    assert_eq!(std::fs::read(&jp).unwrap(), cut, "a reader changes nothing");
+    assert_eq!(torn.torn_bytes(), (cut.len() - last_start) as u64);
+    // The next write keeps the tail aside and starts on a clean line.
+    let mut w = GraphStore::open(&graph_path(&home)).unwrap();
+    let one = tutor_engine::memory::graph::store::ChangeSet {
+        nodes: vec![tutor_engine::memory::graph::model::Node {
+            id: tutor_engine::memory::graph::store::node_id("Sport", "curling"),
+            label: "Sport".into(),
+            props: Default::default(),
+        }],
+        ..Default::default()
+    };
+    w.apply(&one).unwrap();
+    let kept: Vec<_> = std::fs::read_dir(home.join("graph"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("graph.journal.torn-"))
+        .collect();
+    assert_eq!(kept.len(), 1, "{kept:?}");
     assert_eq!(
-        std::fs::read(&jp).unwrap(),
-        &full[..last_start],
-        "the torn tail is dropped"
+        std::fs::read(home.join("graph").join(&kept[0])).unwrap(),
+        &cut[last_start..]
     );
+    assert!(std::fs::read(&jp).unwrap().starts_with(&full[..last_start]));
+    drop(w);
     drop(m);
     // A bad record in the middle is corruption, not a crash.
     let mut bad = full.clone();

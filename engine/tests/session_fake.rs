@@ -58,6 +58,35 @@ fn run(script: &str, replies: Vec<Value>, memories: &Path) -> (SessionReport, Ve
     (report, events)
 }
 
+#[test]
+fn a_session_refuses_a_tolerance_scoring_cannot_use() {
+    let h = home("bad-tolerance");
+    for t in [f64::NAN, f64::INFINITY, 1000.0, 0.0, -5.0] {
+        let (manager, mut cfg) = fake_session(replies(), h.path(), 2);
+        cfg.trainer.tolerance_deg = t;
+        let mut emit = |_: &SessionEvent| {};
+        let e = Runner::new(manager, cfg, &mut emit).err().expect("refused");
+        assert!(
+            e.to_string().contains("tolerance_deg = ") && e.to_string().contains("(0, 90]"),
+            "{t}: {e}"
+        );
+    }
+    let none: Vec<_> = std::fs::read_dir(h.path())
+        .map(|d| d.collect())
+        .unwrap_or_default();
+    assert!(none.is_empty(), "nothing written: {none:?}");
+    assert_eq!(tutor_engine::trainer::parse_tolerance_deg("12.5"), Ok(12.5));
+    for bad in ["1000", "NaN", "inf", "0", "-1", "90.01", "ten"] {
+        let e = tutor_engine::trainer::parse_tolerance_deg(bad)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("--tolerance") && e.contains("(0, 90]"),
+            "{bad}: {e}"
+        );
+    }
+}
+
 const SCRIPT: &str = r#"
 {"say": "Hi, I am Marco.", "expect": "identify"}
 {"say": "I play football.", "expect": "profile"}

@@ -48,7 +48,19 @@ pub enum LoadError {
     Load { path: PathBuf, message: String },
     #[error("{path} has no chat template; tutor needs an instruction-tuned (chat) model")]
     NoTemplate { path: PathBuf },
+    #[error(
+        "context of {asked} tokens for {path}: allowed {MIN_CONTEXT}..={trained} \
+         (the model was trained on {trained}); pass a smaller --ctx"
+    )]
+    Context {
+        path: PathBuf,
+        asked: u32,
+        trained: u32,
+    },
 }
+
+/// Below this a session's system prompt and working memory do not fit.
+pub const MIN_CONTEXT: u32 = 512;
 
 /// llama.cpp's backend may be initialised once per process.
 fn backend() -> &'static LlamaBackend {
@@ -116,6 +128,16 @@ impl LlamaLm {
             })?;
         // The context borrows the model for its whole life; one model per process
         // lives until exit, so leaking it is the honest lifetime.
+        // Checked before the context is made: llama.cpp allocates the whole
+        // KV cache for whatever is asked, so 2e9 tokens would take every byte.
+        let trained = model.n_ctx_train();
+        if cfg.context < MIN_CONTEXT || (trained > 0 && cfg.context > trained) {
+            return Err(LoadError::Context {
+                path: path.into(),
+                asked: cfg.context,
+                trained,
+            });
+        }
         let model: &'static LlamaModel = Box::leak(Box::new(model));
         let template = model
             .chat_template(None)

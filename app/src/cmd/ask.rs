@@ -44,7 +44,7 @@ pub fn run(home: &Home, args: AskArgs) -> Result<()> {
     } else {
         None
     };
-    let mem = Memory::open(&home.root, embedder.as_deref(), &PoseLibrary::embedded())?;
+    let mem = Memory::open_read(&home.root, embedder.as_deref(), &PoseLibrary::embedded())?;
     if mem.graph.graph().nodes.is_empty() {
         eprintln!("note: long-term memory is empty; run a session or `tutor memory ingest DIR`");
     }

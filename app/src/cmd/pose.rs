@@ -18,17 +18,40 @@ use tutor_models::vision::frames::FrameFiles;
 pub struct PoseArgs {
     /// An image, a directory of images, a video file or a camera (/dev/video0)
     pub source: PathBuf,
-    /// Frames a second to take from a video or camera [default: the video's own]
-    #[arg(long)]
+    /// Frames a second to take from a video or camera, in (0, 120] [default: the video's own]
+    #[arg(long, value_parser = fps_flag)]
     pub fps: Option<f64>,
-    /// Seconds to watch a camera
-    #[arg(long, default_value_t = 10.0)]
+    /// Seconds to watch a camera, in (0, 86400]
+    #[arg(long, default_value_t = 10.0, value_parser = seconds_flag)]
     pub seconds: f64,
     /// Print one JSON object a frame
     #[arg(long)]
     pub json: bool,
     #[command(flatten)]
     pub senses: SenseArgs,
+}
+
+fn bounded(text: &str, what: &str, max: f64) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v <= max => Ok(v),
+        _ => Err(format!("{text:?}: {what} in (0, {max}]")),
+    }
+}
+
+fn fps_flag(text: &str) -> Result<f64, String> {
+    bounded(
+        text,
+        "frames a second",
+        tutor_engine::trainer::synth::MAX_SYNTH_FPS,
+    )
+}
+
+fn seconds_flag(text: &str) -> Result<f64, String> {
+    bounded(
+        text,
+        "seconds",
+        tutor_engine::trainer::synth::MAX_SYNTH_SECONDS,
+    )
 }
 
 /// Keypoints and segment angles of one person, as JSON.

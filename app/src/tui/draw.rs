@@ -37,7 +37,7 @@ pub fn render(view: &View, keys: &Keymap, area: Rect, buf: &mut Buffer) {
     let [transcript, timeline, status] = Layout::vertical([
         Constraint::Min(4),
         Constraint::Length(timeline_h),
-        Constraint::Length(8),
+        Constraint::Length(9),
     ])
     .areas(left);
     let [pose, wm, recall] = Layout::vertical([

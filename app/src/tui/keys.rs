@@ -114,6 +114,9 @@ pub struct Key {
     pub alt: bool,
 }
 
+/// The highest function key a terminal sends.
+const MAX_FUNCTION_KEY: u8 = 12;
+
 impl Key {
     pub fn parse(s: &str) -> Result<Key, String> {
         let mut ctrl = false;
@@ -147,7 +150,14 @@ impl Key {
             "home" => KeyCode::Home,
             "end" => KeyCode::End,
             f if f.starts_with('f') && f.len() > 1 && f[1..].parse::<u8>().is_ok() => {
-                KeyCode::F(f[1..].parse().expect("checked"))
+                let n: u8 = f[1..].parse().expect("checked");
+                // Terminals send F1-F12; a binding to F99 could never fire.
+                if !(1..=MAX_FUNCTION_KEY).contains(&n) {
+                    return Err(format!(
+                        "unknown key {s:?}: function keys are f1-f{MAX_FUNCTION_KEY}"
+                    ));
+                }
+                KeyCode::F(n)
             }
             _ if rest.chars().count() == 1 => {
                 let c = rest.chars().next().expect("one char");
@@ -300,5 +310,10 @@ mod tests {
         assert!(e.contains("pause: unknown key"), "{e}");
         let e = Keymap::parse("pause = 3").unwrap_err();
         assert!(e.contains("must be a string"), "{e}");
+        let e = Keymap::parse("pause = \"f99\"").unwrap_err();
+        assert!(e.contains("function keys are f1-f12"), "{e}");
+        let e = Keymap::parse("pause = \"f0\"").unwrap_err();
+        assert!(e.contains("function keys are f1-f12"), "{e}");
+        assert!(Keymap::parse("pause = \"f12\"").is_ok());
     }
 }

@@ -102,6 +102,39 @@ pub struct Limits {
     pub time_limit_s: f64,
 }
 
+/// The last turn's path from the user's last word to the first sound, as
+/// the session reported it: the ear (the endpointer's wait and the final
+/// speech pass), the reply's first sentence, the voice's first audio. Typed
+/// turns have no ear.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TurnTimes {
+    pub ear_ms: Option<f64>,
+    /// Of the ear's time, the final transcription pass.
+    pub final_pass_ms: Option<f64>,
+    pub reply_ms: Option<f64>,
+    pub voice_ms: Option<f64>,
+    /// Still waiting for this turn's first sound.
+    pub open: bool,
+}
+
+impl TurnTimes {
+    fn begin() -> Self {
+        TurnTimes {
+            open: true,
+            ..Default::default()
+        }
+    }
+
+    /// What is known so far, in milliseconds.
+    pub fn total_ms(&self) -> Option<f64> {
+        let parts = [self.ear_ms, self.reply_ms, self.voice_ms];
+        parts
+            .iter()
+            .any(Option::is_some)
+            .then(|| parts.iter().flatten().sum())
+    }
+}
+
 pub struct View {
     pub phase: Phase,
     pub limits: Limits,
@@ -119,6 +152,9 @@ pub struct View {
     pub pose: Option<PoseView>,
     pub timeline: Vec<Moment>,
     pub latency_ms: Vec<u64>,
+    /// Where the last turn's silence went, from the user's last word to
+    /// the tutor's first sound: what the operator reads when a turn felt slow.
+    pub last_turn: TurnTimes,
     pub prompt_tokens: Vec<u64>,
     pub clock: f64,
     pub mic: String,
@@ -166,6 +202,7 @@ impl View {
             pose: None,
             timeline: Vec::new(),
             latency_ms: Vec::new(),
+            last_turn: TurnTimes::default(),
             prompt_tokens: Vec::new(),
             clock: 0.0,
             mic: "off (type with t)".into(),
@@ -305,7 +342,14 @@ impl View {
                     .clone()
                     .or_else(|| robot_speaks.then(|| "the robot's".into()));
             }
-            SessionEvent::Thinking { .. } => self.streaming = Some(String::new()),
+            SessionEvent::Thinking { stage, .. } => {
+                self.streaming = Some(String::new());
+                // A typed turn has no ear: its times start here. A spoken
+                // one started them when it was heard.
+                if stage.is_none() && !self.last_turn.open {
+                    self.last_turn = TurnTimes::begin();
+                }
+            }
             SessionEvent::Turn { .. } => self.turn(ev),
             SessionEvent::Recalled { name, recollection } => {
                 let before = self.recalled.clone();
@@ -410,12 +454,27 @@ impl View {
             }
             SessionEvent::Speech { speech } => {
                 self.speaking = matches!(speech, SpeechEvent::Started { .. });
+                if let SpeechEvent::Started { first_audio_ms, .. } = speech {
+                    // Only a reply's first sound: corrections spoken during a
+                    // pose are not a turn's.
+                    if self.last_turn.open && self.last_turn.voice_ms.is_none() {
+                        self.last_turn.voice_ms = Some(*first_audio_ms);
+                    }
+                }
             }
             SessionEvent::Listening { .. } => self.mic = "listening".into(),
             SessionEvent::MicLevel { dbfs } => self.mic_level = Some(*dbfs),
             SessionEvent::VisionError { error } => self.camera_off(error),
             SessionEvent::Partial { text, .. } => self.mic = format!("hearing \"{text}\""),
-            SessionEvent::Heard { text, .. } => {
+            SessionEvent::Heard {
+                text,
+                end_to_final_s,
+                final_s,
+                ..
+            } => {
+                self.last_turn = TurnTimes::begin();
+                self.last_turn.ear_ms = end_to_final_s.map(|s| s * 1000.0);
+                self.last_turn.final_pass_ms = final_s.map(|s| s * 1000.0);
                 self.mic = "heard".into();
                 self.say(Who::User, text.clone());
             }
@@ -457,6 +516,7 @@ impl View {
             refusals,
             utterance,
             latency_ms,
+            first_sentence_ms,
             prompt_tokens,
             working_memory,
             legal,
@@ -488,6 +548,11 @@ impl View {
         self.moment(Kind::Stage, call);
         self.say(Who::Tutor, utterance.clone());
         self.latency_ms.push(latency_ms.round().max(0.0) as u64);
+        self.last_turn.reply_ms = Some(first_sentence_ms.unwrap_or(*latency_ms));
+        // Without a voice nothing more comes for this turn.
+        if self.voice.is_none() || self.last_turn.voice_ms.is_some() {
+            self.last_turn.open = false;
+        }
         self.prompt_tokens.push(*prompt_tokens as u64);
         if working_memory.is_object() {
             self.working_memory = Some(working_memory.clone());

@@ -6,7 +6,7 @@ use crate::wiring::home::Home;
 use crate::wiring::senses::model_file;
 use anyhow::{anyhow, Context, Result};
 use clap::{Args, ValueEnum};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 use tutor_engine::robot::{Backoff, RobotDriver, SimRobot, Supervised};
 use tutor_engine::voice::{AudioSink, Fallback, Speaker, Synthesizer};
@@ -170,7 +170,12 @@ pub fn sink(target: &str, v: &VoiceArgs) -> Result<Box<dyn AudioSink>> {
         ));
     }
     match target.strip_prefix("wav:") {
-        Some(p) if !p.is_empty() => Ok(Box::new(WavSink::new(PathBuf::from(p)))),
+        Some(p) if !p.is_empty() => {
+            // Refused before any synthesis, not after the first sentence.
+            tutor_engine::util::check_replaceable(Path::new(p))
+                .map_err(|e| anyhow!("--speak wav:{p}: {e}"))?;
+            Ok(Box::new(WavSink::new(PathBuf::from(p))))
+        }
         _ => Err(anyhow!(
             "--speak {target:?}: use off, card, wav:FILE or robot"
         )),

@@ -32,8 +32,8 @@ pub struct EngineArgs {
     /// CPU threads for the LLM
     #[arg(long, default_value_t = 2)]
     pub threads: u32,
-    /// Context size in tokens
-    #[arg(long, default_value_t = 4096)]
+    /// Context size in tokens (at most what the model was trained on)
+    #[arg(long, default_value_t = 4096, value_parser = clap::value_parser!(u32).range(512..=131_072))]
     pub ctx: u32,
     /// Messages of history in the prompt
     #[arg(long, default_value_t = 10)]
@@ -58,14 +58,14 @@ pub struct EngineArgs {
     /// Pose files directory instead of the built-in poses
     #[arg(long)]
     pub poses: Option<PathBuf>,
-    /// Joint tolerance in degrees
-    #[arg(long, default_value_t = 30.0)]
+    /// Joint tolerance in degrees, in (0, 90]
+    #[arg(long, default_value_t = 30.0, value_parser = tutor_engine::trainer::parse_tolerance_deg)]
     pub tolerance: f64,
-    /// Seconds a pose must be held
-    #[arg(long, default_value_t = 10.0)]
+    /// Seconds a pose must be held, in (0, 600]
+    #[arg(long, default_value_t = 10.0, value_parser = seconds_flag)]
     pub hold: f64,
-    /// Seconds before a pose counts as failed
-    #[arg(long, default_value_t = 60.0)]
+    /// Seconds before a pose counts as failed, in (0, 600]
+    #[arg(long, default_value_t = 60.0, value_parser = seconds_flag)]
     pub time_limit: f64,
     /// Evaluate the next answer's prompt between turns, while the tutor
     /// speaks and the user answers [default: on for live sessions (typed,
@@ -184,6 +184,19 @@ pub fn build_manager(
         Box::new(SummaryRecall::new(&root.join("memories"))),
     ]));
     Ok(Manager::new(llm, prompts, poses, recall, cfg))
+}
+
+/// The longest hold or time limit a pose may have: ten minutes is longer than
+/// any pose is held; beyond it a typo (`--hold 1e9`) would hang a session.
+pub const MAX_POSE_SECONDS: f64 = 600.0;
+
+fn seconds_flag(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 && v <= MAX_POSE_SECONDS => Ok(v),
+        _ => Err(format!(
+            "{text:?}: a number of seconds in (0, {MAX_POSE_SECONDS}]"
+        )),
+    }
 }
 
 pub fn trainer_config(args: &EngineArgs) -> TrainerConfig {

@@ -16,8 +16,11 @@ impl Home {
     }
 }
 
-/// `--home`, else `TUTOR_HOME`, else `$XDG_DATA_HOME/tutor`, else `~/.local/share/tutor`.
-pub fn resolve(flag: Option<PathBuf>) -> Home {
+/// `--home`, else `TUTOR_HOME`, else `$XDG_DATA_HOME/tutor`, else
+/// `~/.local/share/tutor`. With none of them (and `HOME` unset or relative)
+/// there is no place that is the user's: refusing beats writing personal
+/// data into whatever folder the command ran in.
+pub fn resolve(flag: Option<PathBuf>) -> anyhow::Result<Home> {
     let root = flag
         .or_else(|| {
             std::env::var_os("TUTOR_HOME")
@@ -29,11 +32,28 @@ pub fn resolve(flag: Option<PathBuf>) -> Home {
                 .filter(|s| !s.is_empty())
                 .map(|d| Path::new(&d).join("tutor"))
         })
-        .unwrap_or_else(|| {
-            let home = std::env::var_os("HOME")
+        .or_else(|| {
+            std::env::var_os("HOME")
                 .map(PathBuf::from)
-                .unwrap_or_else(|| PathBuf::from("."));
-            home.join(".local/share/tutor")
+                .filter(|h| h.is_absolute())
+                .map(|h| h.join(".local/share/tutor"))
         });
-    Home { root }
+    match root {
+        Some(root) => Ok(Home { root }),
+        None => anyhow::bail!(
+            "no data folder: HOME is unset (or not an absolute path) and neither --home, \
+             TUTOR_HOME nor XDG_DATA_HOME is set; set one of them"
+        ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_flag_wins_and_nothing_falls_back_to_the_current_folder() {
+        let h = super::resolve(Some("/tmp/x".into())).unwrap();
+        assert_eq!(h.root, std::path::PathBuf::from("/tmp/x"));
+        // The environment is the process's: only the flag is tested here;
+        // the unset-HOME case runs in the CLI tests with a clean env.
+    }
 }

@@ -350,7 +350,10 @@ impl Manager {
             }
             // Questions and requests in these turns state nothing; the
             // clauses beside them may.
-            Status::FeedbackAsked => facts::capture_talk(&mut wm.facts, user_text, true),
+            Status::FeedbackAsked => {
+                facts::capture_talk(&mut wm.facts, user_text, true);
+                facts::capture_past(&mut wm.facts, user_text);
+            }
             Status::TrainingStarted | Status::PoseInProgress | Status::TrainingFinished => {
                 facts::capture_talk(&mut wm.facts, user_text, false);
                 facts::capture_past(&mut wm.facts, user_text);
@@ -422,6 +425,14 @@ impl Manager {
             Some(t) => t,
             None => stage::decide(&self.wm, intent).unwrap_or(Tool::Chat),
         };
+        if !self.wm.greeted
+            && self.wm.user_name.is_none()
+            && tool == Tool::Chat
+            && intent == Intent::Answer
+        {
+            // An answer that gave no name: the chat asks for it again.
+            self.wm.name_asks += 1;
+        }
         if intent == Intent::Skip
             && self.wm.status == Status::TrainingStarted
             && !self.wm.poses_remaining.is_empty()
@@ -543,10 +554,13 @@ impl Manager {
                 Effect::Identified(name.clone())
             }
             ToolCall::Profile => {
+                // Going on without a name (see `stage::NAME_ASKS`).
+                self.wm.greeted = true;
                 self.wm.profile_questions += 1;
                 Effect::None
             }
             ToolCall::Plan { level } => {
+                self.wm.greeted = true;
                 self.wm.training_level = Some(*level);
                 self.wm.poses_remaining = self
                     .poses

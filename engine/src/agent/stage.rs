@@ -18,6 +18,11 @@ fn profiled(wm: &WorkingMemory) -> bool {
     wm.known_user || wm.missing_slot().is_none() || wm.profile_questions >= PROFILE_QUESTIONS
 }
 
+/// Answers without a name after the tutor asked for it, before the session
+/// goes on without one: a name the code cannot read must not keep the user
+/// at the door ("What's your name?" to every turn).
+pub const NAME_ASKS: u32 = 2;
+
 /// The earlier design's fixed count of profiling questions.
 const MODEL_PROFILE_QUESTIONS: u32 = 2;
 
@@ -39,6 +44,13 @@ pub fn decide(wm: &WorkingMemory, intent: Intent) -> Option<Tool> {
         _ if !wm.greeted => match (wm.user_name.is_some(), intent) {
             // A known face is greeted by name whatever they say first.
             (true, _) | (false, Name) => Tool::Identify,
+            (false, Answer) if wm.stages_by_code && wm.name_asks >= NAME_ASKS => {
+                if profiled(wm) {
+                    Tool::Plan
+                } else {
+                    Tool::Profile
+                }
+            }
             _ => Tool::Chat,
         },
         Status::NotStarted => match intent {
@@ -74,6 +86,9 @@ pub fn decide(wm: &WorkingMemory, intent: Intent) -> Option<Tool> {
 pub fn legal_tools(wm: &WorkingMemory) -> Vec<Tool> {
     let mut tools = match wm.status {
         Status::Closed => return Vec::new(),
+        _ if !wm.greeted && wm.stages_by_code && wm.name_asks >= NAME_ASKS => {
+            vec![Tool::Profile, Tool::Plan, Tool::Identify, Tool::Chat]
+        }
         _ if !wm.greeted => vec![Tool::Identify, Tool::Chat],
         Status::NotStarted if !wm.stages_by_code => {
             let mut t = Vec::new();
@@ -262,5 +277,19 @@ mod tests {
         m.poses_remaining.clear();
         m.status = Status::TrainingFinished;
         assert_eq!(goal_tool(&m), Some(Tool::Feedback));
+    }
+
+    #[test]
+    fn without_a_readable_name_the_session_goes_on() {
+        let mut m = WorkingMemory::new(crate::lang::Lang::En);
+        assert_eq!(decide(&m, Intent::Answer), Some(Tool::Chat));
+        m.name_asks = NAME_ASKS;
+        assert_eq!(decide(&m, Intent::Answer), Some(Tool::Profile));
+        assert_eq!(
+            decide(&m, Intent::Ask),
+            Some(Tool::Chat),
+            "a question is still answered"
+        );
+        assert_eq!(decide(&m, Intent::Name), Some(Tool::Identify));
     }
 }

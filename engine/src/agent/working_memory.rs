@@ -50,8 +50,12 @@ pub struct WorkingMemory {
     pub known_user: bool,
     /// Profiling questions the tutor has asked so far.
     pub profile_questions: u32,
-    /// The identify stage ran (a face may give the name before that).
+    /// The identify stage ran (a face may give the name before that), or
+    /// the session went on without a name.
     pub greeted: bool,
+    /// Times the tutor asked for the name and got an answer without one.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub name_asks: u32,
     /// Profiling slots answered (or volunteered) so far.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub slots_known: Vec<Slot>,
@@ -70,6 +74,10 @@ pub struct WorkingMemory {
     pub stages_by_code: bool,
 }
 
+fn is_zero(n: &u32) -> bool {
+    *n == 0
+}
+
 impl WorkingMemory {
     pub fn new(language: Lang) -> Self {
         Self {
@@ -85,6 +93,7 @@ impl WorkingMemory {
             known_user: false,
             profile_questions: 0,
             greeted: false,
+            name_asks: 0,
             slots_known: Vec::new(),
             asked: None,
             facts: Facts::default(),

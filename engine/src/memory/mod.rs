@@ -16,6 +16,7 @@ use std::path::{Path, PathBuf};
 pub mod dataset;
 pub mod embed;
 pub mod graph;
+pub mod lock;
 pub mod qa;
 pub mod rag;
 pub mod recall;
@@ -28,6 +29,16 @@ pub enum MemoryError {
     Ingest(#[from] IngestError),
     #[error(transparent)]
     Rag(#[from] RagError),
+    #[error(transparent)]
+    Lock(#[from] lock::LockError),
+    #[error(
+        "the RAG index at {path} is missing while the graph knows {people} people; \
+         rebuild it with `tutor memory ingest <memories folder>` (answering from an empty index \
+         would answer from nothing)"
+    )]
+    RagMissing { path: PathBuf, people: usize },
+    #[error(transparent)]
+    BadName(#[from] forget::BadName),
     #[error("removing {path}: {source}")]
     Io {
         path: PathBuf,
@@ -66,6 +77,8 @@ pub struct Memory {
     pub graph: GraphStore,
     pub rag: Option<RagIndex>,
     pub resolver: Resolver,
+    /// Held by a writer from before the store is read until it is dropped.
+    _lock: Option<lock::HomeLock>,
 }
 
 impl Memory {
@@ -76,6 +89,9 @@ impl Memory {
         embedder: Option<&dyn Embedder>,
         poses: &PoseLibrary,
     ) -> Result<Self, MemoryError> {
+        // Taken before anything is read: a writer that read before another
+        // wrote would write back without the other's people.
+        let lock = lock::HomeLock::acquire(home, &mut |s| tracing::warn!("{s}"))?;
         let graph = GraphStore::open(&graph_path(home))?;
         let rag = Some(RagIndex::open(&rag_dir(home), embedder)?);
         Ok(Memory {
@@ -83,6 +99,43 @@ impl Memory {
             graph,
             rag,
             resolver: Resolver::new(poses),
+            _lock: Some(lock),
+        })
+    }
+
+    /// For questions only: no lock (a reader never waits for a session's
+    /// ingest), and nothing is created. A missing RAG index beside a graph
+    /// that knows people is refused, never searched as if empty.
+    pub fn open_read(
+        home: &Path,
+        embedder: Option<&dyn Embedder>,
+        poses: &PoseLibrary,
+    ) -> Result<Self, MemoryError> {
+        let graph = GraphStore::open(&graph_path(home))?;
+        let dir = rag_dir(home);
+        let rag = match embedder {
+            None => None,
+            Some(e) if !dir.join("chunks.json").exists() => {
+                let people = graph
+                    .graph()
+                    .nodes
+                    .iter()
+                    .filter(|n| n.label == "Person")
+                    .count();
+                if people > 0 {
+                    return Err(MemoryError::RagMissing { path: dir, people });
+                }
+                // Nobody known yet: an empty index is the truth.
+                Some(RagIndex::in_memory(e)?)
+            }
+            Some(e) => Some(RagIndex::open(&dir, Some(e))?),
+        };
+        Ok(Memory {
+            home: home.to_path_buf(),
+            graph,
+            rag,
+            resolver: Resolver::new(poses),
+            _lock: None,
         })
     }
 
@@ -130,8 +183,10 @@ impl Memory {
         }
     }
 
-    /// Remove `user` from the graph, the index and the memory dataset.
+    /// Remove `user` from the graph, the index and the memory dataset. A
+    /// name that [`forget::check_name`] refuses removes nothing.
     pub fn forget(&mut self, user: &str, memories: &Path) -> Result<ForgetReport, MemoryError> {
+        forget::check_name(user)?;
         let mut r = ForgetReport {
             user: user.to_string(),
             ..Default::default()
@@ -163,7 +218,7 @@ impl Memory {
                 .collect();
             crate::util::write_atomic(&log, kept.as_bytes()).map_err(|e| MemoryError::Io {
                 path: e.path,
-                source: e.source,
+                source: e.cause,
             })?;
         }
         let dir = memories.join(user_dir_name(user));
@@ -191,5 +246,69 @@ pub struct ForgetReport {
 impl ForgetReport {
     pub fn found(&self) -> bool {
         self.graph.nodes > 0 || self.chunks > 0 || self.dataset_dir.is_some()
+    }
+}
+
+#[cfg(test)]
+mod forget_tests {
+    use super::*;
+
+    #[test]
+    fn forget_refuses_empty_and_pattern_like_names_and_removes_nothing() {
+        let d = tempfile::tempdir().unwrap();
+        let home = d.path().join("home");
+        let memories = home.join("memories");
+        for user in ["unknown", "anna", "_"] {
+            let s = memories.join(user).join("s1");
+            std::fs::create_dir_all(&s).unwrap();
+            std::fs::write(s.join(crate::memory::dataset::SUMMARY), "Name: none\n").unwrap();
+        }
+        let mut m = Memory::open(&home, None, &PoseLibrary::embedded()).unwrap();
+        let log = home.join("graph").join("ingest.log");
+        std::fs::create_dir_all(log.parent().unwrap()).unwrap();
+        let lines = "{\"outcome\":{\"user\":\"\"}}\n{\"outcome\":{\"user\":\"anna\"}}\n";
+        std::fs::write(&log, lines).unwrap();
+        for name in [
+            "",
+            "   ",
+            "\t\n",
+            "*",
+            "anna*",
+            "?",
+            "%",
+            "a%",
+            "..",
+            "../anna",
+            "/",
+            "a/b",
+            "a\\b",
+            "an\u{0}na",
+            "anna\n",
+            "\u{7f}",
+            "unknown",
+            " Unknown ",
+            "--",
+            "_",
+        ] {
+            match m.forget(name, &memories) {
+                Err(MemoryError::BadName(e)) => {
+                    assert_eq!(e.name, name);
+                    assert!(e.to_string().contains("refusing to forget"), "{e}");
+                }
+                other => panic!("{name:?} was not refused: {other:?}"),
+            }
+        }
+        for user in ["unknown", "anna", "_"] {
+            assert!(
+                memories.join(user).join("s1").is_dir(),
+                "{user} was removed"
+            );
+        }
+        assert_eq!(std::fs::read_to_string(&log).unwrap(), lines);
+        let e = m.forget("", &memories).unwrap_err().to_string();
+        assert!(e.contains("the name is empty"), "{e}");
+        // A real name still goes.
+        assert!(m.forget("anna", &memories).unwrap().dataset_dir.is_some());
+        assert!(!memories.join("anna").exists());
     }
 }

@@ -11,6 +11,32 @@ use std::path::{Path, PathBuf};
 pub const DEFAULT_THRESHOLD: f32 = 0.6;
 /// At most this many embeddings are kept a person.
 pub const MAX_EMBEDDINGS: usize = 5;
+/// Numbers in one face embedding: the descriptor (models/src/vision/descriptor.rs,
+/// dlib's recognition net) gives 128. Distances between vectors of other
+/// lengths compare only a prefix (an empty one matches every face at 0).
+pub const EMBEDDING_LEN: usize = 128;
+/// Smallest Euclidean norm an embedding may have. Real descriptors have a
+/// norm near 1; a vector of zeros (a failed encoder) sits within the match
+/// threshold of many faces, so anything this close to zero is refused.
+pub const MIN_EMBEDDING_NORM: f32 = 1e-3;
+
+/// Why `e` cannot be a face embedding, or `None` when it can: the right
+/// length ([`EMBEDDING_LEN`]), finite, and not (nearly) all zeros.
+pub fn embedding_problem(e: &[f32]) -> Option<String> {
+    if e.len() != EMBEDDING_LEN {
+        return Some(format!("has {} numbers, not {EMBEDDING_LEN}", e.len()));
+    }
+    if let Some(i) = e.iter().position(|x| !x.is_finite()) {
+        return Some(format!("number {i} is {}, not a finite number", e[i]));
+    }
+    let norm = e.iter().map(|x| x * x).sum::<f32>().sqrt();
+    if norm < MIN_EMBEDDING_NORM {
+        return Some(format!(
+            "is all zeros or nearly (norm {norm:e} < {MIN_EMBEDDING_NORM:e})"
+        ));
+    }
+    None
+}
 
 #[derive(Debug, Clone, Copy)]
 pub struct QualityGate {
@@ -95,7 +121,11 @@ fn slug(name: &str) -> String {
         .chars()
         .map(|c| if c.is_alphanumeric() { c } else { '-' })
         .collect();
-    s.trim_matches('-').to_string()
+    // Capped like the memory folders: a 500-character name is a person too.
+    crate::util::cap_with_hash(
+        s.trim_matches('-'),
+        crate::memory::dataset::MAX_USER_DIR_CHARS,
+    )
 }
 
 pub fn distance(a: &[f32], b: &[f32]) -> f32 {
@@ -135,6 +165,20 @@ impl FaceDb {
                     ),
                 ));
             }
+            // A broken entry would match any face: refuse the database
+            // rather than greet a stranger by this name.
+            for (i, e) in f.embeddings.iter().enumerate() {
+                if let Some(why) = embedding_problem(e) {
+                    return Err(PerceptionError::bad(
+                        p.display(),
+                        format!(
+                            "{:?}, embedding {i} of {}: {why}; remove the file and re-enrol this person",
+                            f.name,
+                            f.embeddings.len()
+                        ),
+                    ));
+                }
+            }
             people.push(f);
         }
         Ok(FaceDb {
@@ -149,7 +193,13 @@ impl FaceDb {
         self.people.iter().map(|p| p.name.clone()).collect()
     }
 
+    /// The person `embedding` belongs to. An embedding that could not be a
+    /// face's (see [`embedding_problem`]) is nobody's, with no nearest.
     pub fn identify(&self, embedding: &[f32]) -> Identity {
+        if let Some(why) = embedding_problem(embedding) {
+            tracing::warn!("a face embedding that {why} is not identified");
+            return Identity::Unknown { nearest: None };
+        }
         let nearest = self
             .people
             .iter()
@@ -194,6 +244,16 @@ impl FaceDb {
                 } else {
                     format!("no face passed the quality gate: {}", why.join("; "))
                 },
+            ));
+        }
+        if let Some((i, why)) = candidates
+            .iter()
+            .enumerate()
+            .find_map(|(i, c)| embedding_problem(&c.embedding).map(|w| (i, w)))
+        {
+            return Err(PerceptionError::bad(
+                format!("enrolling {name}"),
+                format!("the embedding of face {i} {why}; nothing was enrolled"),
             ));
         }
         good.sort_by(|a, b| {
@@ -241,7 +301,15 @@ impl FaceDb {
     /// Delete a person's face file without loading the database (whatever
     /// model made it). True when there was one.
     pub fn remove(dir: &Path, name: &str) -> Result<bool, PerceptionError> {
-        let path = dir.join(format!("{}.json", slug(name)));
+        let key = slug(name);
+        // `.json` is no one's file.
+        if key.is_empty() {
+            return Err(PerceptionError::bad(
+                "name",
+                format!("{name:?} has no letters; no face removed"),
+            ));
+        }
+        let path = dir.join(format!("{key}.json"));
         if !path.exists() {
             return Ok(false);
         }
@@ -360,6 +428,80 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("no face was seen"), "{e}");
+    }
+
+    #[test]
+    fn embeddings_that_would_match_any_face_are_refused() {
+        let mut nan = obs(&[1.0], 100.0);
+        nan.embedding[3] = f32::NAN;
+        let mut inf = obs(&[1.0], 100.0);
+        inf.embedding[0] = f32::INFINITY;
+        let mut short = obs(&[1.0], 100.0);
+        short.embedding.truncate(0);
+        let mut long = obs(&[1.0], 100.0);
+        long.embedding.push(0.5);
+        let zeros = obs(&[], 100.0);
+        for (bad, says) in [
+            (short, "has 0 numbers, not 128"),
+            (long, "has 129 numbers"),
+            (nan, "number 3 is NaN"),
+            (inf, "number 0 is inf"),
+            (zeros, "all zeros"),
+        ] {
+            // Enrolling refuses it, and writes nothing.
+            let d = tempfile::tempdir().unwrap();
+            let mut db = FaceDb::open(d.path(), "m").unwrap();
+            db.enroll("Ann", &[obs(&[1.0], 100.0)], &QualityGate::default())
+                .unwrap();
+            let e = db
+                .enroll(
+                    "Bo",
+                    &[obs(&[1.0], 100.0), bad.clone()],
+                    &QualityGate::default(),
+                )
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("enrolling Bo") && e.contains(says), "{e}");
+            assert_eq!(db.names(), ["Ann"]);
+            assert!(!d.path().join("bo.json").exists());
+            // A query like it is nobody (an empty one was Ann at distance 0).
+            assert_eq!(
+                db.identify(&bad.embedding),
+                Identity::Unknown { nearest: None }
+            );
+            // A file holding it is refused at load, naming file and entry.
+            let f = FaceFile {
+                name: "Bo".into(),
+                model: "m".into(),
+                embeddings: vec![obs(&[1.0], 100.0).embedding, bad.embedding.clone()],
+                updated: String::new(),
+            };
+            db.write("bo", &f).unwrap();
+            let e = FaceDb::open(d.path(), "m").err().unwrap().to_string();
+            assert!(e.contains("bo.json"), "{e}");
+            // JSON has no NaN or infinity (they are written as null, which
+            // does not parse as a number): only the others reach the check.
+            if bad.embedding.iter().all(|x| x.is_finite()) {
+                assert!(
+                    e.contains("\"Bo\", embedding 1 of 2") && e.contains(says),
+                    "{e}"
+                );
+            }
+        }
+        // An empty embedding in a file written by hand (JSON `[]`).
+        let d = tempfile::tempdir().unwrap();
+        std::fs::write(d.path().join(".json"), "{}").unwrap();
+        assert!(FaceDb::remove(d.path(), "").is_err());
+        assert!(FaceDb::remove(d.path(), "--").is_err());
+        assert!(d.path().join(".json").exists());
+        std::fs::remove_file(d.path().join(".json")).unwrap();
+        std::fs::write(
+            d.path().join("eve.json"),
+            r#"{"name":"Eve","model":"m","embeddings":[[]],"updated":""}"#,
+        )
+        .unwrap();
+        let e = FaceDb::open(d.path(), "m").err().unwrap().to_string();
+        assert!(e.contains("eve.json") && e.contains("has 0 numbers"), "{e}");
     }
 
     #[test]

@@ -42,6 +42,8 @@ pub enum SessionError {
         line: usize,
         message: String,
     },
+    #[error("trainer: {0}")]
+    Trainer(#[from] crate::trainer::TrainerConfigError),
     #[error("cannot copy seed memories from {from}: {source}")]
     Seed {
         from: PathBuf,
@@ -88,15 +90,41 @@ pub struct SessionReport {
     pub body: Option<BodyReport>,
 }
 
-fn copy_dir(from: &Path, to: &Path) -> std::io::Result<()> {
+/// Copies the folder `from` (inside the canonical seed tree `root`) to `to`:
+/// folders and regular files only. A symlink is copied as the file it points
+/// to only when that is a regular file inside `root`, so a seed cannot copy
+/// a file from elsewhere into the home; FIFOs, sockets, devices, symlinked
+/// folders (which could loop) and symlinks out of the tree are skipped with
+/// a warning, and opening a FIFO would block the session forever.
+fn copy_dir(root: &Path, from: &Path, to: &Path) -> std::io::Result<()> {
     std::fs::create_dir_all(to)?;
     for e in std::fs::read_dir(from)? {
         let e = e?;
         let dest = to.join(e.file_name());
-        if e.file_type()?.is_dir() {
-            copy_dir(&e.path(), &dest)?;
-        } else {
+        // The entry's own type: symlinks are not followed here.
+        let ft = e.file_type()?;
+        if ft.is_dir() {
+            copy_dir(root, &e.path(), &dest)?;
+        } else if ft.is_file() {
             std::fs::copy(e.path(), dest)?;
+        } else if ft.is_symlink() {
+            match std::fs::canonicalize(e.path()) {
+                Ok(t) if t.starts_with(root) && std::fs::metadata(&t)?.is_file() => {
+                    std::fs::copy(&t, dest)?;
+                }
+                Ok(t) => tracing::warn!(
+                    path = %e.path().display(),
+                    target = %t.display(),
+                    "not seeded: a symlink to a folder, or to something that is not a regular file inside {}",
+                    root.display()
+                ),
+                Err(err) => tracing::warn!(
+                    path = %e.path().display(),
+                    "not seeded: a symlink that does not resolve ({err})"
+                ),
+            }
+        } else {
+            tracing::warn!(path = %e.path().display(), "not seeded: not a regular file");
         }
     }
     Ok(())
@@ -109,11 +137,12 @@ pub fn seed_memories(from: &Path, memories: &Path) -> Result<Vec<String>, Sessio
         source,
     };
     let mut seeded = Vec::new();
+    let root = std::fs::canonicalize(from).map_err(err)?;
     for e in std::fs::read_dir(from).map_err(err)? {
         let e = e.map_err(err)?;
         let dest = memories.join(e.file_name());
         if e.file_type().map_err(err)?.is_dir() && !dest.exists() {
-            copy_dir(&e.path(), &dest).map_err(err)?;
+            copy_dir(&root, &e.path(), &dest).map_err(err)?;
             seeded.push(e.file_name().to_string_lossy().into_owned());
         }
     }
@@ -196,6 +225,8 @@ impl<'a> Runner<'a> {
         cfg: SessionConfig,
         emit: Observer<'a>,
     ) -> Result<Self, SessionError> {
+        // Before anything is written: a NaN tolerance passes no pose.
+        cfg.trainer.check()?;
         let session_id = new_session_id();
         let dataset = Dataset::create(&cfg.memories, &session_id)?;
         Ok(Self {
@@ -659,5 +690,61 @@ impl<'a> Runner<'a> {
             }
         }
         Ok((false, last_err))
+    }
+}
+
+#[cfg(test)]
+mod seed_tests {
+    use super::*;
+
+    #[test]
+    fn seeding_copies_regular_files_and_never_follows_a_symlink_out() {
+        let seed = tempfile::tempdir().unwrap();
+        let outside = tempfile::tempdir().unwrap();
+        let home = tempfile::tempdir().unwrap();
+        let secret = outside.path().join("secret.txt");
+        std::fs::write(&secret, "someone else's file").unwrap();
+        let s1 = seed.path().join("anna").join("s1");
+        std::fs::create_dir_all(&s1).unwrap();
+        std::fs::write(s1.join("Summary.txt"), "Name: Anna\n").unwrap();
+        std::os::unix::fs::symlink(&secret, s1.join("leak.txt")).unwrap();
+        std::os::unix::fs::symlink(outside.path(), s1.join("leakdir")).unwrap();
+        std::os::unix::fs::symlink(s1.join("Summary.txt"), s1.join("copy.txt")).unwrap();
+        std::os::unix::fs::symlink(outside.path(), seed.path().join("bob")).unwrap();
+        let fifo = std::process::Command::new("mkfifo")
+            .arg(s1.join("pipe.txt"))
+            .status()
+            .is_ok_and(|s| s.success());
+        if !fifo {
+            println!("mkfifo is not available: the FIFO case is not checked");
+        }
+
+        let (tx, rx) = std::sync::mpsc::channel();
+        let (from, to) = (seed.path().to_path_buf(), home.path().to_path_buf());
+        std::thread::spawn(move || {
+            let _ = tx.send(seed_memories(&from, &to).map_err(|e| e.to_string()));
+        });
+        let seeded = rx
+            .recv_timeout(std::time::Duration::from_secs(20))
+            .expect("seeding blocked on something that is not a regular file")
+            .unwrap();
+        assert_eq!(seeded, ["anna"], "a symlinked user folder is not seeded");
+        let d = home.path().join("anna").join("s1");
+        assert_eq!(
+            std::fs::read_to_string(d.join("Summary.txt")).unwrap(),
+            "Name: Anna\n"
+        );
+        assert_eq!(
+            std::fs::read_to_string(d.join("copy.txt")).unwrap(),
+            "Name: Anna\n"
+        );
+        assert!(!d.join("copy.txt").is_symlink(), "copied, not linked");
+        for absent in ["leak.txt", "leakdir", "pipe.txt"] {
+            assert!(
+                std::fs::symlink_metadata(d.join(absent)).is_err(),
+                "{absent} was copied"
+            );
+        }
+        assert!(!home.path().join("bob").exists());
     }
 }

@@ -87,7 +87,7 @@ impl<'a> Runner<'a> {
                         .clone(),
                     None => active.spec.clone(),
                 };
-                synth::frames(&pose, spec, 0.0).map_err(event_err)?
+                synth::frames(&pose, spec, 0.0).map_err(|e| event_err(e.to_string()))?
             }
         };
         // Frames keep their spacing but start now on the session clock.

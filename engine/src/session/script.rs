@@ -374,6 +374,9 @@ fn parse_frames(val: &Value, base: &Path) -> Result<FrameSource, (String, String
     if let Some(v) = o.get("synth") {
         let spec: SynthSpec = serde_json::from_value(v.clone())
             .map_err(|e| ("frames.synth".to_string(), e.to_string()))?;
+        // At load, so the script's line is named and no frame is made.
+        spec.check()
+            .map_err(|e| (format!("frames.synth.{}", e.field), e.to_string()))?;
         return Ok(FrameSource::Synth(spec));
     }
     if let Some(v) = o.get("file") {
@@ -480,6 +483,13 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("frames.synth") && e.contains("secs"), "{e}");
+        let e = parse("{\"frames\":{\"synth\":{\"seconds\":1e12}}}")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains(":1: frames.synth.seconds: ") && e.contains("(0, 86400]"),
+            "{e}"
+        );
         let e = parse("{\"hear\":\"\"}").unwrap_err().to_string();
         assert!(e.contains(":1: hear:"), "{e}");
         let e = parse("{\"frames\":{\"video\":\"v.mp4\",\"fps\":0}}")

@@ -20,6 +20,59 @@ pub struct TrainerConfig {
     pub correction_every_s: f64,
 }
 
+/// Largest joint tolerance, in degrees. A joint's error is an angular
+/// difference in [0, 180]: at 90° a limb at right angles to its target
+/// already passes, so a larger tolerance trains nothing (1000 passes every
+/// frame). The paper's tolerance is 30°; poses override it up to this.
+pub const MAX_TOLERANCE_DEG: f64 = 90.0;
+
+/// A trainer setting outside what scoring can use.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TrainerConfigError {
+    #[error("{field} = {value} is refused: a tolerance is a finite number of degrees in (0, {MAX_TOLERANCE_DEG}]")]
+    Tolerance { field: String, value: f64 },
+    #[error("{field} = {text:?} is not a number of degrees; a tolerance is a finite number in (0, {MAX_TOLERANCE_DEG}]")]
+    NotANumber { field: String, text: String },
+}
+
+/// `value` as a joint tolerance in degrees: finite, above 0 (at 0 no frame
+/// could pass) and at most [`MAX_TOLERANCE_DEG`]. `field` names it in the
+/// error (`--tolerance`, `tolerance_deg`).
+pub fn check_tolerance(field: &str, value: f64) -> Result<f64, TrainerConfigError> {
+    if value.is_finite() && value > 0.0 && value <= MAX_TOLERANCE_DEG {
+        Ok(value)
+    } else {
+        Err(TrainerConfigError::Tolerance {
+            field: field.to_string(),
+            value,
+        })
+    }
+}
+
+/// Parses and checks a tolerance given as text, for a command-line flag
+/// (clap's `value_parser = parse_tolerance_deg`).
+pub fn parse_tolerance_deg(text: &str) -> Result<f64, TrainerConfigError> {
+    let value = text
+        .trim()
+        .parse::<f64>()
+        .map_err(|_| TrainerConfigError::NotANumber {
+            field: "--tolerance".into(),
+            text: text.to_string(),
+        })?;
+    check_tolerance("--tolerance", value)
+}
+
+impl TrainerConfig {
+    /// Refuses a configuration scoring cannot use (for now its tolerance:
+    /// NaN passes no frame, 1000 passes every one). A session checks its
+    /// configuration when it starts; callers that build one from flags
+    /// check it here first to name the flag.
+    pub fn check(&self) -> Result<(), TrainerConfigError> {
+        check_tolerance("tolerance_deg", self.tolerance_deg)?;
+        Ok(())
+    }
+}
+
 impl Default for TrainerConfig {
     fn default() -> Self {
         Self {

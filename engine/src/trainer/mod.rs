@@ -6,5 +6,8 @@ pub mod pose;
 pub mod synth;
 
 pub use angles::{Joint, Keypoint};
-pub use coach::{Coach, CoachEvent, Frame, FrameScore, PoseOutcome, TrainerConfig};
+pub use coach::{
+    check_tolerance, parse_tolerance_deg, Coach, CoachEvent, Frame, FrameScore, PoseOutcome,
+    TrainerConfig, TrainerConfigError, MAX_TOLERANCE_DEG,
+};
 pub use pose::{Bilingual, PoseError, PoseLibrary, PoseSpec};

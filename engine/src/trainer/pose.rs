@@ -215,9 +215,28 @@ impl PoseLibrary {
     }
 }
 
+/// Where a target angle may lie, in degrees: segment angles are measured
+/// against the image x axis by `atan2` (angles.rs), so they fall in
+/// (-180, 180]; -180 is the same direction as 180 and is accepted too.
+pub const TARGET_RANGE_DEG: std::ops::RangeInclusive<f64> = -180.0..=180.0;
+
 fn validate(p: &PoseSpec) -> Result<(), String> {
     if !(1..=3).contains(&p.level) {
         return Err(format!("level {} is not 1, 2 or 3", p.level));
+    }
+    for (joint, v) in &p.targets {
+        if !TARGET_RANGE_DEG.contains(v) {
+            return Err(format!(
+                "pose {:?}: targets.{joint} = {v} is not an angle in degrees within {}..={}",
+                p.name,
+                TARGET_RANGE_DEG.start(),
+                TARGET_RANGE_DEG.end()
+            ));
+        }
+    }
+    if let Some(t) = p.tolerance_deg {
+        super::coach::check_tolerance("tolerance_deg", t)
+            .map_err(|e| format!("pose {:?}: {e}", p.name))?;
     }
     let Some(icub) = &p.icub else {
         return Err("[icub] is missing: the joint targets the robot shows the pose with".into());
@@ -286,6 +305,48 @@ mod tests {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/poses");
         let lib = PoseLibrary::load(&dir).unwrap();
         assert_eq!(lib.all().len(), EMBEDDED.len());
+    }
+
+    #[test]
+    fn non_finite_or_out_of_range_targets_and_tolerances_are_refused() {
+        let (file, text) = EMBEDDED[0];
+        assert!(
+            text.contains("neck = 90\n"),
+            "{file} has the line this test edits"
+        );
+        let name = toml::from_str::<PoseSpec>(text).unwrap().name;
+        for (line, says) in [
+            ("neck = nan\n", "targets.neck = NaN"),
+            ("neck = inf\n", "targets.neck = inf"),
+            ("neck = -inf\n", "targets.neck = -inf"),
+            ("neck = 181\n", "targets.neck = 181"),
+            ("neck = -180.5\n", "targets.neck = -180.5"),
+            ("neck = 90\ntolerance_deg = nan\n", "tolerance_deg = NaN"),
+            ("neck = 90\ntolerance_deg = 1000\n", "tolerance_deg = 1000"),
+            ("neck = 90\ntolerance_deg = 0\n", "tolerance_deg = 0"),
+        ] {
+            let dir = tempfile::TempDir::new().unwrap();
+            // `tolerance_deg` belongs before the first table.
+            let edited = if line.contains("tolerance_deg") {
+                format!("{}\n{text}", &line["neck = 90\n".len()..])
+            } else {
+                text.replace("neck = 90\n", line)
+            };
+            std::fs::write(dir.path().join("bad.toml"), edited).unwrap();
+            let e = PoseLibrary::load(dir.path()).unwrap_err().to_string();
+            assert!(
+                e.contains("bad.toml") && e.contains(&format!("{name:?}")) && e.contains(says),
+                "{line:?}: {e}"
+            );
+        }
+        let dir = tempfile::TempDir::new().unwrap();
+        let ok = text.replace("neck = 90\n", "neck = -180\n");
+        std::fs::write(
+            dir.path().join("ok.toml"),
+            format!("tolerance_deg = 90\n{ok}"),
+        )
+        .unwrap();
+        PoseLibrary::load(dir.path()).unwrap();
     }
 
     #[test]

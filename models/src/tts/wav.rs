@@ -30,10 +30,10 @@ pub fn wav_bytes(audio: &[f32], rate: u32) -> Vec<u8> {
 
 /// Write a 16-bit PCM mono WAV file through a temporary file and a rename,
 /// so a reader never sees half of it.
+/// Through the engine's atomic write: a device node or FIFO named as the
+/// output is refused, never replaced by a file.
 pub fn write_wav(path: &Path, audio: &[f32], rate: u32) -> std::io::Result<()> {
-    let tmp = path.with_extension("wav.tmp");
-    std::fs::write(&tmp, wav_bytes(audio, rate))?;
-    std::fs::rename(&tmp, path)
+    tutor_engine::util::write_atomic(path, &wav_bytes(audio, rate)).map_err(|e| e.cause)
 }
 
 /// Samples and rate of a 16-bit mono WAV (espeak writes the data size as
@@ -98,7 +98,8 @@ impl AudioSink for WavSink {
     fn end_utterance(&mut self) -> Result<(), VoiceError> {
         write_wav(&self.path, &self.audio, self.rate).map_err(|e| VoiceError::Sink {
             sink: self.name(),
-            message: format!("{}: {e}", self.path.display()),
+            // The sink's name already says which file.
+            message: e.to_string(),
         })
     }
 }

@@ -75,6 +75,25 @@ pub fn render(view: &View, area: Rect, buf: &mut Buffer) {
     } else {
         "-".into()
     };
+    let t = &view.last_turn;
+    let ms = |v: Option<f64>| v.map(|v| format!("{v:.0}")).unwrap_or_else(|| "-".into());
+    let mut turn = match t.total_ms() {
+        None => "-".to_string(),
+        Some(total) => {
+            let ear = match (t.ear_ms, t.final_pass_ms) {
+                (None, _) => "typed".to_string(),
+                (Some(e), Some(p)) => format!("ear {e:.0} (pass {p:.0})"),
+                (Some(e), None) => format!("ear {e:.0}"),
+            };
+            // The total first: a narrow pane cuts the details, not it.
+            format!(
+                "{total:.0} ms = {ear} + reply {} + voice {}",
+                ms(t.reply_ms),
+                ms(t.voice_ms)
+            )
+        }
+    };
+    turn = cut(&turn, w.saturating_sub(8));
     let lines = vec![
         row("model", vec![Span::raw(cut(&model, w.saturating_sub(8)))]),
         row(
@@ -87,6 +106,7 @@ pub fn render(view: &View, area: Rect, buf: &mut Buffer) {
                 Span::raw(last(&view.latency_ms, "ms")),
             ],
         ),
+        row("turn", vec![Span::raw(turn)]),
         row(
             "prompt",
             vec![
@@ -148,6 +168,24 @@ mod tests {
         };
         v.event(&body, 0.0);
         for (l, p) in [(400.0, 900), (800.0, 950), (1600.0, 1000)] {
+            if l > 1000.0 {
+                let heard = SessionEvent::Heard {
+                    line: 3,
+                    text: "x".into(),
+                    segments: vec![],
+                    audio_s: 1.0,
+                    elapsed_s: 0.8,
+                    end_to_final_s: Some(0.72),
+                    final_s: Some(0.05),
+                };
+                v.event(&heard, 0.0);
+                let thinking = SessionEvent::Thinking {
+                    line: 3,
+                    stage: None,
+                    t: None,
+                };
+                v.event(&thinking, 0.0);
+            }
             let mut turn = testing::turn(ToolCall::Chat, "x");
             if let SessionEvent::Turn {
                 latency_ms,
@@ -178,18 +216,22 @@ mod tests {
         v.event(&SessionEvent::Face { line: 0, seen }, 0.0);
         v.event(&SessionEvent::Listening { line: 0 }, 0.0);
         v.event(&SessionEvent::MicLevel { dbfs: -24.0 }, 0.0);
-        let mut buf = Buffer::empty(Rect::new(0, 0, 60, 8));
+        let mut buf = Buffer::empty(Rect::new(0, 0, 70, 9));
         render(&v, buf.area, &mut buf);
         let r = rows(&buf);
         assert!(r[1].contains("smollm2 · 2 threads · en"), "{r:#?}");
         assert!(r[2].contains("▂▄█ 1600 ms"), "{r:#?}");
-        assert!(r[3].contains("1000 tok"), "{r:#?}");
-        assert!(r[4].contains("mic listening ▮▮▮▯▯ -24 dB"), "{r:#?}");
-        assert!(r[5].contains("Ada (known) · voice speaking"), "{r:#?}");
         assert!(
-            r[6].contains("sim simulator retrying (try 3, 1000 ms): refused"),
+            r[3].contains("2490 ms = ear 720 (pass 50) + reply 1600 + voice 170"),
             "{r:#?}"
         );
-        assert_eq!(buf[(9, 6)].fg, Color::Red, "a lost link is red");
+        assert!(r[4].contains("1000 tok"), "{r:#?}");
+        assert!(r[5].contains("mic listening ▮▮▮▯▯ -24 dB"), "{r:#?}");
+        assert!(r[6].contains("Ada (known) · voice speaking"), "{r:#?}");
+        assert!(
+            r[7].contains("sim simulator retrying (try 3, 1000 ms): refused"),
+            "{r:#?}"
+        );
+        assert_eq!(buf[(9, 7)].fg, Color::Red, "a lost link is red");
     }
 }

@@ -273,6 +273,12 @@ pub(super) fn is_hedge(norm: &str) -> bool {
 }
 
 /// A clause about someone else ("my husband plays golf", "lei fa yoga").
+/// A piece that says nothing but a discourse marker ("to be fair", "dunque").
+pub(super) fn is_discourse(norm: &str) -> bool {
+    let t = norm.trim();
+    super::cues::DISCOURSE.contains(&t)
+}
+
 pub(super) fn about_someone_else(norm: &str) -> bool {
     has_lead(norm, OTHER_PERSON) && !has(norm, WITH_ME)
 }

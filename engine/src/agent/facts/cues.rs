@@ -3,6 +3,7 @@
 //! a cue ending in `*` matches any word that starts with it.
 
 pub(super) const SPORTS: &[&str] = &[
+    "five a side",
     "football",
     "soccer",
     "calcio",
@@ -144,6 +145,12 @@ pub(super) const SPORTS: &[&str] = &[
 ];
 
 pub(super) const HOBBIES: &[&str] = &[
+    "allotment",
+    "woodwork*",
+    "playstation",
+    "bake bread",
+    "il pane",
+    "lievito madre",
     "reading",
     "read",
     "books",
@@ -411,6 +418,16 @@ pub(super) const DIFFICULT: &[&str] = &[
 /// Words that make a clause about something hard, tiring or painful in the
 /// session, besides [`DIFFICULT`]; a `*` matches any ending.
 pub(super) const DIFFICULT_MORE: &[&str] = &[
+    "killing me",
+    "not loving",
+    "says no",
+    "feel that in",
+    "feel it in",
+    "had enough",
+    "ouch",
+    "ahia",
+    "mi fa un male",
+    "non ne posso piu",
     "cramp*",
     "tight",
     "tighter",
@@ -963,6 +980,63 @@ pub(super) const PAST_SPORT_ONLY: &[&str] = &[
 
 /// A wish about the session ("harder poses next time"): feedback, even with
 /// a difficulty word in it.
+/// A sport or pastime wanted, not done: "I'd love to try climbing" is no
+/// fact about the user's sports.
+pub(super) const TRY_WISH: &[&str] = &[
+    "love to try",
+    "like to try",
+    "want to try",
+    "wanna try",
+    "thinking of trying",
+    "thinking about trying",
+    "never dared",
+    "piacerebbe provare",
+    "piacerebbe un casino provare",
+    "vorrei provare",
+    "voglio provare",
+    "mi piacerebbe iniziare",
+    "non ho mai avuto il coraggio",
+];
+
+/// "I made it": how the pose went, said to the robot, not an opinion of the
+/// session.
+pub(super) const MADE_IT: &[&str] = &[
+    "ce l'ho fatta",
+    "ce l ho fatta",
+    "ce lho fatta",
+    "i made it",
+    "made it",
+    "i did it",
+];
+
+/// A clause that is only a discourse marker: said around a fact, never one.
+pub(super) const DISCOURSE: &[&str] = &[
+    "to be fair",
+    "mind",
+    "mind you",
+    "fair enough",
+    "if i'm honest",
+    "if im honest",
+    "to be honest",
+    "i must say",
+    "you know",
+    "i mean",
+    "i think",
+    "i suppose",
+    "dunque",
+    "devo dire",
+    "diciamo",
+    "anzi no",
+    "insomma",
+    "cioe",
+    "allora",
+    "ecco",
+    "beh",
+    "boh",
+    "well",
+    "actually",
+];
+
 pub(super) const WISH: &[&str] = &[
     "i'd like",
     "id like",

@@ -12,8 +12,8 @@ mod talk;
 
 use crate::agent::intent::{has, normalise};
 use clauses::{
-    about_someone_else, group, is_ack, is_request, norm, starts_anew, statements, tidy_clause,
-    words_count, Piece, Sentence,
+    about_someone_else, group, is_ack, is_discourse, is_request, norm, starts_anew, statements,
+    tidy_clause, words_count, Piece, Sentence,
 };
 use cues::*;
 use serde::{Deserialize, Serialize};
@@ -107,7 +107,7 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
         // What someone else does is not the user's fact.
         let sentence: Vec<Piece> = sentence
             .into_iter()
-            .filter(|p| !about_someone_else(&p.norm))
+            .filter(|p| !about_someone_else(&p.norm) && !is_discourse(&p.norm))
             .collect();
         if sentence.is_empty() {
             continue;
@@ -115,6 +115,10 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
         let topic_filed = std::cell::Cell::new(false);
         let groups = group(&sentence, true, |p| {
             let n = &p.norm;
+            if has(n, TRY_WISH) {
+                // Wanted, not done.
+                return None;
+            }
             if has(n, HOBBY_FIRST) && !(asked == Some(Slot::Yoga) || n.contains(" yoga ")) {
                 return Some(Profile::Hobby);
             }

@@ -1,7 +1,7 @@
 //! What the user says during the training and at the feedback question:
 //! difficulties and opinions of the session, and past sports volunteered.
 
-use super::clauses::{group, norm, statements, tidy_clause, words_count};
+use super::clauses::{group, is_discourse, norm, statements, tidy_clause, words_count};
 use super::cues::*;
 use super::{capture, Facts};
 use crate::agent::intent::{self, has};
@@ -57,9 +57,18 @@ fn is_opinion(norm: &str) -> bool {
 pub fn capture_talk(facts: &mut Facts, text: &str, asked: bool) {
     let mut found: Vec<(Talk, String)> = Vec::new();
     for sentence in statements(text) {
-        found.extend(group(&sentence.pieces, false, |p| {
+        let pieces: Vec<_> = sentence
+            .pieces
+            .into_iter()
+            .filter(|p| !is_discourse(&p.norm))
+            .collect();
+        found.extend(group(&pieces, false, |p| {
             let n = &p.norm;
-            if has(n, WISH) {
+            if is_past_sport(n) || has(n, MADE_IT) {
+                // "I used to swim laps at the Y": a past sport, filed there.
+                // "Ce l'ho fatta": how the pose went.
+                None
+            } else if has(n, WISH) {
                 // "I'd like harder poses next time": a wish about the session.
                 Some(Talk::Opinion)
             } else if is_difficulty(n) {
@@ -98,6 +107,13 @@ pub fn capture_talk(facts: &mut Facts, text: &str, asked: bool) {
             Facts::add(&mut facts.feedback, c);
         }
     }
+}
+
+/// A clause about a sport the user did before, not about this session.
+fn is_past_sport(norm: &str) -> bool {
+    let mut said = Facts::default();
+    capture(&mut said, norm, None);
+    !said.past_sports.is_empty() && !is_difficulty(norm)
 }
 
 /// A past sport volunteered during the training ("I was a gymnast until I

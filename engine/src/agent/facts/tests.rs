@@ -32,6 +32,9 @@ fn cues_are_written_as_normalised_words() {
         OTHER_PERSON,
         WITH_ME,
         HOBBY_FIRST,
+        TRY_WISH,
+        DISCOURSE,
+        MADE_IT,
     ] {
         for cue in list {
             let bare = cue.trim_end_matches('*');
@@ -196,4 +199,34 @@ fn yoga_answers() {
         Some(Slot::Yoga),
     );
     assert_eq!(level_for(&g), 2);
+}
+
+#[test]
+fn wanted_sports_and_discourse_markers_are_no_facts() {
+    let mut f = Facts::default();
+    capture(
+        &mut f,
+        "I run twice a week, to be fair. I'd love to try climbing one day.",
+        Some(Slot::Sports),
+    );
+    assert_eq!(f.current_sports, vec!["I run twice a week".to_string()]);
+    let mut f = Facts::default();
+    capture(
+        &mut f,
+        "Vado in piscina il lunedì. Mi piacerebbe provare l'arrampicata.",
+        Some(Slot::Sports),
+    );
+    assert_eq!(
+        f.current_sports,
+        vec!["Vado in piscina il lunedì".to_string()]
+    );
+}
+
+#[test]
+fn a_past_sport_in_the_feedback_is_a_past_sport() {
+    let mut f = Facts::default();
+    capture_talk(&mut f, "Not bad at all. I used to row at college.", true);
+    capture_past(&mut f, "Not bad at all. I used to row at college.");
+    assert_eq!(f.feedback, vec!["Not bad at all".to_string()]);
+    assert_eq!(f.past_sports, vec!["I used to row at college".to_string()]);
 }

@@ -177,10 +177,7 @@ pub fn classify_with(text: &str, name_expected: bool) -> Intent {
     let mut question = false;
     for (sentence, asked) in &kept {
         let n = normalise(sentence);
-        let q = *asked
-            || QUESTION_START
-                .iter()
-                .any(|w| n.starts_with(&format!(" {w} ")));
+        let q = *asked || starts_question(&n);
         let q = q && !is_rhetorical(&n);
         // A question counts as a request only when worded as one ("can we stop?").
         // Italian proposes with the first person plural: "chiudiamo qui?".
@@ -366,8 +363,57 @@ fn is_rhetorical(n: &str) -> bool {
             | "sport"
             | "sports"
             | "lo sport"
+            // Said to oneself before a long answer.
+            | "where do i start"
+            | "where do i begin"
+            | "where to start"
+            | "da dove comincio"
+            | "da dove parto"
+            | "da dove inizio"
     )
 }
+
+/// A question typed without its mark: a question word first, or an
+/// auxiliary verb before its subject ("wait, do robots swim", "is that
+/// all"), after any interjection that opens the sentence.
+fn starts_question(n: &str) -> bool {
+    let mut rest = n.trim_start();
+    while let Some(r) = INTERJECTIONS.iter().find_map(|i| {
+        rest.strip_prefix(i)
+            .filter(|r| r.is_empty() || r.starts_with(' '))
+    }) {
+        rest = r.trim_start();
+    }
+    let padded = format!(" {rest} ");
+    if QUESTION_START
+        .iter()
+        .any(|w| padded.starts_with(&format!(" {w} ")))
+    {
+        return true;
+    }
+    let mut words = rest.split_whitespace();
+    matches!(
+        (words.next(), words.next()),
+        (Some(aux), Some(subject)) if AUXILIARIES.contains(&aux) && SUBJECTS.contains(&subject)
+    )
+}
+
+/// Words that open a sentence before what it says: "wait", "so", "oh".
+const INTERJECTIONS: &[&str] = &[
+    "wait", "hang on", "hold on", "so", "oh", "um", "uh", "hmm", "ok", "okay", "sorry", "and",
+    "but", "aspetta", "scusa", "scusi", "ma", "e", "senti",
+];
+
+/// English questions put one of these before their subject.
+const AUXILIARIES: &[&str] = &[
+    "do", "does", "did", "is", "are", "was", "were", "can", "could", "will", "would", "should",
+    "have", "has", "am",
+];
+
+const SUBJECTS: &[&str] = &[
+    "you", "i", "we", "they", "it", "that", "this", "there", "he", "she", "robots", "robot",
+    "people", "my", "your", "yoga", "everyone", "anyone",
+];
 
 /// The name the user says ("I'm Marco", "mi chiamo Chiara", "call me Jo",
 /// "Marco here", or the bare name), as written.
@@ -414,9 +460,15 @@ pub fn extract_name(text: &str) -> Option<String> {
         &["il", "mio", "nome", "è"],
         &["il", "mio", "nome", "e"],
         &["sono"],
+        &["so'"],
         &["chiamami"],
         &["io", "sono"],
     ];
+    // A writer who uses capitals writes a name with one: "it's wonderful"
+    // and "I'm so finished" name nobody.
+    let lowercase_writer = !text.chars().any(char::is_uppercase);
+    let written_as_name =
+        |w: &str| lowercase_writer || w.chars().next().is_some_and(char::is_uppercase);
     for i in 0..lower.len() {
         for cue in cues {
             let end = i + cue.len();
@@ -426,6 +478,7 @@ pub fn extract_name(text: &str) -> Option<String> {
                     .map(String::as_str)
                     .eq(cue.iter().copied())
                 && is_name(words[end])
+                && written_as_name(words[end])
             {
                 return Some(clean(words[end]));
             }
@@ -433,7 +486,6 @@ pub fn extract_name(text: &str) -> Option<String> {
     }
     // "Hi, Nathaniel here", but not "a class here, a class there": the
     // name is written as one, unless the user writes nothing in capitals.
-    let lowercase_writer = !text.chars().any(char::is_uppercase);
     for i in 1..words.len() {
         if (lower[i] == "here" || lower[i] == "qui")
             && is_name(words[i - 1])
@@ -458,9 +510,14 @@ pub fn extract_name(text: &str) -> Option<String> {
             greeted = true;
             continue;
         }
-        let ws: Vec<&str> = sentence
+        // "Anna, piacere.": the pleasantry after the name is not part of it;
+        // "Bernard Ashworth, retired engineer, ...": after a greeting, the
+        // name may open a longer sentence as its own comma-part.
+        let first_part = sentence.split(',').next().unwrap_or_default();
+        let part = if greeted { first_part } else { sentence };
+        let ws: Vec<&str> = part
             .split(|c: char| c.is_whitespace() || c == ',')
-            .filter(|w| !w.is_empty())
+            .filter(|w| !w.is_empty() && !is_pleasantry(&w.to_lowercase()))
             .collect();
         if (1..=3).contains(&ws.len())
             && ws.iter().all(|w| {
@@ -482,7 +539,14 @@ pub fn extract_name(text: &str) -> Option<String> {
     if let Some(first) = words.first() {
         let capital = first.chars().next().is_some_and(char::is_uppercase);
         let here = lower.get(1).is_some_and(|w| w == "here" || w == "qui");
-        if (words.len() == 1 || here || (capital && words.len() <= 3 && text.contains(',')))
+        // "Marco, hello" but not "Tutto bene, dai" or "Daje, partiamo": the
+        // words after the name only greet.
+        let greets_after = lower[1..]
+            .iter()
+            .all(|w| is_greeting(w) || is_pleasantry(w));
+        if (words.len() == 1
+            || here
+            || (capital && words.len() <= 3 && text.contains(',') && greets_after))
             && is_name(first)
             && !is_greeting(&lower[0])
         {
@@ -490,6 +554,28 @@ pub fn extract_name(text: &str) -> Option<String> {
         }
     }
     None
+}
+
+/// Said beside a name when meeting: "Anna, piacere", "Jo, nice to meet you".
+fn is_pleasantry(w: &str) -> bool {
+    matches!(
+        w,
+        "piacere"
+            | "piacere mio"
+            | "lieto"
+            | "lieta"
+            | "nice"
+            | "to"
+            | "meet"
+            | "you"
+            | "pleased"
+            | "here"
+            | "qui"
+            | "everyone"
+            | "all"
+            | "tutti"
+            | "there"
+    )
 }
 
 /// Words before a noun: "a class here" names nobody.
@@ -600,5 +686,27 @@ mod tests {
             classify_with("Hi, I'm Anna, what's your name?", true),
             Intent::Name
         );
+    }
+
+    #[test]
+    fn questions_typed_without_their_mark() {
+        assert_eq!(classify("wait, do robots sleep"), Intent::Ask);
+        assert_eq!(classify("hang on is that all"), Intent::Ask);
+        assert_eq!(classify("so where are you from"), Intent::Ask);
+        assert_eq!(classify("do the next one"), Intent::Ready);
+    }
+
+    #[test]
+    fn names_beside_pleasantries_and_words_that_are_no_names() {
+        assert_eq!(extract_name("Ciao! Luca, piacere."), Some("Luca".into()));
+        assert_eq!(
+            extract_name("Good morning. Priya Shah, teacher, two kids at home."),
+            Some("Priya".into())
+        );
+        assert_eq!(extract_name("Ciao, so' Mario."), Some("Mario".into()));
+        assert_eq!(extract_name("Tutto bene, dai."), None);
+        assert_eq!(extract_name("Daje, partiamo."), None);
+        assert_eq!(extract_name("I swim, it's wonderful for the back."), None);
+        assert_eq!(extract_name("i'm jo"), Some("Jo".into()));
     }
 }

@@ -46,13 +46,23 @@ pub struct Dataset {
 /// Write `contents` to `path` atomically ([`crate::util::write_atomic`]), with
 /// the dataset's error.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<(), DatasetError> {
-    crate::util::write_atomic(path, contents).map_err(|e| DatasetError {
+    crate::util::write_atomic_mode(path, contents, 0o600).map_err(|e| DatasetError {
         path: e.path,
-        source: e.source,
+        source: e.cause,
     })
 }
 
-/// The folder name a user's sessions live under.
+/// The longest folder name a user gets, in characters: file systems refuse
+/// names over 255 bytes, and a 500-character name must not end a session.
+pub const MAX_USER_DIR_CHARS: usize = 64;
+
+/// The folder name a user's sessions live under: the one mapping from a
+/// person's name to a path. Letters and digits are kept (lower-cased, any
+/// script), everything else becomes `_`, so no name can climb out of the
+/// memories folder or carry control characters. A name longer than
+/// `MAX_USER_DIR_CHARS` is cut and given a stable hash of the whole name, so
+/// two long names that share a beginning stay apart. The display name itself
+/// is kept inside the folder (the summary's `Name:` line).
 pub fn user_dir_name(user: &str) -> String {
     let s: String = user
         .trim()
@@ -61,25 +71,40 @@ pub fn user_dir_name(user: &str) -> String {
         .map(|c| if c.is_alphanumeric() { c } else { '_' })
         .collect();
     if s.is_empty() {
-        "unknown".into()
-    } else {
-        s
+        return "unknown".into();
     }
+    crate::util::cap_with_hash(&s, MAX_USER_DIR_CHARS)
 }
 
 fn append(path: &Path) -> Result<File, DatasetError> {
+    use std::os::unix::fs::OpenOptionsExt;
     OpenOptions::new()
         .create(true)
         .append(true)
+        .mode(0o600)
         .open(path)
         .map_err(err(path))
+}
+
+/// What people said is theirs: the memory folders are the owner's only, like
+/// the face database (`0700`), and their files `0600`.
+fn private_dir(dir: &Path) -> Result<(), DatasetError> {
+    use std::os::unix::fs::{DirBuilderExt, PermissionsExt};
+    std::fs::DirBuilder::new()
+        .recursive(true)
+        .mode(0o700)
+        .create(dir)
+        .map_err(err(dir))?;
+    std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o700)).map_err(err(dir))
 }
 
 impl Dataset {
     /// Open a new session under `memories/.pending/` until the user is known.
     pub fn create(memories: &Path, session_id: &str) -> Result<Self, DatasetError> {
         let dir = memories.join(".pending").join(session_id);
-        std::fs::create_dir_all(&dir).map_err(err(&dir))?;
+        private_dir(memories)?;
+        private_dir(&memories.join(".pending"))?;
+        private_dir(&dir)?;
         let chat = append(&dir.join(RAW_CHAT))?;
         let mut perf = append(&dir.join(RAW_PERFORMANCE))?;
         let header: Vec<&str> = Joint::ALL.iter().map(|j| j.name()).collect();
@@ -113,7 +138,7 @@ impl Dataset {
             return Ok(());
         }
         let parent = self.memories.join(user_dir_name(user));
-        std::fs::create_dir_all(&parent).map_err(err(&parent))?;
+        private_dir(&parent)?;
         let to = parent.join(&self.session_id);
         std::fs::rename(&self.dir, &to).map_err(err(&to))?;
         self.dir = to;
@@ -198,5 +223,44 @@ impl Dataset {
 
     pub fn write_summary(&mut self, text: &str) -> Result<(), DatasetError> {
         write_atomic(&self.dir.join(SUMMARY), text.as_bytes())
+    }
+}
+
+#[cfg(test)]
+mod name_tests {
+    use super::*;
+
+    #[test]
+    fn names_become_safe_bounded_folder_names() {
+        assert_eq!(user_dir_name("Anna Maria"), "anna_maria");
+        assert_eq!(user_dir_name("../../etc"), "______etc");
+        assert!(!user_dir_name("../x").contains('/'));
+        assert!(!user_dir_name("a\u{0}b\nc").chars().any(char::is_control));
+        assert_eq!(user_dir_name("  "), "unknown");
+        let long = "a".repeat(500);
+        let d = user_dir_name(&long);
+        assert_eq!(d.chars().count(), MAX_USER_DIR_CHARS);
+        assert_eq!(d, user_dir_name(&long), "stable");
+        let other = format!("{}b", "a".repeat(499));
+        assert_ne!(
+            user_dir_name(&other),
+            d,
+            "long names that share a start stay apart"
+        );
+    }
+
+    #[test]
+    fn memory_folders_and_files_are_the_owners_only() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let memories = dir.path().join("memories");
+        let mut d = Dataset::create(&memories, "s1").unwrap();
+        d.chat(0.0, "user", "hello").unwrap();
+        d.assign_user("Ada").unwrap();
+        let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode(&memories), 0o700);
+        assert_eq!(mode(&memories.join("ada")), 0o700);
+        assert_eq!(mode(&memories.join("ada/s1")), 0o700);
+        assert_eq!(mode(&memories.join("ada/s1").join(RAW_CHAT)), 0o600);
     }
 }

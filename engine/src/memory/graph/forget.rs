@@ -11,7 +11,57 @@ pub struct Forgotten {
     pub sessions: usize,
 }
 
+/// A name `forget` refuses before touching anything: it would match more
+/// than one person (the empty name is every anonymous session), or it looks
+/// like a pattern or a path, which forget never treats as one.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("refusing to forget {name:?}: {why}; give the person's name as the tutor knows it (letters and digits, at least one)")]
+pub struct BadName {
+    pub name: String,
+    pub why: String,
+}
+
+/// Refuses an empty or whitespace-only name, one without a letter or digit,
+/// one with a control character, a wildcard (`*`, `?`, `%`), `..`, or a path
+/// separator, and `unknown` (the folder of sessions whose person never said
+/// their name).
+pub fn check_name(name: &str) -> Result<(), BadName> {
+    let bad = |why: String| {
+        Err(BadName {
+            name: name.to_string(),
+            why,
+        })
+    };
+    if name.trim().is_empty() {
+        return bad("the name is empty".into());
+    }
+    if let Some(c) = name.chars().find(|c| c.is_control()) {
+        return bad(format!("it holds a control character (U+{:04X})", c as u32));
+    }
+    if let Some(c) = name.chars().find(|c| matches!(c, '*' | '?' | '%')) {
+        return bad(format!(
+            "{c:?} looks like a wildcard, and names are matched whole"
+        ));
+    }
+    if name.contains("..") {
+        return bad("\"..\" is a path, not a name".into());
+    }
+    if let Some(c) = name.chars().find(|c| matches!(c, '/' | '\\')) {
+        return bad(format!("{c:?} is a path separator"));
+    }
+    if !name.chars().any(char::is_alphanumeric) {
+        return bad("it has no letter or digit".into());
+    }
+    if crate::memory::dataset::user_dir_name(name) == "unknown" {
+        return bad("\"unknown\" holds the sessions of everyone who never said their name".into());
+    }
+    Ok(())
+}
+
+/// What removing `person` takes; `None` when no such person is in the
+/// graph, or the name is one [`check_name`] refuses.
 pub fn plan(g: &Graph, person: &str) -> Option<(ChangeSet, Forgotten)> {
+    check_name(person).ok()?;
     let p = g.person(person)?;
     let mut cs = ChangeSet::default();
     let mut f = Forgotten::default();

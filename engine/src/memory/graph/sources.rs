@@ -117,15 +117,96 @@ fn read(path: &Path) -> Result<String, SourceError> {
     std::fs::read_to_string(path).map_err(|e| serr(path, e.to_string()))
 }
 
+/// What a path in an ingested tree is, without following a symlink out of
+/// it: opening a FIFO (or a device) blocks ingest forever, and a symlink to
+/// a file outside the tree would copy someone else's text into memory.
+#[derive(Debug, Clone, PartialEq)]
+enum Entry {
+    File,
+    Dir,
+    Missing,
+    /// Anything else, with what it is.
+    Other(String),
+}
+
+fn kind(ft: std::fs::FileType) -> &'static str {
+    use std::os::unix::fs::FileTypeExt;
+    if ft.is_fifo() {
+        "a FIFO"
+    } else if ft.is_socket() {
+        "a socket"
+    } else if ft.is_block_device() || ft.is_char_device() {
+        "a device"
+    } else {
+        "not a regular file"
+    }
+}
+
+/// `path` as an [`Entry`], symlinks followed only to a file or folder
+/// inside `root` (canonical).
+fn entry(root: &Path, path: &Path) -> Entry {
+    let ft = match std::fs::symlink_metadata(path) {
+        Ok(m) => m.file_type(),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Entry::Missing,
+        Err(e) => return Entry::Other(e.to_string()),
+    };
+    if ft.is_file() {
+        return Entry::File;
+    }
+    if ft.is_dir() {
+        return Entry::Dir;
+    }
+    if !ft.is_symlink() {
+        return Entry::Other(kind(ft).into());
+    }
+    let target = match std::fs::canonicalize(path) {
+        Ok(t) => t,
+        Err(e) => return Entry::Other(format!("a symlink that does not resolve ({e})")),
+    };
+    if !target.starts_with(root) {
+        return Entry::Other(format!(
+            "a symlink to {}, outside {}",
+            target.display(),
+            root.display()
+        ));
+    }
+    match std::fs::metadata(&target) {
+        Ok(m) if m.is_file() => Entry::File,
+        Ok(m) if m.is_dir() => Entry::Dir,
+        Ok(m) => Entry::Other(format!("a symlink to {}", kind(m.file_type()))),
+        Err(e) => Entry::Other(e.to_string()),
+    }
+}
+
+/// The canonical form of an ingest root, or the root as given when it does
+/// not resolve (its reads then fail with the reason).
+fn canonical_root(path: &Path) -> PathBuf {
+    std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf())
+}
+
 /// A session folder: `Summary.txt`, and `Meta_Performance.csv` if present.
 pub fn read_session_dir(dir: &Path) -> Result<SessionDoc, SourceError> {
+    read_session_in(&canonical_root(dir), dir)
+}
+
+/// A session folder inside the ingested tree `root`: both files must be
+/// regular files (or symlinks to ones inside `root`), or the session is
+/// refused, naming the file and what it is.
+fn read_session_in(root: &Path, dir: &Path) -> Result<SessionDoc, SourceError> {
     let summary_path = dir.join(crate::memory::dataset::SUMMARY);
+    match entry(root, &summary_path) {
+        Entry::File => {}
+        Entry::Missing => return Err(serr(&summary_path, "no such file")),
+        Entry::Dir => return Err(serr(&summary_path, "a folder, not a regular file")),
+        Entry::Other(what) => return Err(serr(&summary_path, format!("{what}; not read"))),
+    }
     let summary = read(&summary_path)?;
     let meta_path = dir.join(crate::memory::dataset::META_PERFORMANCE);
-    let meta = if meta_path.is_file() {
-        Some(read(&meta_path)?)
-    } else {
-        None
+    let meta = match entry(root, &meta_path) {
+        Entry::File => Some(read(&meta_path)?),
+        Entry::Missing => None,
+        Entry::Dir => return Err(serr(&meta_path, "a folder, not a regular file")),
+        Entry::Other(what) => return Err(serr(&meta_path, format!("{what}; not read"))),
     };
     let fallback_user = dir
         .parent()
@@ -233,12 +314,20 @@ pub fn collect(paths: &[PathBuf]) -> (Vec<SessionDoc>, Vec<SourceError>) {
     let mut docs = Vec::new();
     let mut errors = Vec::new();
     for p in paths {
-        if p.is_file() {
-            push(read_plain_summary(p), &mut docs, &mut errors);
-        } else if p.is_dir() {
-            walk(p, &mut docs, &mut errors, 0);
-        } else {
-            errors.push(serr(p, "no such file or folder"));
+        // A path named on the command line is followed wherever it points;
+        // what lies under it stays under it.
+        let root = canonical_root(p);
+        match std::fs::metadata(p) {
+            Ok(m) if m.is_file() => push(read_plain_summary(p), &mut docs, &mut errors),
+            Ok(m) if m.is_dir() => walk(&root, p, &mut docs, &mut errors, 0),
+            Ok(m) => errors.push(serr(
+                p,
+                format!(
+                    "{}, not a regular file or folder; not read",
+                    kind(m.file_type())
+                ),
+            )),
+            Err(_) => errors.push(serr(p, "no such file or folder")),
         }
     }
     docs.sort_by(|a, b| a.session.cmp(&b.session));
@@ -256,9 +345,17 @@ fn push(
     }
 }
 
-fn walk(dir: &Path, docs: &mut Vec<SessionDoc>, errors: &mut Vec<SourceError>, depth: usize) {
-    if dir.join(crate::memory::dataset::SUMMARY).is_file() {
-        push(read_session_dir(dir), docs, errors);
+fn walk(
+    root: &Path,
+    dir: &Path,
+    docs: &mut Vec<SessionDoc>,
+    errors: &mut Vec<SourceError>,
+    depth: usize,
+) {
+    // A folder with a `Summary.txt` of any kind is a session: one that
+    // cannot be read is reported, not walked into.
+    if entry(root, &dir.join(crate::memory::dataset::SUMMARY)) != Entry::Missing {
+        push(read_session_in(root, dir), docs, errors);
         return;
     }
     if depth > 4 {
@@ -279,13 +376,21 @@ fn walk(dir: &Path, docs: &mut Vec<SessionDoc>, errors: &mut Vec<SourceError>, d
             .unwrap_or_default();
         // .pending sessions are not finished; unknown/ holds sessions of people
         // who never said their name, which no person can own.
-        if name.starts_with('.') || (name == "unknown" && e.is_dir()) {
+        if name.starts_with('.') {
             continue;
         }
-        if e.is_dir() {
-            walk(&e, docs, errors, depth + 1);
-        } else if name.ends_with(".txt") && name != crate::memory::dataset::RAW_CHAT {
-            push(read_plain_summary(&e), docs, errors);
+        match entry(root, &e) {
+            Entry::Dir if name == "unknown" => {}
+            Entry::Dir => walk(root, &e, docs, errors, depth + 1),
+            Entry::File if name.ends_with(".txt") && name != crate::memory::dataset::RAW_CHAT => {
+                push(read_plain_summary(&e), docs, errors)
+            }
+            Entry::File | Entry::Missing => {}
+            // Skipped like any other file that is not a summary, with a
+            // warning: it is not a session that failed.
+            Entry::Other(what) => {
+                tracing::warn!(path = %e.display(), "skipped in ingest: {what}");
+            }
         }
     }
 }
@@ -306,6 +411,87 @@ mod tests {
         assert_eq!(a[1].frames, Some(200));
         let e = parse_meta(Path::new("m.csv"), "pose,success\ntree,1,2\n").unwrap_err();
         assert!(e.to_string().contains("line 2"), "{e}");
+    }
+
+    /// A FIFO at `path`, or `None` (with a note) where mkfifo is absent.
+    fn mkfifo(path: &Path) -> Option<()> {
+        match std::process::Command::new("mkfifo").arg(path).status() {
+            Ok(s) if s.success() => Some(()),
+            other => {
+                println!("skipped: mkfifo is not available ({other:?})");
+                None
+            }
+        }
+    }
+
+    /// `collect` on another thread, so that a read that blocks fails the
+    /// test instead of hanging it.
+    fn collect_within(paths: Vec<PathBuf>) -> (Vec<SessionDoc>, Vec<SourceError>) {
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let _ = tx.send(collect(&paths));
+        });
+        rx.recv_timeout(std::time::Duration::from_secs(20))
+            .expect("ingest blocked reading something that is not a regular file")
+    }
+
+    #[test]
+    fn ingest_reads_only_regular_files_inside_the_tree() {
+        let tree = tempfile::tempdir().unwrap();
+        let outside = tempfile::tempdir().unwrap();
+        let root = tree.path();
+        std::fs::write(root.join("anna.txt"), "Anna likes hiking.\n").unwrap();
+        let secret = outside.path().join("secret.txt");
+        std::fs::write(&secret, "Name: Mallory\nMallory's private notes.\n").unwrap();
+        std::os::unix::fs::symlink(&secret, root.join("leak.txt")).unwrap();
+        std::os::unix::fs::symlink(root.join("anna.txt"), root.join("bea.txt")).unwrap();
+        // A session whose summary lives outside: refused, named.
+        let s = root.join("carl").join("s1");
+        std::fs::create_dir_all(&s).unwrap();
+        std::os::unix::fs::symlink(&secret, s.join(crate::memory::dataset::SUMMARY)).unwrap();
+        // A session whose performance file lives outside: refused too.
+        let d = root.join("dora").join("s1");
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::write(d.join(crate::memory::dataset::SUMMARY), "Name: Dora\n").unwrap();
+        std::os::unix::fs::symlink(&secret, d.join(crate::memory::dataset::META_PERFORMANCE))
+            .unwrap();
+        let fifo = mkfifo(&root.join("x.txt")).is_some();
+        if fifo {
+            let e = root.join("eve").join("s1");
+            std::fs::create_dir_all(&e).unwrap();
+            mkfifo(&e.join(crate::memory::dataset::SUMMARY)).unwrap();
+        }
+
+        let (docs, errors) = collect_within(vec![root.to_path_buf()]);
+        let users: Vec<&str> = docs.iter().map(|d| d.user.as_str()).collect();
+        assert_eq!(users.len(), 2, "{users:?}");
+        assert!(
+            users.iter().all(|u| *u == "anna" || *u == "bea"),
+            "{users:?}"
+        );
+        assert!(docs.iter().all(|d| !d.summary.contains("Mallory")));
+        let says = |file: &str, what: &str| {
+            errors
+                .iter()
+                .any(|e| e.path.to_string_lossy().contains(file) && e.message.contains(what))
+        };
+        assert!(says("carl", "outside"), "{errors:?}");
+        assert!(says("dora", "outside"), "{errors:?}");
+        if fifo {
+            assert!(says("eve", "a FIFO"), "{errors:?}");
+        }
+        assert_eq!(
+            errors.len(),
+            2 + fifo as usize,
+            "the FIFO x.txt is skipped: {errors:?}"
+        );
+
+        // Named on the command line, a FIFO is refused, not opened.
+        if fifo {
+            let (docs, errors) = collect_within(vec![root.join("x.txt")]);
+            assert!(docs.is_empty());
+            assert!(errors[0].message.contains("a FIFO"), "{errors:?}");
+        }
     }
 
     #[test]

@@ -66,6 +66,10 @@ pub struct GraphStore {
     path: Option<PathBuf>,
     /// Bytes of valid journal records after the snapshot.
     journal_len: u64,
+    /// Bytes after them that a crash tore: ignored when read, kept aside in
+    /// a file of their own before the next write (a reader never changes the
+    /// store, and nothing is dropped without a copy).
+    torn: u64,
     snapshot_len: u64,
     db: Database<MemoryDatastore>,
     graph: Graph,
@@ -81,6 +85,7 @@ impl GraphStore {
         GraphStore {
             path: None,
             journal_len: 0,
+            torn: 0,
             snapshot_len: 0,
             db: MemoryDatastore::new_db(),
             graph: Graph::default(),
@@ -92,6 +97,7 @@ impl GraphStore {
         let mut s = GraphStore {
             path: Some(path.to_path_buf()),
             journal_len: 0,
+            torn: 0,
             snapshot_len: 0,
             db: MemoryDatastore::new_db(),
             graph: Graph::default(),
@@ -123,6 +129,7 @@ impl GraphStore {
     fn reload(&mut self) -> Result<(), StoreError> {
         self.db = MemoryDatastore::new_db();
         self.journal_len = 0;
+        self.torn = 0;
         self.snapshot_len = 0;
         if let Some(path) = self.path.clone() {
             match std::fs::read(&path) {
@@ -177,20 +184,50 @@ impl GraphStore {
             pos += nl + 1;
         }
         self.journal_len = pos as u64;
-        if (pos as u64) < bytes.len() as u64 {
-            // Drop the torn tail so that the next record starts on a clean line.
-            let f = std::fs::OpenOptions::new()
-                .write(true)
-                .open(&jp)
-                .map_err(|source| StoreError::Io {
-                    path: jp.clone(),
-                    source,
-                })?;
-            f.set_len(pos as u64).map_err(|source| StoreError::Io {
-                path: jp.clone(),
-                source,
-            })?;
+        self.torn = bytes.len() as u64 - pos as u64;
+        if self.torn > 0 {
+            tracing::warn!(
+                journal = %jp.display(),
+                bytes = self.torn,
+                "the graph journal ends in a record torn by a crash: ignored; the next write keeps a copy of it beside the journal and drops it"
+            );
         }
+        Ok(())
+    }
+
+    /// Bytes of a torn journal tail found when the store was opened.
+    pub fn torn_bytes(&self) -> u64 {
+        self.torn
+    }
+
+    /// Before a write: copy a torn tail to `graph.journal.torn-<unix s>` and
+    /// cut it off, so the next record starts on a clean line.
+    fn set_torn_aside(&mut self, jp: &Path) -> Result<(), StoreError> {
+        if self.torn == 0 {
+            return Ok(());
+        }
+        let io = |path: &Path| {
+            let path = path.to_path_buf();
+            move |source| StoreError::Io { path, source }
+        };
+        let bytes = std::fs::read(jp).map_err(io(jp))?;
+        let tail = bytes.get(self.journal_len as usize..).unwrap_or_default();
+        let secs = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs())
+            .unwrap_or(0);
+        let aside = jp.with_extension(format!("journal.torn-{secs}"));
+        crate::util::write_atomic(&aside, tail).map_err(|e| StoreError::Io {
+            path: e.path,
+            source: e.cause,
+        })?;
+        let f = std::fs::OpenOptions::new()
+            .write(true)
+            .open(jp)
+            .map_err(io(jp))?;
+        f.set_len(self.journal_len).map_err(io(jp))?;
+        tracing::warn!(kept = %aside.display(), "the torn journal tail was set aside");
+        self.torn = 0;
         Ok(())
     }
 
@@ -442,6 +479,7 @@ impl GraphStore {
         let (Some(path), Some(jp)) = (self.path.clone(), self.journal_path()) else {
             return Ok(());
         };
+        self.set_torn_aside(&jp)?;
         if !path.exists() || self.journal_len > self.snapshot_len.max(1 << 20) {
             return self.snapshot();
         }
@@ -503,7 +541,7 @@ impl GraphStore {
         }
         crate::util::write_atomic(path, &bytes).map_err(|e| StoreError::Io {
             path: e.path,
-            source: e.source,
+            source: e.cause,
         })
     }
 }

@@ -94,6 +94,14 @@ fn schema() -> (Schema, Fields) {
     (b.build(), Fields { id, user, text })
 }
 
+/// A session is one person's: a lab's folders are often `s1`, `s2`, … for
+/// everyone, so the folder name alone would make four people's sessions one
+/// and each ingest would replace the last one's chunks.
+fn same_session(c: &Chunk, doc: &SessionDoc) -> bool {
+    use crate::memory::graph::resolve::normalise;
+    c.session == doc.session && normalise(&c.user) == normalise(&doc.user)
+}
+
 impl RagIndex {
     pub fn in_memory(embedder: &dyn Embedder) -> Result<Self, RagError> {
         let (s, fields) = schema();
@@ -219,7 +227,7 @@ impl RagIndex {
         self.meta
             .chunks
             .iter()
-            .any(|c| c.session == doc.session && c.digest == doc.digest)
+            .any(|c| same_session(c, doc) && c.digest == doc.digest)
     }
 
     /// Add a session's summary (replacing an earlier version of the session).
@@ -244,18 +252,14 @@ impl RagIndex {
         let mut meta = self.meta.clone();
         let mut vectors = self.vectors.clone();
         // An older version of the same session goes.
-        let keep: Vec<bool> = meta
-            .chunks
-            .iter()
-            .map(|c| c.session != doc.session)
-            .collect();
+        let keep: Vec<bool> = meta.chunks.iter().map(|c| !same_session(c, doc)).collect();
         let (dim, mut i) = (meta.dim, 0);
         vectors.retain(|_| {
             let k = keep[i / dim];
             i += 1;
             k
         });
-        meta.chunks.retain(|c| c.session != doc.session);
+        meta.chunks.retain(|c| !same_session(c, doc));
         for (t, v) in texts.into_iter().zip(vecs) {
             meta.chunks.push(Chunk {
                 id: meta.next_id,
@@ -304,7 +308,7 @@ impl RagIndex {
             let bytes: Vec<u8> = vectors.iter().flat_map(|f| f.to_le_bytes()).collect();
             let werr = |e: crate::util::WriteError| RagError::Io {
                 path: e.path,
-                source: e.source,
+                source: e.cause,
             };
             crate::util::write_atomic(&dir.join("vectors.f32"), &bytes).map_err(werr)?;
             let json = serde_json::to_vec(&meta).expect("serialises");

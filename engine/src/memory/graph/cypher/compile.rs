@@ -28,6 +28,8 @@ fn unsupported(src: &str, at: usize, what: &str) -> CypherError {
 }
 
 pub fn compile(src: &str) -> Result<Plan, CypherError> {
+    // Before the parser builds a tree that is too deep to walk or to drop.
+    super::bounds::check(src)?;
     let parsed = open_cypher::parse(src).map_err(|e| {
         let d = &e.diagnostics()[0];
         let (line, col) = super::line_col(src, d.primary_span.start);

@@ -18,6 +18,12 @@ fn rt(msg: impl Into<String>) -> CypherError {
     CypherError::Runtime(msg.into())
 }
 
+/// Integers are 64-bit and never wrap: a wrapped sum would be a wrong answer
+/// read as a right one, so overflow is an error naming the operation.
+pub(super) fn overflow(what: std::fmt::Arguments) -> CypherError {
+    rt(format!("integer overflow in {what} (integers are 64-bit)"))
+}
+
 /// Names compare as the store resolves them: case, spacing and English
 /// plurals do not matter (`'Swimming'` finds `swimming`).
 pub fn loose(s: &str) -> String {
@@ -100,7 +106,10 @@ pub fn eval(g: &Graph, e: &Ex, s: &Scope) -> Result<Val, CypherError> {
         ),
         Ex::Not(x) => b3(logic(&eval(g, x, s)?, g)?.map(|b| !b)),
         Ex::Neg(x) => match eval(g, x, s)? {
-            Val::Int(i) => Val::Int(-i),
+            Val::Int(i) => Val::Int(
+                i.checked_neg()
+                    .ok_or_else(|| overflow(format_args!("-({i})")))?,
+            ),
             Val::Float(f) => Val::Float(-f),
             Val::Null => Val::Null,
             other => return Err(rt(format!("cannot negate {}", other.display(g)))),
@@ -282,7 +291,7 @@ fn binary(g: &Graph, op: BinOp, a: &Ex, b: &Ex, s: &Scope) -> Result<Val, Cypher
         },
         BinOp::Add => match (a, b) {
             (Val::Null, _) | (_, Val::Null) => Val::Null,
-            (Val::Int(x), Val::Int(y)) => Val::Int(x.wrapping_add(y)),
+            (x @ Val::Int(_), y @ Val::Int(_)) => arith(g, op, &x, &y)?,
             (Val::Str(x), y) => Val::Str(format!("{x}{}", y.display(g))),
             (x, Val::Str(y)) => Val::Str(format!("{}{y}", x.display(g))),
             (Val::List(mut x), Val::List(y)) => {
@@ -303,17 +312,21 @@ fn binary(g: &Graph, op: BinOp, a: &Ex, b: &Ex, s: &Scope) -> Result<Val, Cypher
 }
 
 fn arith(g: &Graph, op: BinOp, a: &Val, b: &Val) -> Result<Val, CypherError> {
-    if let (Val::Int(x), Val::Int(y)) = (a, b) {
-        return Ok(match op {
-            BinOp::Add => Val::Int(x.wrapping_add(*y)),
-            BinOp::Sub => Val::Int(x.wrapping_sub(*y)),
-            BinOp::Mul => Val::Int(x.wrapping_mul(*y)),
-            BinOp::Div if *y == 0 => return Err(rt("division by zero")),
-            BinOp::Div => Val::Int(x / y),
-            BinOp::Mod if *y == 0 => return Err(rt("division by zero")),
-            BinOp::Mod => Val::Int(x % y),
-            _ => Val::Float((*x as f64).powf(*y as f64)),
-        });
+    if let (&Val::Int(x), &Val::Int(y)) = (a, b) {
+        // Integer division by zero stays an error (floats give Infinity or
+        // NaN, as in Neo4j); overflow is one too, never a wrapped value.
+        let (sym, v) = match op {
+            BinOp::Add => ("+", x.checked_add(y)),
+            BinOp::Sub => ("-", x.checked_sub(y)),
+            BinOp::Mul => ("*", x.checked_mul(y)),
+            BinOp::Div | BinOp::Mod if y == 0 => return Err(rt("division by zero")),
+            BinOp::Div => ("/", x.checked_div(y)),
+            BinOp::Mod => ("%", x.checked_rem(y)),
+            _ => return Ok(Val::Float((x as f64).powf(y as f64))),
+        };
+        return v
+            .map(Val::Int)
+            .ok_or_else(|| overflow(format_args!("{x} {sym} {y}")));
     }
     let (Some(x), Some(y)) = (a.as_f64(), b.as_f64()) else {
         return Err(rt(format!(

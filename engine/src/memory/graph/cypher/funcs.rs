@@ -8,6 +8,12 @@ fn rt(msg: impl Into<String>) -> CypherError {
     CypherError::Runtime(msg.into())
 }
 
+/// Most elements `range()` may build. Its list is materialised at once and
+/// every element may become a row (UNWIND); the largest real use, a range
+/// over session numbers or levels, is in the hundreds, and 100,000 values
+/// (a few MB) stay well under the executor's row and time limits.
+pub const MAX_RANGE_LEN: usize = 100_000;
+
 pub const NAMES: [&str; 34] = [
     "tolower",
     "toupper",
@@ -131,7 +137,10 @@ pub fn call(g: &Graph, name: &str, a: &[Val]) -> Result<Val, CypherError> {
             }
         }
         "abs" => match arg(0) {
-            Val::Int(i) => Val::Int(i.abs()),
+            Val::Int(i) => Val::Int(
+                i.checked_abs()
+                    .ok_or_else(|| super::eval::overflow(format_args!("abs({i})")))?,
+            ),
             v => Val::Float(num(v)?.abs()),
         },
         "ceil" => Val::Float(num(arg(0))?.ceil()),
@@ -219,16 +228,7 @@ pub fn call(g: &Graph, name: &str, a: &[Val]) -> Result<Val, CypherError> {
             want(2)?;
             let (from, to) = (int(arg(0))?, int(arg(1))?);
             let step = a.get(2).map(|v| int(v.clone())).transpose()?.unwrap_or(1);
-            if step == 0 || (to - from) / step > 100_000 {
-                return Err(rt("range too long"));
-            }
-            let mut out = Vec::new();
-            let mut i = from;
-            while (step > 0 && i <= to) || (step < 0 && i >= to) {
-                out.push(Val::Int(i));
-                i += step;
-            }
-            Val::List(out)
+            range(from, to, step)?
         }
         other => {
             return Err(rt(format!(
@@ -237,4 +237,32 @@ pub fn call(g: &Graph, name: &str, a: &[Val]) -> Result<Val, CypherError> {
             )))
         }
     })
+}
+
+/// `range(from, to, step)`, both ends included. The length is computed in
+/// 128 bits so that ends near the limits of i64 neither wrap nor loop.
+fn range(from: i64, to: i64, step: i64) -> Result<Val, CypherError> {
+    if step == 0 {
+        return Err(rt(format!(
+            "range({from}, {to}, 0): the step must not be 0"
+        )));
+    }
+    let span = to as i128 - from as i128;
+    let len = if span == 0 || (span > 0) == (step > 0) {
+        span / step as i128 + 1
+    } else {
+        0
+    };
+    if len > MAX_RANGE_LEN as i128 {
+        return Err(rt(format!(
+            "range({from}, {to}, {step}) would have {len} elements; at most {MAX_RANGE_LEN} are allowed"
+        )));
+    }
+    // Every element lies between the ends, so it fits in i64 even where
+    // `k * step` alone would not.
+    Ok(Val::List(
+        (0..len)
+            .map(|k| Val::Int((from as i128 + k * step as i128) as i64))
+            .collect(),
+    ))
 }

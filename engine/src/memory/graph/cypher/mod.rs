@@ -2,6 +2,7 @@
 //! crate, compiled to a small plan, validated against the schema, executed
 //! by our own executor on the graph loaded from indradb.
 
+pub mod bounds;
 pub mod compile;
 pub mod eval;
 pub mod exec;
@@ -47,6 +48,10 @@ pub enum CypherError {
         col: usize,
         known: String,
     },
+    #[error("the query is {bytes} bytes long; at most {max} bytes are allowed")]
+    TooLong { bytes: usize, max: usize },
+    #[error("the query nests more than {max} levels deep at {line}:{col} (operators in one chain and brackets count); split it into WITH steps, or use a list and IN")]
+    TooDeep { line: usize, col: usize, max: usize },
     #[error("query error: {0}")]
     Runtime(String),
     #[error("the query ran past its time limit of {0} ms")]
@@ -218,3 +223,6 @@ pub fn query(g: &Graph, src: &str, opts: &QueryOpts) -> Result<QueryResult, Cyph
         truncated,
     })
 }
+
+#[cfg(test)]
+mod tests;

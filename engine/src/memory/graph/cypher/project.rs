@@ -219,11 +219,15 @@ fn aggregate(func: Agg, vals: Vec<Val>) -> Result<Val, CypherError> {
         Agg::Collect => Val::List(vals),
         Agg::Sum => {
             if vals.iter().all(|v| matches!(v, Val::Int(_))) {
-                Val::Int(
-                    vals.iter()
-                        .map(|v| if let Val::Int(i) = v { *i } else { 0 })
-                        .sum(),
-                )
+                let mut s = 0i64;
+                for v in &vals {
+                    if let Val::Int(i) = v {
+                        s = s.checked_add(*i).ok_or_else(|| {
+                            super::eval::overflow(format_args!("sum(): {s} + {i}"))
+                        })?;
+                    }
+                }
+                Val::Int(s)
             } else {
                 let mut s = 0.0;
                 for v in &vals {
