@@ -31,15 +31,8 @@ pub struct PoseArgs {
     pub senses: SenseArgs,
 }
 
-fn bounded(text: &str, what: &str, max: f64) -> Result<f64, String> {
-    match text.trim().parse::<f64>() {
-        Ok(v) if v.is_finite() && v > 0.0 && v <= max => Ok(v),
-        _ => Err(format!("{text:?}: {what} in (0, {max}]")),
-    }
-}
-
 fn fps_flag(text: &str) -> Result<f64, String> {
-    bounded(
+    crate::wiring::engine::positive_up_to(
         text,
         "frames a second",
         tutor_engine::trainer::synth::MAX_SYNTH_FPS,
@@ -47,7 +40,7 @@ fn fps_flag(text: &str) -> Result<f64, String> {
 }
 
 fn seconds_flag(text: &str) -> Result<f64, String> {
-    bounded(
+    crate::wiring::engine::positive_up_to(
         text,
         "seconds",
         tutor_engine::trainer::synth::MAX_SYNTH_SECONDS,

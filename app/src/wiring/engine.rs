@@ -190,13 +190,16 @@ pub fn build_manager(
 /// any pose is held; beyond it a typo (`--hold 1e9`) would hang a session.
 pub const MAX_POSE_SECONDS: f64 = 600.0;
 
-fn seconds_flag(text: &str) -> Result<f64, String> {
+/// A flag's number, finite and in (0, `max`]; `what` names it in the refusal.
+pub fn positive_up_to(text: &str, what: &str, max: f64) -> Result<f64, String> {
     match text.trim().parse::<f64>() {
-        Ok(v) if v.is_finite() && v > 0.0 && v <= MAX_POSE_SECONDS => Ok(v),
-        _ => Err(format!(
-            "{text:?}: a number of seconds in (0, {MAX_POSE_SECONDS}]"
-        )),
+        Ok(v) if v.is_finite() && v > 0.0 && v <= max => Ok(v),
+        _ => Err(format!("{text:?}: {what} in (0, {max}]")),
     }
+}
+
+fn seconds_flag(text: &str) -> Result<f64, String> {
+    positive_up_to(text, "a number of seconds", MAX_POSE_SECONDS)
 }
 
 pub fn trainer_config(args: &EngineArgs) -> TrainerConfig {
