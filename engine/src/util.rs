@@ -56,6 +56,40 @@ pub fn write_atomic_mode(path: &Path, contents: &[u8], mode: u32) -> Result<(), 
     })
 }
 
+/// Open `path` for reading only if it is a regular file, decided on the open
+/// file itself: a check before the open leaves a window in which a file can
+/// be swapped for a FIFO (whose open blocks forever) or a device. The open
+/// never blocks (`O_NONBLOCK`, which regular files ignore afterwards).
+pub fn open_regular(path: &Path) -> std::io::Result<std::fs::File> {
+    use std::os::unix::fs::OpenOptionsExt;
+    let f = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NONBLOCK)
+        .open(path)?;
+    if !f.metadata()?.is_file() {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file (a FIFO, device, socket or folder)",
+        ));
+    }
+    Ok(f)
+}
+
+/// The text of a regular file (see [`open_regular`]).
+pub fn read_regular(path: &Path) -> std::io::Result<String> {
+    use std::io::Read;
+    let mut s = String::new();
+    open_regular(path)?.read_to_string(&mut s)?;
+    Ok(s)
+}
+
+/// Copy a regular file (see [`open_regular`]) to `to`.
+pub fn copy_regular(from: &Path, to: &Path) -> std::io::Result<u64> {
+    let mut src = open_regular(from)?;
+    let mut dst = std::fs::File::create(to)?;
+    std::io::copy(&mut src, &mut dst)
+}
+
 /// `Ok` when `path` is absent or a regular file (or a link to one): what a
 /// write by rename may replace.
 pub fn check_replaceable(path: &Path) -> std::io::Result<()> {
@@ -148,6 +182,28 @@ mod tests {
         write_atomic(&f, b"one").unwrap();
         write_atomic(&f, b"two").unwrap();
         assert_eq!(std::fs::read(&f).unwrap(), b"two");
+    }
+
+    #[test]
+    fn reading_a_fifo_is_refused_at_once_not_blocked_on() {
+        let dir = tempfile::tempdir().unwrap();
+        let fifo = dir.path().join("Summary.txt");
+        if !std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .is_ok_and(|s| s.success())
+        {
+            return;
+        }
+        // No writer ever opens it: a plain open would wait for one forever.
+        let e = read_regular(&fifo).unwrap_err();
+        assert!(e.to_string().contains("not a regular file"), "{e}");
+        let e = copy_regular(&fifo, &dir.path().join("copy")).unwrap_err();
+        assert!(e.to_string().contains("not a regular file"), "{e}");
+        assert!(read_regular(dir.path()).is_err(), "a folder is no file");
+        let f = dir.path().join("f.txt");
+        std::fs::write(&f, "text").unwrap();
+        assert_eq!(read_regular(&f).unwrap(), "text");
     }
 
     #[test]

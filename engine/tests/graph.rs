@@ -324,6 +324,63 @@ fn reingest_changes_nothing_and_the_store_survives_reopening() {
     );
 }
 
+/// A lab's folders: everyone's first session is `s1`. Each person attends a
+/// session of their own, and an unchanged re-ingest extracts nothing.
+#[test]
+fn sessions_named_alike_for_everyone_stay_apart_per_person() {
+    let home = tmp("s1-everyone");
+    let mem_dir = home.join("memories");
+    for (user, sport) in [("ada", "swimming"), ("bruno", "rowing"), ("carla", "judo")] {
+        session(
+            &mem_dir,
+            user,
+            "s1",
+            1,
+            &format!("Current sports: {sport}"),
+            None,
+        );
+    }
+    let reply = |sport: &str| json!({"current_sports": [{"name": sport, "frequency": "weekly"}], "past_sports": [], "hobbies": [], "interests": [], "job": [], "feedback": [], "emotions": [], "difficulties": [], "other": []});
+    let mut m = Memory::open(&home, None, &PoseLibrary::embedded()).unwrap();
+    let mut llm = FakeLlm::new([reply("swimming"), reply("rowing"), reply("judo")]);
+    let r = m
+        .ingest(
+            std::slice::from_ref(&mem_dir),
+            &mut LlmExtractor { llm: &mut llm },
+            None,
+            &mut |_| {},
+        )
+        .unwrap();
+    assert_eq!(r.failed(), 0, "{r:?}");
+    assert_eq!(
+        q(&m, "MATCH (s:Session) RETURN count(s) AS n"),
+        vec![json!({"n": 3})],
+        "one session node each"
+    );
+    assert_eq!(
+        q(
+            &m,
+            "MATCH (p:Person)-[:ATTENDED]->(s:Session) WITH s, count(p) AS n RETURN max(n) AS most, min(s.name) AS name"
+        ),
+        vec![json!({"most": 1, "name": "s1"})]
+    );
+    let mut none = FakeLlm::new([]);
+    let r = m
+        .ingest(
+            &[mem_dir],
+            &mut LlmExtractor { llm: &mut none },
+            None,
+            &mut |_| {},
+        )
+        .unwrap();
+    assert!(
+        r.outcomes
+            .iter()
+            .all(|o| matches!(o, Outcome::Unchanged { .. })),
+        "{r:?}"
+    );
+}
+
 fn canonical(g: &tutor_engine::memory::graph::model::Graph) -> (Vec<String>, Vec<String>) {
     let mut n: Vec<String> = g
         .nodes

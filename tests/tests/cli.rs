@@ -219,6 +219,10 @@ fn a_session_prints_typed_events() {
             "{\"tool\":\"goodbye\",\"say\":\"Goodbye Marco!\"}\n",
             "{\"hobbies\":\"cycling\",\"current_sports\":\"football\",\"past_sports\":\"none\",",
             "\"yoga_experience\":\"none\",\"difficulties\":\"balance\",\"feedback\":\"liked it\",\"other\":\"none\"}\n",
+            // The ingest's extraction of that summary: a session whose memory
+            // is not written exits non-zero.
+            "{\"current_sports\":[{\"name\":\"football\",\"frequency\":\"none\"}],\"past_sports\":[],\"hobbies\":[\"cycling\"],",
+            "\"interests\":[],\"job\":[],\"feedback\":[\"liked it\"],\"emotions\":[],\"difficulties\":[\"balance\"],\"other\":[]}\n",
         ),
     )
     .unwrap();

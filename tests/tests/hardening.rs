@@ -77,6 +77,57 @@ fn errors_say_each_cause_once() {
     );
 }
 
+/// A typed session for Ada (stages by code, the fake model's one reply is
+/// the extraction of her summary), in `dir`.
+fn ada_session(dir: &Path, replies: &str) -> (std::path::PathBuf, std::path::PathBuf) {
+    let script = dir.join("ada.jsonl");
+    std::fs::write(
+        &script,
+        concat!(
+            "{\"say\": \"Hello, I am Ada Byron\"}\n",
+            "{\"say\": \"I swim every Monday and I like knitting\"}\n",
+            "{\"say\": \"yes, let us start\"}\n",
+            "{\"say\": \"bye, thank you\"}\n"
+        ),
+    )
+    .unwrap();
+    let fake = dir.join("ada-replies.jsonl");
+    std::fs::write(&fake, replies).unwrap();
+    (script, fake)
+}
+
+fn session_command(home: &Path, script: &Path, fake: &Path) -> Command {
+    let mut c = Command::new(tutor_bin());
+    c.args(["session", "--script"])
+        .arg(script)
+        .args(["--stages", "code", "--fake-embedder", "--fake-llm"])
+        .arg(fake)
+        .env("TUTOR_HOME", home)
+        .current_dir(common::repo());
+    c
+}
+
+/// When the session's memory cannot be written (here its extraction fails:
+/// the fake model has no reply), the session exits non-zero and says so,
+/// and its raw files are on disk.
+#[test]
+fn a_session_whose_memory_was_not_written_exits_non_zero() {
+    let home = scratch("memory-failure");
+    let (script, fake) = ada_session(home.path(), "");
+    let o = session_command(home.path(), &script, &fake)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("not ingested into memory") && e.contains("raw files are in"),
+        "{e}"
+    );
+    let report = common::last_json(&o);
+    let dir = std::path::PathBuf::from(report["session_dir"].as_str().unwrap());
+    assert!(dir.join("Summary.txt").is_file() && dir.join("Raw_Chat.txt").is_file());
+}
+
 /// Three `tutor memory ingest` runs on one home at the same moment: each
 /// waits for the one before (the lock on the home), and every person's
 /// graph facts and RAG chunks are there at the end. Without the lock each
@@ -102,10 +153,41 @@ fn concurrent_ingests_on_one_home_lose_nothing() {
                 .unwrap()
         })
         .collect();
-    for c in children {
+    // And a session beside them, which ingests Ada's session when it ends.
+    let (script, fake) = ada_session(
+        home.path(),
+        concat!(
+            "{\"current_sports\": [{\"name\": \"swimming\", \"frequency\": \"every Monday\"}], ",
+            "\"past_sports\": [], \"hobbies\": [\"knitting\"], \"interests\": [], \"job\": [], ",
+            "\"feedback\": [], \"emotions\": [], \"difficulties\": [], \"other\": []}\n"
+        ),
+    );
+    let session = session_command(home.path(), &script, &fake)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    for c in children.into_iter().chain([session]) {
         let o = c.wait_with_output().unwrap();
         assert!(o.status.success(), "{}", stderr(&o));
     }
+    let o = run(
+        &[
+            "graph",
+            "query",
+            "MATCH (p:Person)-[:PRACTISES]->(s:Sport) WHERE p.name = 'Ada' RETURN s.name AS sport",
+            "--json",
+        ],
+        home.path(),
+    );
+    assert!(
+        String::from_utf8_lossy(&o.stdout)
+            .to_lowercase()
+            .contains("swimming"),
+        "Ada's sport is in the graph: {} {}",
+        String::from_utf8_lossy(&o.stdout),
+        stderr(&o)
+    );
     let o = run(
         &[
             "graph",
@@ -126,10 +208,83 @@ fn concurrent_ingests_on_one_home_lose_nothing() {
         assert!(names.iter().any(|n| n == who), "{who} is in {names:?}");
     }
     let chunks = std::fs::read_to_string(home.path().join("rag/chunks.json")).unwrap();
-    for who in ["harriet", "declan", "ornella", "ettore", "giulia", "anna"] {
+    for who in [
+        "harriet", "declan", "ornella", "ettore", "giulia", "anna", "ada",
+    ] {
         assert!(
             chunks.to_lowercase().contains(&format!("\"{who}\"")),
             "{who} has chunks"
         );
     }
+}
+
+/// A tmpfs mounted for one test, unmounted when dropped.
+struct SmallDisk(std::path::PathBuf);
+
+impl SmallDisk {
+    /// `None` where mounting is not allowed (not root, no CAP_SYS_ADMIN).
+    fn mount(at: &Path, kib: u32) -> Option<SmallDisk> {
+        std::fs::create_dir_all(at).ok()?;
+        let ok = Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &format!("size={kib}k"), "tmpfs"])
+            .arg(at)
+            .stderr(std::process::Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        ok.then(|| SmallDisk(at.to_path_buf()))
+    }
+}
+
+impl Drop for SmallDisk {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(&self.0).status();
+    }
+}
+
+/// A disk that fills during the session: the step that could not write says
+/// so (what and where), no temporary file is left, the session exits
+/// non-zero, and its turns are on disk.
+#[test]
+fn a_full_disk_fails_the_session_loudly_and_leaves_no_temporary_files() {
+    let dir = scratch("full-disk");
+    let Some(disk) = SmallDisk::mount(&dir.path().join("disk"), 200) else {
+        eprintln!("skipped: cannot mount a small tmpfs here (needs root)");
+        return;
+    };
+    let home = disk.0.join("home");
+    std::fs::create_dir_all(&home).unwrap();
+    // Room for the session's raw files, not for its index.
+    std::fs::write(disk.0.join("filler"), vec![0u8; 150 * 1024]).unwrap();
+    let (script, fake) = ada_session(
+        dir.path(),
+        "{\"current_sports\": [], \"past_sports\": [], \"hobbies\": [], \"interests\": [], \"job\": [], \"feedback\": [], \"emotions\": [], \"difficulties\": [], \"other\": []}\n",
+    );
+    let o = session_command(&home, &script, &fake).output().unwrap();
+    let e = stderr(&o);
+    assert!(!o.status.success(), "{e}");
+    assert!(e.contains("No space left on device"), "{e}");
+    let mut temps = Vec::new();
+    let mut stack = vec![home.clone()];
+    while let Some(d) = stack.pop() {
+        for f in std::fs::read_dir(&d).unwrap().flatten() {
+            let p = f.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|x| x == "tmp") {
+                temps.push(p);
+            }
+        }
+    }
+    assert!(temps.is_empty(), "temporary files left: {temps:?}");
+    let chats: Vec<_> = std::fs::read_dir(home.join("memories/ada"))
+        .unwrap()
+        .flatten()
+        .map(|s| std::fs::read_to_string(s.path().join("Raw_Chat.txt")).unwrap_or_default())
+        .collect();
+    assert!(
+        chats
+            .iter()
+            .any(|c| c.contains("user: Hello, I am Ada Byron")),
+        "{chats:?}"
+    );
 }

@@ -2,6 +2,7 @@
 //! measured in the same run. One file per bench.
 
 pub mod agent;
+pub mod fuzz;
 pub mod memory;
 pub mod perception;
 pub mod robot;
@@ -115,6 +116,23 @@ pub enum BenchCommand {
         #[command(flatten)]
         voice: crate::wiring::body::VoiceArgs,
     },
+    /// Fuzz the parsers of outside input (scripts, Cypher, summaries, pose,
+    /// keys and manifest TOML, the STT protocol, WAV headers) with
+    /// mutations of the checkout's files; a crash saves its input and fails
+    Fuzz {
+        /// A parser (repeatable): script, cypher, summary, pose, keys,
+        /// manifest, stt, wav [default: all, in that order]
+        #[arg(long)]
+        target: Vec<String>,
+        /// Seconds per target
+        #[arg(long, default_value_t = 600)]
+        seconds: u64,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Where a crashing input is saved, per target [default: ./fuzz-artifacts]
+        #[arg(long)]
+        artifacts: Option<PathBuf>,
+    },
     /// The console: milliseconds to draw one frame at 200x60, 100x30, 80x24
     Tui {
         /// Frames to time per size
@@ -170,6 +188,12 @@ pub fn run(home: &Home, cmd: BenchCommand) -> Result<()> {
         }
         BenchCommand::Voice { voice } => voice::run(home, &voice),
         BenchCommand::Tui { frames } => tui::run(frames),
+        BenchCommand::Fuzz {
+            target,
+            seconds,
+            seed,
+            artifacts,
+        } => fuzz::run(&target, seconds, seed, artifacts.as_deref()),
         BenchCommand::Perception {
             frames,
             no_speech,

@@ -9,6 +9,7 @@ use clap::Subcommand;
 use std::path::PathBuf;
 use tutor_engine::memory::graph::extract::LlmExtractor;
 use tutor_engine::memory::graph::ingest::{Extractor, NoExtractor, Outcome};
+use tutor_engine::memory::lock::HomeLock;
 use tutor_engine::memory::Memory;
 use tutor_engine::trainer::PoseLibrary;
 
@@ -31,16 +32,38 @@ pub enum MemoryCommand {
         #[command(flatten)]
         engine: EngineArgs,
     },
+    /// Look for damage in the home's memory (a torn or corrupt graph, a
+    /// missing or unreadable RAG index, sessions cut off by a crash, temporary
+    /// files, folders others can read) and name it; exits non-zero if any is
+    /// left. Reads only, unless --repair
+    Check {
+        /// Mend what can be mended, keeping a copy of whatever is dropped
+        /// under $TUTOR_HOME/repair/<time>/ (waits for other writers)
+        #[arg(long)]
+        repair: bool,
+        /// Print the report as one JSON object
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        embed: EmbedArgs,
+    },
 }
 
 pub fn run(home: &Home, cmd: MemoryCommand) -> Result<()> {
-    let MemoryCommand::Ingest {
-        dirs,
-        no_llm,
-        json,
-        embed,
-        engine,
-    } = cmd;
+    let (dirs, no_llm, json, embed, engine) = match cmd {
+        MemoryCommand::Ingest {
+            dirs,
+            no_llm,
+            json,
+            embed,
+            engine,
+        } => (dirs, no_llm, json, embed, engine),
+        MemoryCommand::Check {
+            repair,
+            json,
+            embed,
+        } => return check(home, repair, json, &embed),
+    };
     let mut embedder = load_embedder(home, &embed)?;
     let poses = PoseLibrary::embedded();
     let mut mem = Memory::open(&home.root, Some(embedder.as_ref()), &poses)?;
@@ -108,4 +131,72 @@ pub fn run(home: &Home, cmd: MemoryCommand) -> Result<()> {
         ));
     }
     Ok(())
+}
+
+fn check(home: &Home, repair: bool, json: bool, embed: &EmbedArgs) -> Result<()> {
+    // A repair writes: it waits for any other writer, as an ingest does. A
+    // plain check reads, like a question, and takes no lock.
+    let _lock = if repair {
+        Some(HomeLock::acquire(&home.root, &mut |s| eprintln!("{s}"))?)
+    } else {
+        None
+    };
+    let mut embedder = if repair {
+        match load_embedder(home, embed) {
+            Ok(e) => Some(e),
+            Err(e) => {
+                eprintln!(
+                    "note: without the embedder a missing RAG index cannot be rebuilt: {e:#}"
+                );
+                None
+            }
+        }
+    } else {
+        None
+    };
+    let report = tutor_engine::memory::check::check(
+        &home.root,
+        repair,
+        embedder
+            .as_mut()
+            .map(|e| e.as_mut() as &mut dyn tutor_engine::memory::embed::Embedder),
+    )?;
+    if json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        for f in &report.findings {
+            let state = if f.notice {
+                "notice"
+            } else if f.repaired {
+                "repaired"
+            } else {
+                "DAMAGED"
+            };
+            println!("{state:9} {}: {}", f.path, f.problem);
+            if let (false, false, Some(r)) = (f.repaired, f.notice, &f.repair) {
+                println!("          --repair would: {r}");
+            }
+        }
+        println!(
+            "{}: {} people, {} sessions, {} RAG chunks; {} finding(s), {} left{}",
+            home.root.display(),
+            report.people,
+            report.sessions,
+            report.chunks,
+            report.findings.len(),
+            report.unrepaired(),
+            report
+                .kept
+                .as_deref()
+                .map(|k| format!("; what was dropped is kept in {k}"))
+                .unwrap_or_default()
+        );
+    }
+    match report.unrepaired() {
+        0 => Ok(()),
+        n if repair => Err(anyhow!("{n} problem(s) could not be repaired (see above)")),
+        n => Err(anyhow!(
+            "{n} problem(s) found; `tutor memory check --repair` mends them, keeping a copy"
+        )),
+    }
 }

@@ -103,5 +103,11 @@ pub fn run(home: &Home, args: SessionArgs) -> Result<()> {
         }
     };
     println!("{}", serde_json::to_string(&report)?);
-    Ok(())
+    match report.memory_failure() {
+        Some(e) => Err(anyhow::anyhow!(
+            "{e}; the session's raw files are in {}",
+            report.session_dir
+        )),
+        None => Ok(()),
+    }
 }

@@ -117,19 +117,33 @@ pub struct Key {
 /// The highest function key a terminal sends.
 const MAX_FUNCTION_KEY: u8 = 12;
 
+/// The longest key name accepted ("ctrl-alt-backspace" is 18).
+pub const MAX_KEY_BYTES: usize = 32;
+
 impl Key {
     pub fn parse(s: &str) -> Result<Key, String> {
         let mut ctrl = false;
         let mut alt = false;
         let mut rest = s.trim();
+        if rest.len() > MAX_KEY_BYTES {
+            let head: String = rest.chars().take(16).collect();
+            return Err(format!(
+                "key {head:?}… is {} bytes long; a key is at most {MAX_KEY_BYTES} (e.g. ctrl-alt-pagedown)",
+                rest.len()
+            ));
+        }
+        // Prefixes are matched in place: lowercasing the rest once per prefix
+        // made a long chain of them quadratic (found by `tutor bench fuzz`).
+        let has = |r: &str, p: &str| {
+            r.len() >= p.len() && r.as_bytes()[..p.len()].eq_ignore_ascii_case(p.as_bytes())
+        };
         loop {
-            let lower = rest.to_ascii_lowercase();
-            if let Some(r) = lower.strip_prefix("ctrl-") {
+            if has(rest, "ctrl-") {
                 ctrl = true;
-                rest = &rest[rest.len() - r.len()..];
-            } else if let Some(r) = lower.strip_prefix("alt-") {
+                rest = &rest[5..];
+            } else if has(rest, "alt-") {
                 alt = true;
-                rest = &rest[rest.len() - r.len()..];
+                rest = &rest[4..];
             } else {
                 break;
             }

@@ -102,6 +102,9 @@ pub fn stt_command(home: &Home, args: &SenseArgs, lang: Option<Lang>) -> Result<
     let model = model_file(home, &id)?;
     let vad = model_file(home, "silero-vad")?;
     let ort = model_file(home, "onnxruntime")?;
+    // Checked here: a truncated library kills the child by SIGBUS, which
+    // the parent sees only as a death, three times over.
+    tutor_models::onnx::check_library(&ort).map_err(|e| anyhow!("{e}"))?;
     let mut cmd = SttCommand::new(
         &stt_binary()?,
         &model,

@@ -13,6 +13,7 @@ use crate::memory::rag::{RagError, RagIndex};
 use crate::trainer::PoseLibrary;
 use std::path::{Path, PathBuf};
 
+pub mod check;
 pub mod dataset;
 pub mod embed;
 pub mod graph;

@@ -266,6 +266,15 @@ impl FaceDb {
                 format!("{name:?} has no letters"),
             ));
         }
+        // One enroller at a time per database: two processes enrolling the
+        // same person would each write back the embeddings they had read,
+        // and the later one would drop the other's. Under the lock this
+        // person's file is read again, so what another process wrote stays.
+        let _lock = self.lock()?;
+        if let Some(on_disk) = self.read_person(&key) {
+            self.people.retain(|p| slug(&p.name) != key);
+            self.people.push(on_disk);
+        }
         let idx = match self.people.iter().position(|p| slug(&p.name) == key) {
             Some(i) => i,
             None => {
@@ -317,6 +326,30 @@ impl FaceDb {
         Ok(true)
     }
 
+    /// The database's advisory lock (`.lock` in its folder), held until the
+    /// returned file is dropped; the kernel drops it if the holder dies.
+    fn lock(&self) -> Result<std::fs::File, PerceptionError> {
+        let path = self.dir.join(".lock");
+        let err = |e: std::io::Error| PerceptionError::bad(path.display(), e);
+        let f = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&path)
+            .map_err(err)?;
+        f.lock().map_err(err)?;
+        Ok(f)
+    }
+
+    /// `key`'s entry as it is on disk now, if it is there and valid for
+    /// this model.
+    fn read_person(&self, key: &str) -> Option<FaceFile> {
+        let text = std::fs::read_to_string(self.dir.join(format!("{key}.json"))).ok()?;
+        let f: FaceFile = serde_json::from_str(&text).ok()?;
+        (f.model == self.model && f.embeddings.iter().all(|e| embedding_problem(e).is_none()))
+            .then_some(f)
+    }
+
     fn write(&self, key: &str, f: &FaceFile) -> Result<(), PerceptionError> {
         use std::io::Write;
         let path = self.dir.join(format!("{key}.json"));
@@ -329,16 +362,22 @@ impl FaceDb {
             use std::os::unix::fs::OpenOptionsExt;
             opts.mode(0o600);
         }
-        let mut out = opts.open(&tmp).map_err(err)?;
-        out.write_all(
-            serde_json::to_string_pretty(f)
-                .expect("serialises")
-                .as_bytes(),
-        )
-        .map_err(err)?;
-        out.sync_all().map_err(err)?;
-        set_mode(&tmp, 0o600).map_err(err)?;
-        std::fs::rename(&tmp, &path).map_err(err)
+        let written = (|| {
+            let mut out = opts.open(&tmp)?;
+            out.write_all(
+                serde_json::to_string_pretty(f)
+                    .expect("serialises")
+                    .as_bytes(),
+            )?;
+            out.sync_all()?;
+            set_mode(&tmp, 0o600)?;
+            std::fs::rename(&tmp, &path)
+        })();
+        // A full disk leaves no temporary file behind.
+        if written.is_err() {
+            let _ = std::fs::remove_file(&tmp);
+        }
+        written.map_err(err)
     }
 }
 
@@ -412,6 +451,29 @@ mod tests {
         assert!(db.forget("anna rossi").unwrap());
         assert!(!dir.join("anna-rossi.json").exists());
         assert!(FaceDb::open(&dir, "other").is_ok());
+    }
+
+    #[test]
+    fn two_enrollers_of_one_person_keep_both_faces() {
+        let d = tempfile::tempdir().unwrap();
+        // Two processes' views of one database, both opened before either
+        // enrolled.
+        let mut a = FaceDb::open(d.path(), "m").unwrap();
+        let mut b = FaceDb::open(d.path(), "m").unwrap();
+        a.enroll("Anna", &[obs(&[1.0, 0.0], 120.0)], &QualityGate::default())
+            .unwrap();
+        let n = b
+            .enroll("Anna", &[obs(&[0.0, 1.0], 120.0)], &QualityGate::default())
+            .unwrap();
+        assert_eq!(n, 2, "b's enroll kept a's face");
+        let db = FaceDb::open(d.path(), "m").unwrap();
+        assert_eq!(db.people[0].embeddings.len(), 2);
+        let left: Vec<_> = std::fs::read_dir(d.path())
+            .unwrap()
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+            .collect();
+        assert!(left.is_empty());
     }
 
     #[test]

@@ -348,6 +348,10 @@ impl SpeechToText for SttChild {
         if !wav.is_file() {
             return Err(PerceptionError::bad(wav.display(), "no such WAV file"));
         }
+        // Checked here too, so a bad file is named and refused without a
+        // round trip to the child.
+        tutor_stt_protocol::wav::read_header(&wav)
+            .map_err(|e| PerceptionError::bad(wav.display(), e))?;
         let wav = wav.to_string_lossy().into_owned();
         let lang = lang.map(String::from);
         let ev = self.request(

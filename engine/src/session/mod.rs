@@ -90,6 +90,43 @@ pub struct SessionReport {
     pub body: Option<BodyReport>,
 }
 
+/// Why a session with no conversation has no summary: nothing was lost.
+pub const NO_CONVERSATION: &str = "no conversation to summarise";
+
+impl SessionReport {
+    /// What of the session did not reach long-term memory, if anything: its
+    /// summary (the model failed every attempt, or the disk was full) or its
+    /// ingest into the graph and the RAG index. The raw files are on disk
+    /// either way; a command that ran the session should exit non-zero.
+    pub fn memory_failure(&self) -> Option<String> {
+        if !self.summary_written {
+            match self.summary_error.as_deref() {
+                Some(NO_CONVERSATION) | None => {}
+                Some(e) => return Some(format!("the summary was not written: {e}")),
+            }
+        }
+        let this = Path::new(&self.session_dir).file_name();
+        match &self.ingest {
+            Some(SessionEvent::Ingest { outcomes, .. }) => outcomes.iter().find_map(|o| match o {
+                crate::memory::graph::ingest::Outcome::Failed { session, error, .. }
+                    if this.is_some_and(|t| t == session.as_str()) =>
+                {
+                    Some(format!(
+                        "the session was not ingested into memory: {error} (`tutor memory ingest` takes it in once the cause is fixed)"
+                    ))
+                }
+                _ => None,
+            }),
+            Some(SessionEvent::IngestError { error }) => {
+                Some(format!(
+                    "the session was not ingested into memory: {error} (`tutor memory ingest` takes it in once the cause is fixed)"
+                ))
+            }
+            _ => None,
+        }
+    }
+}
+
 /// Copies the folder `from` (inside the canonical seed tree `root`) to `to`:
 /// folders and regular files only. A symlink is copied as the file it points
 /// to only when that is a regular file inside `root`, so a seed cannot copy
@@ -106,11 +143,11 @@ fn copy_dir(root: &Path, from: &Path, to: &Path) -> std::io::Result<()> {
         if ft.is_dir() {
             copy_dir(root, &e.path(), &dest)?;
         } else if ft.is_file() {
-            std::fs::copy(e.path(), dest)?;
+            crate::util::copy_regular(&e.path(), &dest)?;
         } else if ft.is_symlink() {
             match std::fs::canonicalize(e.path()) {
                 Ok(t) if t.starts_with(root) && std::fs::metadata(&t)?.is_file() => {
-                    std::fs::copy(&t, dest)?;
+                    crate::util::copy_regular(&t, &dest)?;
                 }
                 Ok(t) => tracing::warn!(
                     path = %e.path().display(),
@@ -656,7 +693,7 @@ impl<'a> Runner<'a> {
     fn summarise(&mut self) -> Result<(bool, Option<String>), SessionError> {
         let transcript = self.manager.transcript().to_string();
         if transcript.is_empty() {
-            return Ok((false, Some("no conversation to summarise".into())));
+            return Ok((false, Some(NO_CONVERSATION.into())));
         }
         let lang = self.manager.wm.language;
         let mut last_err = None;

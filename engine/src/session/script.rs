@@ -18,7 +18,7 @@
 use crate::agent::tools::Tool;
 use crate::lang::Lang;
 use crate::perception::VisualSource;
-use crate::trainer::synth::SynthSpec;
+use crate::trainer::synth::{SynthSpec, MAX_SYNTH_FPS, MAX_SYNTH_SECONDS};
 use crate::trainer::Frame;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -280,9 +280,16 @@ impl Script {
                     }
                 },
                 "wait" => {
-                    let s = val.as_f64().filter(|s| *s >= 0.0);
+                    let s = val
+                        .as_f64()
+                        .filter(|s| (0.0..=MAX_SYNTH_SECONDS).contains(s));
                     Event::Wait {
-                        seconds: s.ok_or_else(|| err("wait", "expected seconds >= 0".into()))?,
+                        seconds: s.ok_or_else(|| {
+                            err(
+                                "wait",
+                                format!("expected seconds in [0, {MAX_SYNTH_SECONDS}]"),
+                            )
+                        })?,
                     }
                 }
                 _ => Event::Frames(parse_frames(val, base).map_err(|(f, m)| err(&f, m))?),
@@ -331,14 +338,25 @@ fn parse_frames(val: &Value, base: &Path) -> Result<FrameSource, (String, String
     let o = val
         .as_object()
         .ok_or(("frames".to_string(), "expected an object".to_string()))?;
+    // The same limits as synthetic clips: a camera asked for 1e12 s or a
+    // video at 1e9 fps would hold the session for ever or ask the pose model
+    // for frames it cannot deliver.
     let num = |k: &str, default: Option<f64>| -> Result<Option<f64>, (String, String)> {
+        let max = if k == "fps" {
+            MAX_SYNTH_FPS
+        } else {
+            MAX_SYNTH_SECONDS
+        };
         match o.get(k) {
             None => Ok(default),
             Some(v) => v
                 .as_f64()
-                .filter(|x| *x > 0.0)
+                .filter(|x| *x > 0.0 && *x <= max)
                 .map(Some)
-                .ok_or((format!("frames.{k}"), "expected a number > 0".to_string())),
+                .ok_or((
+                    format!("frames.{k}"),
+                    format!("expected a number in (0, {max}]"),
+                )),
         }
     };
     let path = |k: &str| -> Result<Option<PathBuf>, (String, String)> {
@@ -492,6 +510,18 @@ mod tests {
         );
         let e = parse("{\"hear\":\"\"}").unwrap_err().to_string();
         assert!(e.contains(":1: hear:"), "{e}");
+        for line in [
+            "{\"frames\":{\"camera\":\"/dev/video0\",\"seconds\":1e12}}",
+            "{\"frames\":{\"camera\":\"/dev/video0\",\"fps\":1e9}}",
+            "{\"frames\":{\"images\":\"shots\",\"fps\":121}}",
+            "{\"wait\":1e300}",
+        ] {
+            let e = parse(line).unwrap_err().to_string();
+            assert!(
+                e.contains(":1: ") && (e.contains("(0, ") || e.contains("[0, ")),
+                "{line}: {e}"
+            );
+        }
         let e = parse("{\"frames\":{\"video\":\"v.mp4\",\"fps\":0}}")
             .unwrap_err()
             .to_string();

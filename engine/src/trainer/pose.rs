@@ -143,10 +143,7 @@ impl PoseLibrary {
         let mut poses: Vec<PoseSpec> = EMBEDDED
             .iter()
             .map(|(name, text)| {
-                let p: PoseSpec =
-                    toml::from_str(text).unwrap_or_else(|e| panic!("embedded pose {name}: {e}"));
-                validate(&p).unwrap_or_else(|e| panic!("embedded pose {name}: {e}"));
-                p
+                parse(Path::new(name), text).unwrap_or_else(|e| panic!("embedded {e}"))
             })
             .collect();
         poses.sort_by_key(|p| (p.level, p.order));
@@ -169,15 +166,7 @@ impl PoseLibrary {
                 path: path.clone(),
                 source,
             })?;
-            let pose: PoseSpec = toml::from_str(&text).map_err(|e| PoseError::Invalid {
-                path: path.clone(),
-                message: e.to_string(),
-            })?;
-            validate(&pose).map_err(|message| PoseError::Invalid {
-                path: path.clone(),
-                message,
-            })?;
-            poses.push(pose);
+            poses.push(parse(&path, &text)?);
         }
         if poses.is_empty() {
             return Err(PoseError::Invalid {
@@ -213,6 +202,19 @@ impl PoseLibrary {
                     .join(", "),
             })
     }
+}
+
+/// One pose file's text, read and checked as `PoseLibrary::load` and
+/// `embedded` read every file: the one way in, so what a fuzzer or a test
+/// feeds here is what the library would accept or refuse.
+pub fn parse(path: &Path, text: &str) -> Result<PoseSpec, PoseError> {
+    let invalid = |message: String| PoseError::Invalid {
+        path: path.into(),
+        message,
+    };
+    let pose: PoseSpec = toml::from_str(text).map_err(|e| invalid(e.to_string()))?;
+    validate(&pose).map_err(invalid)?;
+    Ok(pose)
 }
 
 /// Where a target angle may lie, in degrees: segment angles are measured

@@ -39,33 +39,19 @@ pub fn write_wav(path: &Path, audio: &[f32], rate: u32) -> std::io::Result<()> {
 /// Samples and rate of a 16-bit mono WAV (espeak writes the data size as
 /// unknown, so everything after the `data` tag is taken).
 pub fn parse_wav(b: &[u8]) -> Result<(Vec<f32>, u32), String> {
-    if b.len() < 44 || &b[..4] != b"RIFF" || &b[8..12] != b"WAVE" {
-        return Err("not a WAV file".into());
-    }
-    let rate = u32::from_le_bytes([b[24], b[25], b[26], b[27]]);
-    let bits = u16::from_le_bytes([b[34], b[35]]);
-    let channels = u16::from_le_bytes([b[22], b[23]]);
-    if bits != 16 || channels != 1 {
+    let h = tutor_stt_protocol::wav::parse_header(b, b.len() as u64).map_err(|e| e.0)?;
+    if h.bits != 16 || h.channels != 1 || h.float {
         return Err(format!(
-            "{channels} channels of {bits} bits; want 16-bit mono"
+            "{} channels of {} bits; want 16-bit mono",
+            h.channels, h.bits
         ));
     }
-    let mut i = 12;
-    while i + 8 <= b.len() {
-        let id = &b[i..i + 4];
-        let len = u32::from_le_bytes([b[i + 4], b[i + 5], b[i + 6], b[i + 7]]) as usize;
-        if id == b"data" {
-            let data = &b[i + 8..];
-            let data = &data[..data.len().min(len) & !1];
-            let s = data
-                .chunks_exact(2)
-                .map(|c| i16::from_le_bytes([c[0], c[1]]) as f32 / 32768.0)
-                .collect();
-            return Ok((s, rate));
-        }
-        i += 8 + len;
-    }
-    Err("no data chunk".into())
+    let data = &b[h.data_offset..h.data_offset + h.data_len];
+    let s = data
+        .chunks_exact(2)
+        .map(|c| i16::from_le_bytes([c[0], c[1]]) as f32 / 32768.0)
+        .collect();
+    Ok((s, h.rate))
 }
 
 pub struct WavSink {

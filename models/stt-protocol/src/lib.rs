@@ -10,6 +10,8 @@
 //! <- {"event":"final","id":1,"text":"Hello.","segments":[...],"audio_s":2.9,"elapsed_s":3.1}
 //! ```
 
+pub mod wav;
+
 use serde::{Deserialize, Serialize};
 
 /// What the engine asks (the ear's stdin).

@@ -20,11 +20,11 @@ pub fn read_wav(path: &Path) -> Result<Vec<f32>, AudioError> {
         path: path.display().to_string(),
         message,
     };
+    // The header is checked first (rate, channels, sample size, length
+    // within named limits): hound takes a 0 Hz or 0-channel file as given.
+    tutor_stt_protocol::wav::read_header(path).map_err(|e| err(e.to_string()))?;
     let mut r = hound::WavReader::open(path).map_err(|e| err(e.to_string()))?;
     let spec = r.spec();
-    if spec.channels == 0 {
-        return Err(err("no channels".into()));
-    }
     let samples: Vec<f32> = match spec.sample_format {
         hound::SampleFormat::Float => r
             .samples::<f32>()

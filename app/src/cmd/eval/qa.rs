@@ -246,7 +246,9 @@ pub fn run(home: &Home, args: QaArgs) -> Result<()> {
         let people = recs.iter().map(|r| r.name.clone()).collect();
         (study_dir.join("home"), Some(study), qs, people)
     };
-    let memory = Memory::open(&memory_root, embedder.as_deref(), &PoseLibrary::embedded())?;
+    // Questions only read: no writer lock, so a study's home can be asked
+    // while something else writes elsewhere, and a deleted index is refused.
+    let memory = Memory::open_read(&memory_root, embedder.as_deref(), &PoseLibrary::embedded())?;
     stages.push((
         "questions and ground truth".into(),
         t.elapsed().as_secs_f64(),

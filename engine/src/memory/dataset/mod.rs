@@ -88,14 +88,34 @@ fn append(path: &Path) -> Result<File, DatasetError> {
 
 /// What people said is theirs: the memory folders are the owner's only, like
 /// the face database (`0700`), and their files `0600`.
+/// A folder that is a symlink is refused: `memories/anna` linked to a folder
+/// elsewhere would write her sessions outside the home.
 fn private_dir(dir: &Path) -> Result<(), DatasetError> {
     use std::os::unix::fs::{DirBuilderExt, PermissionsExt};
+    if std::fs::symlink_metadata(dir).is_ok_and(|m| m.file_type().is_symlink()) {
+        return Err(DatasetError {
+            path: dir.into(),
+            source: std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                "a symlink: memory folders are written only inside the home, never through a link",
+            ),
+        });
+    }
     std::fs::DirBuilder::new()
         .recursive(true)
         .mode(0o700)
         .create(dir)
         .map_err(err(dir))?;
     std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o700)).map_err(err(dir))
+}
+
+/// Whether a session is still being written by a running process: its log
+/// is locked ([`Dataset::create`]).
+pub fn in_use(session_dir: &Path) -> bool {
+    let Ok(f) = File::open(session_dir.join(SESSION_LOG)) else {
+        return false;
+    };
+    matches!(f.try_lock_shared(), Err(std::fs::TryLockError::WouldBlock))
 }
 
 impl Dataset {
@@ -115,6 +135,11 @@ impl Dataset {
         )
         .map_err(err(&dir))?;
         let log = append(&dir.join(SESSION_LOG))?;
+        // Held while the session runs (the lock follows the open file through
+        // the rename to the user's folder; the kernel drops it when the
+        // process ends, killed or not), so `tutor memory check` can tell a
+        // session cut off by a crash from one still running.
+        let _ = log.try_lock();
         Ok(Self {
             memories: memories.into(),
             session_id: session_id.into(),
@@ -229,6 +254,22 @@ impl Dataset {
 #[cfg(test)]
 mod name_tests {
     use super::*;
+
+    #[test]
+    fn a_memory_folder_that_is_a_symlink_is_refused() {
+        let d = tempfile::tempdir().unwrap();
+        let memories = d.path().join("memories");
+        let outside = d.path().join("elsewhere");
+        std::fs::create_dir_all(&memories).unwrap();
+        std::fs::create_dir_all(&outside).unwrap();
+        std::os::unix::fs::symlink(&outside, memories.join("anna")).unwrap();
+        let mut ds = Dataset::create(&memories, "s1").unwrap();
+        let e = ds.assign_user("Anna").unwrap_err().to_string();
+        assert!(e.contains("a symlink"), "{e}");
+        assert_eq!(std::fs::read_dir(&outside).unwrap().count(), 0);
+        // The session stays where it was: nothing is lost.
+        assert!(memories.join(".pending/s1/Raw_Chat.txt").is_file());
+    }
 
     #[test]
     fn names_become_safe_bounded_folder_names() {

@@ -82,7 +82,7 @@ pub fn ingest(
     doc: &SessionDoc,
 ) -> Result<Outcome, IngestError> {
     let schema = Schema::embedded();
-    if let Some(s) = store.graph().find("Session", &normalise(&doc.session)) {
+    if let Some(s) = session_node(store.graph(), doc) {
         if store.graph().nodes[s]
             .props
             .get("digest")
@@ -138,6 +138,12 @@ impl<'a> Planner<'a> {
     /// The node for `(label, name)`, created if new. Returns its id.
     fn node(&mut self, label: &str, name: &str, extra: Props) -> Option<[u8; 16]> {
         let key = self.resolver.key(label, name);
+        self.node_keyed(label, &key, name, extra)
+    }
+
+    /// The node of `label` with `key`, shown as `name` when created.
+    fn node_keyed(&mut self, label: &str, key: &str, name: &str, extra: Props) -> Option<[u8; 16]> {
+        let key = key.to_string();
         if key.is_empty() || is_none(&key) {
             return None;
         }
@@ -329,6 +335,29 @@ fn language_name(code: &str) -> String {
     }
 }
 
+/// A session's key: its person's and its own. A lab's folders are often
+/// `s1`, `s2`, … for everyone, so a session id alone would make every
+/// person's first session one node (each ingest overwriting its digest).
+pub fn session_key(user: &str, session: &str) -> String {
+    format!("{}/{}", normalise(user), normalise(session))
+}
+
+/// The graph's node for `doc`'s session: by its per-person key, or, in a
+/// store written before sessions were keyed per person, the node keyed by
+/// the id alone that this person attended (so an unchanged session is not
+/// extracted again).
+fn session_node(g: &Graph, doc: &SessionDoc) -> Option<usize> {
+    if let Some(s) = g.find("Session", &session_key(&doc.user, &doc.session)) {
+        return Some(s);
+    }
+    let legacy = g.find("Session", &normalise(&doc.session))?;
+    let person = g.find("Person", &normalise(&doc.user))?;
+    g.incoming(legacy)
+        .iter()
+        .any(|&r| g.rels[r].from == person && g.rels[r].rel_type == "ATTENDED")
+        .then_some(legacy)
+}
+
 fn session_date(session: &str) -> Option<String> {
     let d = session.get(..8)?;
     d.chars()
@@ -354,7 +383,7 @@ pub fn plan(
         edge_index: HashMap::new(),
     };
     let person_key = normalise(&doc.user);
-    let known_session = g.find("Session", &normalise(&doc.session)).is_some();
+    let known_session = session_node(g, doc).is_some();
     let sessions = g
         .find("Person", &person_key)
         .map(|i| {
@@ -380,7 +409,22 @@ pub fn plan(
     if let Some(l) = &doc.language {
         sp.insert("language".into(), json!(l));
     }
-    if let Some(session) = p.node("Session", &doc.session, sp) {
+    let session = match session_node(g, doc) {
+        // A legacy node this person attended stays theirs.
+        Some(i)
+            if g.nodes[i].props.get("key").and_then(Value::as_str)
+                == Some(&normalise(&doc.session)) =>
+        {
+            p.node("Session", &doc.session, sp)
+        }
+        _ => p.node_keyed(
+            "Session",
+            &session_key(&doc.user, &doc.session),
+            &doc.session,
+            sp,
+        ),
+    };
+    if let Some(session) = session {
         p.fact(person, "ATTENDED", session, Props::new(), false);
     }
     if let Some(l) = &doc.language {

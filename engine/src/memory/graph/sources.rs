@@ -58,6 +58,10 @@ fn list(v: Option<&String>) -> Vec<String> {
     .unwrap_or_default()
 }
 
+/// The largest number a `Meta_Performance.csv` cell may hold (degrees,
+/// seconds, frames: a billion is past any real session).
+pub const MAX_META_VALUE: f64 = 1e9;
+
 /// Parse `Meta_Performance.csv` as written by the dataset writer.
 pub fn parse_meta(path: &Path, text: &str) -> Result<Vec<PoseAttempt>, SourceError> {
     let mut lines = text.lines().filter(|l| !l.trim().is_empty());
@@ -87,10 +91,20 @@ pub fn parse_meta(path: &Path, text: &str) -> Result<Vec<PoseAttempt>, SourceErr
         let num = |c: Option<usize>| -> Result<Option<f64>, SourceError> {
             match c.map(|c| cells[c].trim()) {
                 None | Some("") => Ok(None),
-                Some(s) => s
-                    .parse()
-                    .map(Some)
-                    .map_err(|_| serr(path, format!("line {}: {s:?} is not a number", i + 2))),
+                Some(s) => match s.parse::<f64>() {
+                    // Errors in degrees, times in seconds and frame counts:
+                    // NaN, a negative or 1e30 would be stored as given (or
+                    // wrap in the frame count).
+                    Ok(v) if v.is_finite() && (0.0..=MAX_META_VALUE).contains(&v) => Ok(Some(v)),
+                    Ok(_) => Err(serr(
+                        path,
+                        format!(
+                            "line {}: {s:?} is out of range; allowed: 0..={MAX_META_VALUE}",
+                            i + 2
+                        ),
+                    )),
+                    Err(_) => Err(serr(path, format!("line {}: {s:?} is not a number", i + 2))),
+                },
             }
         };
         let mut mean_errors = BTreeMap::new();
@@ -114,7 +128,7 @@ pub fn parse_meta(path: &Path, text: &str) -> Result<Vec<PoseAttempt>, SourceErr
 }
 
 fn read(path: &Path) -> Result<String, SourceError> {
-    std::fs::read_to_string(path).map_err(|e| serr(path, e.to_string()))
+    crate::util::read_regular(path).map_err(|e| serr(path, e.to_string()))
 }
 
 /// What a path in an ingested tree is, without following a symlink out of
@@ -398,6 +412,21 @@ fn walk(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn meta_performance_numbers_out_of_range_are_refused() {
+        let head = "pose,success,mean_neck,time_to_success_s,frames\n";
+        for bad in ["NaN", "inf", "-5", "1e30"] {
+            let csv = format!("{head}tree,1,{bad},1.0,10\ntree,1,1.0,1.0,{bad}\n");
+            let e = parse_meta(Path::new("m.csv"), &csv)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("m.csv") && e.contains("line 2") && e.contains("0..="),
+                "{bad}: {e}"
+            );
+        }
+    }
 
     #[test]
     fn meta_performance_rows_parse() {

@@ -200,6 +200,15 @@ impl GraphStore {
         self.torn
     }
 
+    /// `tutor memory check --repair`: set a torn tail aside now rather than
+    /// before the next write.
+    pub fn set_torn_aside_now(&mut self) -> Result<(), StoreError> {
+        match self.journal_path() {
+            Some(jp) => self.set_torn_aside(&jp),
+            None => Ok(()),
+        }
+    }
+
     /// Before a write: copy a torn tail to `graph.journal.torn-<unix s>` and
     /// cut it off, so the next record starts on a clean line.
     fn set_torn_aside(&mut self, jp: &Path) -> Result<(), StoreError> {
