@@ -83,11 +83,21 @@ pub fn read_regular(path: &Path) -> std::io::Result<String> {
     Ok(s)
 }
 
-/// Copy a regular file (see [`open_regular`]) to `to`.
+/// Copy a regular file (see [`open_regular`]) to a new file `to`, owner
+/// only (`0600`: what is copied here is someone's memory); a copy that fails
+/// halfway is removed.
 pub fn copy_regular(from: &Path, to: &Path) -> std::io::Result<u64> {
+    use std::os::unix::fs::OpenOptionsExt;
     let mut src = open_regular(from)?;
-    let mut dst = std::fs::File::create(to)?;
-    std::io::copy(&mut src, &mut dst)
+    let mut dst = std::fs::OpenOptions::new()
+        .write(true)
+        .create(true)
+        .truncate(true)
+        .mode(0o600)
+        .open(to)?;
+    std::io::copy(&mut src, &mut dst).inspect_err(|_| {
+        let _ = std::fs::remove_file(to);
+    })
 }
 
 /// `Ok` when `path` is absent or a regular file (or a link to one): what a

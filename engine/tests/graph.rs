@@ -381,6 +381,78 @@ fn sessions_named_alike_for_everyone_stay_apart_per_person() {
     );
 }
 
+/// A store written before sessions were keyed per person: Ada's and Bruno's
+/// `s1` were one node. Ingesting them again gives each a session of their
+/// own, moves their attendance there, and counts each one session.
+#[test]
+fn a_legacy_shared_session_node_is_split_per_person() {
+    use tutor_engine::memory::graph::model::{Node, Props, StoredEdge};
+    use tutor_engine::memory::graph::store::{node_id, ChangeSet};
+    let home = tmp("legacy-s1");
+    let mem_dir = home.join("memories");
+    for (user, sport) in [("ada", "swimming"), ("bruno", "rowing")] {
+        session(
+            &mem_dir,
+            user,
+            "s1",
+            1,
+            &format!("Current sports: {sport}"),
+            None,
+        );
+    }
+    let node = |label: &str, key: &str, name: &str| Node {
+        id: node_id(label, key),
+        label: label.into(),
+        props: Props::from_iter([
+            ("name".to_string(), json!(name)),
+            ("key".to_string(), json!(key)),
+        ]),
+    };
+    let mut m = Memory::open(&home, None, &PoseLibrary::embedded()).unwrap();
+    let attended = |who: &str| StoredEdge {
+        from: node_id("Person", who),
+        to: node_id("Session", "s1"),
+        rel_type: "ATTENDED".into(),
+        props: Props::new(),
+    };
+    m.graph
+        .apply(&ChangeSet {
+            nodes: vec![
+                node("Person", "ada", "Ada"),
+                node("Person", "bruno", "Bruno"),
+                node("Session", "s1", "s1"),
+            ],
+            edges: vec![attended("ada"), attended("bruno")],
+            ..Default::default()
+        })
+        .unwrap();
+    let reply = |sport: &str| json!({"current_sports": [{"name": sport, "frequency": "weekly"}], "past_sports": [], "hobbies": [], "interests": [], "job": [], "feedback": [], "emotions": [], "difficulties": [], "other": []});
+    let mut llm = FakeLlm::new([reply("swimming"), reply("rowing")]);
+    let r = m
+        .ingest(
+            std::slice::from_ref(&mem_dir),
+            &mut LlmExtractor { llm: &mut llm },
+            None,
+            &mut |_| {},
+        )
+        .unwrap();
+    assert_eq!(r.failed(), 0, "{r:?}");
+    assert_eq!(
+        q(&m, "MATCH (p:Person)-[:ATTENDED]->(s:Session) WITH s, count(p) AS n RETURN max(n) AS most, count(s) AS sessions"),
+        vec![json!({"most": 1, "sessions": 2})]
+    );
+    assert_eq!(
+        q(
+            &m,
+            "MATCH (p:Person) RETURN p.name AS name, p.sessions AS n ORDER BY name"
+        ),
+        vec![
+            json!({"name": "Ada", "n": 1}),
+            json!({"name": "Bruno", "n": 1})
+        ]
+    );
+}
+
 fn canonical(g: &tutor_engine::memory::graph::model::Graph) -> (Vec<String>, Vec<String>) {
     let mut n: Vec<String> = g
         .nodes

@@ -24,13 +24,17 @@ pub fn check_library(lib: &Path) -> Result<(), String> {
             lib.display()
         ))
     };
-    let len = match std::fs::metadata(lib) {
-        Ok(m) if m.is_file() => m.len(),
-        Ok(_) => return bad("not a regular file"),
+    // Decided on the opened file, which is then what is measured.
+    let mut f = match tutor_engine::util::open_regular(lib) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::InvalidInput => return bad("not a regular file"),
         Err(e) => return Err(format!("{}: {e} (run `tutor models fetch`)", lib.display())),
     };
+    let len = f
+        .metadata()
+        .map_err(|e| format!("{}: {e}", lib.display()))?
+        .len();
     let mut head = vec![0u8; 64];
-    let mut f = std::fs::File::open(lib).map_err(|e| format!("{}: {e}", lib.display()))?;
     if f.read_exact(&mut head).is_err() || &head[..4] != b"\x7fELF" {
         return bad("not a shared library (no ELF header)");
     }
@@ -51,10 +55,12 @@ pub fn check_library(lib: &Path) -> Result<(), String> {
             .and_then(|b| b.checked_add(off))
             .is_some_and(|end| end <= len)
     };
-    if !ends_inside(shoff, shnum, shentsize)
-        || !ends_inside(phoff, phnum, phentsize)
-        || phentsize < 56
-    {
+    if phentsize < 56 {
+        return bad(&format!(
+            "program headers of {phentsize} bytes; a 64-bit library has 56"
+        ));
+    }
+    if !ends_inside(shoff, shnum, shentsize) || !ends_inside(phoff, phnum, phentsize) {
         return bad(&format!(
             "truncated: {len} bytes, shorter than its own headers say"
         ));

@@ -306,7 +306,8 @@ fn a_session_hears_wav_turns_and_survives_the_ear_dying() {
     let fake = dir.join("replies.jsonl");
     std::fs::write(
         &fake,
-        "{\"tool\":\"identify\",\"name\":\"Marco\",\"say\":\"Hi Marco\"}\n{\"tool\":\"profile\",\"say\":\"Nice\"}\n{\"tool\":\"goodbye\",\"say\":\"Bye\"}\n",
+        "{\"tool\":\"identify\",\"name\":\"Marco\",\"say\":\"Hi Marco\"}\n{\"tool\":\"profile\",\"say\":\"Nice\"}\n{\"tool\":\"goodbye\",\"say\":\"Bye\"}\n".to_string()
+            + common::SUMMARY_REPLY,
     )
     .unwrap();
     let home = scratch("hear-home");
@@ -364,7 +365,12 @@ fn a_session_hears_wav_turns_and_survives_the_ear_dying() {
 fn an_interactive_session_takes_typed_turns() {
     let dir = scratch("interactive");
     let fake = dir.join("replies.jsonl");
-    std::fs::write(&fake, "{\"tool\":\"identify\",\"name\":\"Ada\",\"say\":\"Hi Ada\"}\n{\"tool\":\"profile\",\"say\":\"Do you swim?\"}\n").unwrap();
+    std::fs::write(
+        &fake,
+        "{\"tool\":\"identify\",\"name\":\"Ada\",\"say\":\"Hi Ada\"}\n{\"tool\":\"profile\",\"say\":\"Do you swim?\"}\n".to_string()
+            + common::SUMMARY_REPLY,
+    )
+    .unwrap();
     let home = scratch("interactive-home");
     let o = run_with_stdin(
         &[

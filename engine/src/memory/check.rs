@@ -49,7 +49,7 @@ struct Checker<'a> {
     home: &'a Path,
     repair: bool,
     report: CheckReport,
-    stamp: u64,
+    stamp: String,
 }
 
 impl Checker<'_> {
@@ -78,9 +78,17 @@ impl Checker<'_> {
 
     /// Where what a repair drops is kept: `repair/<unix s>/<path in home>`.
     fn keep(&mut self, path: &Path) -> Result<PathBuf, MemoryError> {
-        let base = self.home.join("repair").join(self.stamp.to_string());
+        let base = self.home.join("repair").join(&self.stamp);
         let rel = path.strip_prefix(self.home).unwrap_or(path);
-        let to = base.join(rel);
+        // Never onto something kept already: a rename would replace it.
+        let mut to = base.join(rel);
+        let mut n = 1;
+        while std::fs::symlink_metadata(&to).is_ok() {
+            let mut name = base.join(rel).into_os_string();
+            name.push(format!(".{n}"));
+            to = PathBuf::from(name);
+            n += 1;
+        }
         let io = |path: &Path| {
             let path = path.to_path_buf();
             move |source| MemoryError::Io { path, source }
@@ -102,23 +110,27 @@ pub fn check(
     repair: bool,
     embedder: Option<&mut dyn Embedder>,
 ) -> Result<CheckReport, MemoryError> {
-    let stamp = std::time::SystemTime::now()
+    let secs = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_secs())
         .unwrap_or(0);
+    // Seconds and pid: two repairs never share a folder of kept copies.
+    let stamp = format!("{secs}-{}", std::process::id());
     let mut c = Checker {
         home,
         repair,
         report: CheckReport::default(),
         stamp,
     };
-    for dir in [home.join("graph"), rag_dir(home)] {
-        stray_temps(&mut c, &dir)?;
-    }
+    stray_temps(&mut c, &home.join("graph"), None)?;
     let people = check_graph(&mut c)?;
     c.report.people = people.len();
     check_dataset(&mut c)?;
-    check_rag(&mut c, &people, embedder)?;
+    let vectors = check_rag(&mut c, &people, embedder)?;
+    // After the index: a damaged one is kept aside whole, leftovers with it.
+    if vectors.is_some() {
+        stray_temps(&mut c, &rag_dir(home), vectors.as_deref())?;
+    }
     Ok(c.report)
 }
 
@@ -126,14 +138,22 @@ pub fn check(
 /// replace is intact). Only a writer makes them, so none is in use while the
 /// caller holds the lock; a plain check may see one mid-write, which is why
 /// they are notices.
-fn stray_temps(c: &mut Checker, dir: &Path) -> Result<(), MemoryError> {
+/// In the index folder, a vectors file other than the one `chunks.json`
+/// names (`vectors`) is a commit's leftover too.
+fn stray_temps(c: &mut Checker, dir: &Path, vectors: Option<&str>) -> Result<(), MemoryError> {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return Ok(());
+    };
+    let leftover = |p: &Path| {
+        let name = p.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+        p.extension().is_some_and(|x| x == "tmp")
+            || vectors
+                .is_some_and(|v| name != v && name.starts_with("vectors") && name.ends_with(".f32"))
     };
     let mut temps: Vec<PathBuf> = entries
         .flatten()
         .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|x| x == "tmp") && p.is_file())
+        .filter(|p| leftover(p) && std::fs::symlink_metadata(p).is_ok_and(|m| m.is_file()))
         .collect();
     temps.sort();
     for t in temps {
@@ -219,7 +239,9 @@ fn check_dataset(c: &mut Checker) -> Result<(), MemoryError> {
             .map(|r| {
                 r.flatten()
                     .map(|e| e.path())
-                    .filter(|p| p.is_dir())
+                    // Not through a symlink: a repair's chmod would reach
+                    // whatever it points at.
+                    .filter(|p| std::fs::symlink_metadata(p).is_ok_and(|m| m.is_dir()))
                     .collect()
             })
             .unwrap_or_default();
@@ -320,26 +342,43 @@ fn check_mode(c: &mut Checker, path: &Path, want: u32, mode: u32) -> Result<(), 
 
 /// The RAG index: present when the graph knows people, readable, and
 /// holding chunks for each person the memory dataset has sessions of.
+/// Returns the vectors file the index uses when it is readable (after any
+/// rebuild), for the leftover check.
 fn check_rag(
     c: &mut Checker,
     people: &[String],
     embedder: Option<&mut dyn Embedder>,
-) -> Result<(), MemoryError> {
+) -> Result<Option<String>, MemoryError> {
     let dir = rag_dir(c.home);
+    // Read only: opening the index for use would rebuild a text index that
+    // lags its chunks, which a check must not do.
     let problem = if !dir.join("chunks.json").exists() {
-        (!people.is_empty())
-            .then(|| format!("missing while the graph knows {} people", people.len()))
-    } else {
-        match RagIndex::open(&dir, None) {
-            Ok(r) => {
-                c.report.chunks = r.chunks().len();
-                None
-            }
-            Err(e) => Some(e.to_string()),
+        if people.is_empty() {
+            return Ok(None);
         }
-    };
-    let Some(problem) = problem else {
-        return Ok(());
+        format!("missing while the graph knows {} people", people.len())
+    } else {
+        match super::rag::inspect(&dir) {
+            Ok(r) if r.text_index => {
+                c.report.chunks = r.chunks;
+                return Ok(Some(r.vectors_file));
+            }
+            Ok(r) => {
+                // The chunks are whole: only their text index is to rebuild.
+                c.report.chunks = r.chunks;
+                let i = c.find(
+                    &dir.join("tantivy"),
+                    "the text index is missing (the chunks and vectors are whole)".into(),
+                    Some("rebuild the text index from the chunks"),
+                );
+                if c.repair {
+                    RagIndex::open(&dir, None)?;
+                    c.done(i);
+                }
+                return Ok(Some(r.vectors_file));
+            }
+            Err(e) => e.to_string(),
+        }
     };
     let i = c.find(
         &dir,
@@ -347,11 +386,11 @@ fn check_rag(
         Some("keep what is there aside and rebuild the index from the memory dataset"),
     );
     if !c.repair {
-        return Ok(());
+        return Ok(None);
     }
     let Some(embedder) = embedder else {
         c.report.findings[i].problem += " (rebuilding needs the embedder: not loaded)";
-        return Ok(());
+        return Ok(None);
     };
     if dir.exists() {
         c.keep(&dir)?;
@@ -382,7 +421,7 @@ fn check_rag(
             missing.join(", ")
         );
     }
-    Ok(())
+    Ok(super::rag::inspect(&dir).ok().map(|r| r.vectors_file))
 }
 
 #[cfg(test)]
@@ -492,6 +531,67 @@ mod tests {
         assert!(r.chunks > 0, "the index was rebuilt from Ada's session");
         // The cut-off session stays a notice: its turns are kept.
         assert!(r.findings.iter().all(|f| f.notice), "{:#?}", r.findings);
+    }
+
+    #[test]
+    fn a_plain_check_changes_nothing_and_a_lost_text_index_comes_back_from_the_chunks() {
+        let d = tempfile::tempdir().unwrap();
+        let home = d.path();
+        home_with_ada(home);
+        let rag = home.join("rag");
+        let chunks = std::fs::read(rag.join("chunks.json")).unwrap();
+        std::fs::remove_dir_all(rag.join("tantivy")).unwrap();
+        std::fs::write(rag.join("chunks.tmp"), "half").unwrap();
+        // A commit killed after writing its new vectors, before chunks.json.
+        std::fs::write(rag.join("vectors-999.f32"), [0u8; 64]).unwrap();
+        let r = check(home, false, None).unwrap();
+        assert_eq!(r.unrepaired(), 1, "{:#?}", r.findings);
+        assert!(r
+            .findings
+            .iter()
+            .any(|f| f.problem.contains("text index is missing")));
+        assert_eq!(
+            r.findings.iter().filter(|f| f.notice).count(),
+            2,
+            "{:#?}",
+            r.findings
+        );
+        assert!(!rag.join("tantivy").exists(), "a check builds nothing");
+        let r = check(home, true, None).unwrap();
+        assert_eq!(r.unrepaired(), 0, "{:#?}", r.findings);
+        assert!(r.findings.iter().all(|f| f.repaired), "{:#?}", r.findings);
+        assert_eq!(std::fs::read(rag.join("chunks.json")).unwrap(), chunks);
+        assert!(!rag.join("chunks.tmp").exists() && !rag.join("vectors-999.f32").exists());
+        let kept = PathBuf::from(r.kept.unwrap());
+        assert!(
+            kept.join("rag/chunks.tmp").is_file() && kept.join("rag/vectors-999.f32").is_file()
+        );
+        assert!(check(home, false, None).unwrap().findings.is_empty());
+        let emb = FakeEmbedder { dim: 16 };
+        assert!(!RagIndex::open(&rag, Some(&emb))
+            .unwrap()
+            .chunks()
+            .is_empty());
+    }
+
+    #[test]
+    fn a_repair_of_a_damaged_index_with_leftovers_keeps_both() {
+        let d = tempfile::tempdir().unwrap();
+        let home = d.path();
+        home_with_ada(home);
+        let rag = home.join("rag");
+        std::fs::write(rag.join("chunks.json"), "{ not json").unwrap();
+        std::fs::write(rag.join("chunks.tmp"), "half").unwrap();
+        let mut emb = FakeEmbedder { dim: 16 };
+        let r = check(home, true, Some(&mut emb)).unwrap();
+        assert_eq!(r.unrepaired(), 0, "{:#?}", r.findings);
+        let kept = PathBuf::from(r.kept.unwrap());
+        assert_eq!(
+            std::fs::read_to_string(kept.join("rag/chunks.json")).unwrap(),
+            "{ not json"
+        );
+        assert!(kept.join("rag/chunks.tmp").is_file());
+        assert!(check(home, false, None).unwrap().findings.is_empty());
     }
 
     #[test]

@@ -105,8 +105,10 @@ impl Memory {
     }
 
     /// For questions only: no lock (a reader never waits for a session's
-    /// ingest), and nothing is created. A missing RAG index beside a graph
-    /// that knows people is refused, never searched as if empty.
+    /// ingest), and the memory is not changed: only the RAG text index,
+    /// derived from the chunks, is rebuilt when it lags them (a commit cut
+    /// off by a crash). A missing RAG index beside a graph that knows people
+    /// is refused, never searched as if empty.
     pub fn open_read(
         home: &Path,
         embedder: Option<&dyn Embedder>,

@@ -271,8 +271,10 @@ impl FaceDb {
         // and the later one would drop the other's. Under the lock this
         // person's file is read again, so what another process wrote stays.
         let _lock = self.lock()?;
+        // The disk is the truth: a person forgotten by another process since
+        // this one opened the database is not brought back.
+        self.people.retain(|p| slug(&p.name) != key);
         if let Some(on_disk) = self.read_person(&key) {
-            self.people.retain(|p| slug(&p.name) != key);
             self.people.push(on_disk);
         }
         let idx = match self.people.iter().position(|p| slug(&p.name) == key) {
@@ -304,6 +306,7 @@ impl FaceDb {
     pub fn forget(&mut self, name: &str) -> Result<bool, PerceptionError> {
         let key = slug(name);
         self.people.retain(|p| slug(&p.name) != key);
+        let _lock = self.lock()?;
         Self::remove(&self.dir, name)
     }
 

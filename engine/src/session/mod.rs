@@ -107,6 +107,19 @@ impl SessionReport {
         }
         let this = Path::new(&self.session_dir).file_name();
         match &self.ingest {
+            // This session's own files refused (a value out of range, a file
+            // swapped for a FIFO): nothing of it went in.
+            Some(SessionEvent::Ingest { unreadable, .. })
+                if unreadable.iter().any(|u| u.contains(&self.session_dir)) =>
+            {
+                let u = unreadable
+                    .iter()
+                    .find(|u| u.contains(&self.session_dir))
+                    .expect("just found");
+                Some(format!(
+                    "the session was not ingested into memory: {u} (`tutor memory ingest` takes it in once the cause is fixed)"
+                ))
+            }
             Some(SessionEvent::Ingest { outcomes, .. }) => outcomes.iter().find_map(|o| match o {
                 crate::memory::graph::ingest::Outcome::Failed { session, error, .. }
                     if this.is_some_and(|t| t == session.as_str()) =>
@@ -134,7 +147,13 @@ impl SessionReport {
 /// folders (which could loop) and symlinks out of the tree are skipped with
 /// a warning, and opening a FIFO would block the session forever.
 fn copy_dir(root: &Path, from: &Path, to: &Path) -> std::io::Result<()> {
-    std::fs::create_dir_all(to)?;
+    use std::os::unix::fs::{DirBuilderExt, PermissionsExt};
+    // Owner only, like every memory folder.
+    std::fs::DirBuilder::new()
+        .recursive(true)
+        .mode(0o700)
+        .create(to)?;
+    std::fs::set_permissions(to, std::fs::Permissions::from_mode(0o700))?;
     for e in std::fs::read_dir(from)? {
         let e = e?;
         let dest = to.join(e.file_name());

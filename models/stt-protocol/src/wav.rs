@@ -17,6 +17,11 @@ pub const MAX_CHANNELS: u16 = 32;
 /// The longest file accepted, in seconds: a session's turn is seconds, a
 /// recorded lesson an hour or two; longer would be read into memory whole.
 pub const MAX_SECONDS: u64 = 4 * 3600;
+/// The most sample bytes accepted, whatever the duration: a file is read
+/// into memory whole (as f32, up to four times this), and 4 h at 384 kHz on
+/// 32 channels would be terabytes. 2 GiB holds about 3 h of 48 kHz 16-bit
+/// stereo; 4 h of 16 kHz 16-bit mono is 0.46 GB.
+pub const MAX_DATA_BYTES: usize = 2 << 30;
 
 /// What a WAV file's header says about its samples.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -29,8 +34,8 @@ pub struct Header {
     /// Where the samples start in the file.
     pub data_offset: usize,
     /// Bytes of samples: the `data` chunk's declared size, or everything
-    /// after its tag when the size is unknown (espeak-ng writes 0xFFFFFFFF
-    /// when it writes to a pipe) or larger than the file.
+    /// after its tag when the size is larger than the file (espeak-ng writes
+    /// 0xFFFFFFFF, "unknown", when it writes to a pipe).
     pub data_len: usize,
 }
 
@@ -60,6 +65,21 @@ impl fmt::Display for WavError {
 }
 
 impl std::error::Error for WavError {}
+
+/// The rate and channel count within the limits.
+pub fn check_spec(rate: u32, channels: u16) -> Result<(), WavError> {
+    if !(MIN_RATE..=MAX_RATE).contains(&rate) {
+        return Err(WavError(format!(
+            "a sample rate of {rate} Hz; allowed: {MIN_RATE}..={MAX_RATE} Hz"
+        )));
+    }
+    if channels == 0 || channels > MAX_CHANNELS {
+        return Err(WavError(format!(
+            "{channels} channels; allowed: 1..={MAX_CHANNELS}"
+        )));
+    }
+    Ok(())
+}
 
 fn le16(b: &[u8], i: usize) -> u16 {
     u16::from_le_bytes([b[i], b[i + 1]])
@@ -119,20 +139,12 @@ pub fn parse_header(bytes: &[u8], file_len: u64) -> Result<Header, WavError> {
                     ))
                 }
             };
-            if !(MIN_RATE..=MAX_RATE).contains(&rate) {
-                return bad(format!(
-                    "a sample rate of {rate} Hz; allowed: {MIN_RATE}..={MAX_RATE} Hz"
-                ));
-            }
-            if channels == 0 || channels > MAX_CHANNELS {
-                return bad(format!("{channels} channels; allowed: 1..={MAX_CHANNELS}"));
-            }
-            let in_file = (file_len as usize).saturating_sub(body);
-            let data_len = if len == 0 || len > in_file {
-                in_file
-            } else {
-                len
-            };
+            check_spec(rate, channels)?;
+            let in_file = usize::try_from(file_len)
+                .unwrap_or(usize::MAX)
+                .saturating_sub(body);
+            // 0xFFFFFFFF (a writer to a pipe) or past the end: what is there.
+            let data_len = if len > in_file { in_file } else { len };
             let h = Header {
                 rate,
                 channels,
@@ -148,6 +160,13 @@ pub fn parse_header(bytes: &[u8], file_len: u64) -> Result<Header, WavError> {
                     h.seconds()
                 ));
             }
+            if h.data_len > MAX_DATA_BYTES {
+                return bad(format!(
+                    "{} MiB of samples; allowed: at most {} MiB",
+                    h.data_len >> 20,
+                    MAX_DATA_BYTES >> 20
+                ));
+            }
             return Ok(h);
         }
         // Chunks are padded to an even size.
@@ -156,10 +175,15 @@ pub fn parse_header(bytes: &[u8], file_len: u64) -> Result<Header, WavError> {
             None => break,
         }
     }
-    if fmt.is_none() {
-        bad("no fmt chunk".into())
+    let within = if bytes.len() as u64 >= HEADER_BYTES {
+        format!(" in the first {} KiB", HEADER_BYTES / 1024)
     } else {
-        bad("no data chunk".into())
+        String::new()
+    };
+    if fmt.is_none() {
+        bad(format!("no fmt chunk{within}"))
+    } else {
+        bad(format!("no data chunk{within}"))
     }
 }
 
@@ -172,16 +196,25 @@ pub const HEADER_BYTES: u64 = 1 << 20;
 pub fn read_header(path: &std::path::Path) -> Result<Header, WavError> {
     use std::io::Read;
     let io = |e: std::io::Error| WavError(e.to_string());
-    let meta = std::fs::metadata(path).map_err(io)?;
+    // Checked on the opened file (no window to swap in a FIFO); the open
+    // itself does not block on one. O_NONBLOCK, spelt out: this crate has
+    // no libc (0o4000 on Linux's common architectures).
+    #[cfg(target_os = "linux")]
+    const O_NONBLOCK: i32 = 0o4000;
+    #[cfg(not(target_os = "linux"))]
+    const O_NONBLOCK: i32 = 0;
+    use std::os::unix::fs::OpenOptionsExt;
+    let f = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(O_NONBLOCK)
+        .open(path)
+        .map_err(io)?;
+    let meta = f.metadata().map_err(io)?;
     if !meta.is_file() {
         return Err(WavError("not a regular file".into()));
     }
     let mut start = Vec::new();
-    std::fs::File::open(path)
-        .map_err(io)?
-        .take(HEADER_BYTES)
-        .read_to_end(&mut start)
-        .map_err(io)?;
+    f.take(HEADER_BYTES).read_to_end(&mut start).map_err(io)?;
     parse_header(&start, meta.len())
 }
 
@@ -244,9 +277,21 @@ mod tests {
         b[n - 104..n - 100].copy_from_slice(&u32::MAX.to_le_bytes());
         assert_eq!(parse_header(&b, n as u64).unwrap().data_len, 100);
         // A header claiming a file of 1 TB at 1 kHz, 8-bit mono: too long.
-        let b = wav(1, 1, 1_000, 8, &[]);
+        let mut b = wav(1, 1, 1_000, 8, &[]);
+        let n = b.len();
+        b[n - 4..].copy_from_slice(&u32::MAX.to_le_bytes());
         let e = parse_header(&b, 1 << 40).unwrap_err().0;
         assert!(e.contains("at most 14400 s"), "{e}");
+        // A minute at 384 kHz on 32 channels of 32 bits: short, but 3 GiB.
+        let mut b = wav(1, 32, 384_000, 32, &[]);
+        let n = b.len();
+        b[n - 4..].copy_from_slice(&u32::MAX.to_le_bytes());
+        let e = parse_header(&b, 3 << 30).unwrap_err().0;
+        assert!(e.contains("at most 2048 MiB"), "{e}");
+        // A declared size of 0 is an empty file, not "the rest".
+        let mut b = wav(1, 1, 16_000, 16, &[]);
+        b.extend_from_slice(b"LIST\x02\0\0\0ab");
+        assert_eq!(parse_header(&b, b.len() as u64).unwrap().data_len, 0);
     }
 
     #[test]

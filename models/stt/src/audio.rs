@@ -25,6 +25,9 @@ pub fn read_wav(path: &Path) -> Result<Vec<f32>, AudioError> {
     tutor_stt_protocol::wav::read_header(path).map_err(|e| err(e.to_string()))?;
     let mut r = hound::WavReader::open(path).map_err(|e| err(e.to_string()))?;
     let spec = r.spec();
+    // And hound's own reading of it, should the two readers ever differ.
+    tutor_stt_protocol::wav::check_spec(spec.sample_rate, spec.channels)
+        .map_err(|e| err(e.to_string()))?;
     let samples: Vec<f32> = match spec.sample_format {
         hound::SampleFormat::Float => r
             .samples::<f32>()

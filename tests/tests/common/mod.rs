@@ -182,6 +182,10 @@ pub fn barack_session(dir: &Path) -> (PathBuf, PathBuf) {
     (script, barack_replies(dir))
 }
 
+/// The scripted model's reply for the summary's fields: a fake session
+/// whose summary cannot be written exits non-zero (its memory was lost).
+pub const SUMMARY_REPLY: &str = "{\"hobbies\":\"none\",\"current_sports\":\"none\",\"past_sports\":\"none\",\"yoga_experience\":\"none\",\"difficulties\":\"none\",\"feedback\":\"liked it\",\"other\":\"none\"}\n";
+
 pub fn barack_replies(dir: &Path) -> PathBuf {
     let fake = dir.join("replies.jsonl");
     std::fs::write(
@@ -191,7 +195,9 @@ pub fn barack_replies(dir: &Path) -> PathBuf {
             "{\"tool\":\"profile\",\"say\":\"Sports?\"}\n",
             "{\"tool\":\"plan\",\"level\":1,\"say\":\"Level one\"}\n",
             "{\"tool\":\"show_pose\",\"pose\":\"mountain\",\"say\":\"Mountain\"}\n"
-        ),
+        )
+        .to_string()
+            + SUMMARY_REPLY,
     )
     .unwrap();
     fake

@@ -111,11 +111,14 @@ fn private_dir(dir: &Path) -> Result<(), DatasetError> {
 
 /// Whether a session is still being written by a running process: its log
 /// is locked ([`Dataset::create`]).
+/// When in doubt (the log cannot be opened as a regular file, or locks are
+/// not supported here) the session counts as running: a repair then leaves
+/// it alone.
 pub fn in_use(session_dir: &Path) -> bool {
-    let Ok(f) = File::open(session_dir.join(SESSION_LOG)) else {
-        return false;
-    };
-    matches!(f.try_lock_shared(), Err(std::fs::TryLockError::WouldBlock))
+    match crate::util::open_regular(&session_dir.join(SESSION_LOG)) {
+        Ok(f) => f.try_lock_shared().is_err(),
+        Err(e) => e.kind() != std::io::ErrorKind::NotFound,
+    }
 }
 
 impl Dataset {
@@ -139,7 +142,10 @@ impl Dataset {
         // the rename to the user's folder; the kernel drops it when the
         // process ends, killed or not), so `tutor memory check` can tell a
         // session cut off by a crash from one still running.
-        let _ = log.try_lock();
+        // Blocking: a check's probe holds its shared lock for a moment only.
+        if let Err(e) = log.lock() {
+            tracing::warn!(dir = %dir.display(), "cannot lock the session log ({e}): `tutor memory check` will take this session for a running one");
+        }
         Ok(Self {
             memories: memories.into(),
             session_id: session_id.into(),

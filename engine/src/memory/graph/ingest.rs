@@ -350,12 +350,26 @@ fn session_node(g: &Graph, doc: &SessionDoc) -> Option<usize> {
     if let Some(s) = g.find("Session", &session_key(&doc.user, &doc.session)) {
         return Some(s);
     }
+    legacy_session(g, doc)
+        .filter(|&(_, _, shared)| !shared)
+        .map(|(legacy, _, _)| legacy)
+}
+
+/// In a store written before sessions were keyed per person: the node keyed
+/// by `doc`'s id alone that `doc`'s person attended, the person, and whether
+/// others attended it too (everyone's `s1` was one node).
+fn legacy_session(g: &Graph, doc: &SessionDoc) -> Option<(usize, usize, bool)> {
     let legacy = g.find("Session", &normalise(&doc.session))?;
     let person = g.find("Person", &normalise(&doc.user))?;
-    g.incoming(legacy)
+    let attended: Vec<usize> = g
+        .incoming(legacy)
         .iter()
-        .any(|&r| g.rels[r].from == person && g.rels[r].rel_type == "ATTENDED")
-        .then_some(legacy)
+        .filter(|&&r| g.rels[r].rel_type == "ATTENDED")
+        .map(|&r| g.rels[r].from)
+        .collect();
+    attended
+        .contains(&person)
+        .then(|| (legacy, person, attended.iter().any(|&p| p != person)))
 }
 
 fn session_date(session: &str) -> Option<String> {
@@ -384,6 +398,9 @@ pub fn plan(
     };
     let person_key = normalise(&doc.user);
     let known_session = session_node(g, doc).is_some();
+    // A shared legacy node: this person's attendance moves to a node of
+    // their own (below), so it is not counted twice.
+    let moved = legacy_session(g, doc).filter(|l| l.2);
     let sessions = g
         .find("Person", &person_key)
         .map(|i| {
@@ -393,7 +410,8 @@ pub fn plan(
                 .count()
         })
         .unwrap_or(0)
-        + usize::from(!known_session);
+        + usize::from(!known_session)
+        - usize::from(moved.is_some());
     let Some(person) = p.node(
         "Person",
         &doc.user,
@@ -426,6 +444,10 @@ pub fn plan(
     };
     if let Some(session) = session {
         p.fact(person, "ATTENDED", session, Props::new(), false);
+    }
+    let mut delete_edges = Vec::new();
+    if let Some((legacy, who, _)) = moved {
+        delete_edges.push((g.nodes[who].id, "ATTENDED".to_string(), g.nodes[legacy].id));
     }
     if let Some(l) = &doc.language {
         if let Some(lang) = p.node("Language", &language_name(l), Props::new()) {
@@ -496,6 +518,7 @@ pub fn plan(
     ChangeSet {
         nodes: p.nodes,
         edges: p.edges,
+        delete_edges,
         ..Default::default()
     }
 }

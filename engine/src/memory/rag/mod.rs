@@ -2,9 +2,13 @@
 //! characters of overlap, each with its user and session, found by BM25
 //! (tantivy) and by dense similarity (the embedder), fused by reciprocal rank.
 //!
-//! `chunks.json` and `vectors.f32` are the source of truth, replaced
-//! atomically; the tantivy index is derived from them and rebuilt when it does
-//! not match (a crash between the two writes costs a rebuild, not data).
+//! `chunks.json` and the vectors file it names are the source of truth. A
+//! commit writes the vectors under a new name first, then `chunks.json`
+//! (atomically) naming it, then removes the old vectors: a kill at any point
+//! leaves a `chunks.json` whose vectors are on disk (a kill between two
+//! in-place writes left vectors for chunks that did not exist, and the index
+//! refused to open). The tantivy index is derived from them and rebuilt when
+//! it does not match.
 
 pub mod chunk;
 
@@ -61,6 +65,86 @@ struct Meta {
     dim: usize,
     next_id: u64,
     chunks: Vec<Chunk>,
+    /// The vectors' file in the index folder; absent in an index written
+    /// before vectors were versioned (then `vectors.f32`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    vectors_file: Option<String>,
+}
+
+/// The vectors file of an index written before they were versioned.
+const LEGACY_VECTORS: &str = "vectors.f32";
+
+impl Meta {
+    fn vectors_file(&self) -> &str {
+        self.vectors_file.as_deref().unwrap_or(LEGACY_VECTORS)
+    }
+}
+
+/// What a read-only look at an index folder found.
+pub struct Inspected {
+    pub chunks: usize,
+    /// The vectors file `chunks.json` names (others are leftovers of a
+    /// commit that was killed).
+    pub vectors_file: String,
+    /// Whether the text index (derived from the chunks) is there.
+    pub text_index: bool,
+}
+
+/// What a read-only look at an index folder finds: its chunks, or why it
+/// cannot be read. Nothing is created, rebuilt or locked.
+pub fn inspect(dir: &Path) -> Result<Inspected, RagError> {
+    let meta = read_meta(dir)?.ok_or_else(|| RagError::Corrupt {
+        path: dir.into(),
+        what: "no chunks.json".into(),
+    })?;
+    Ok(Inspected {
+        chunks: meta.0.chunks.len(),
+        vectors_file: meta.0.vectors_file().to_string(),
+        text_index: dir.join("tantivy").join("meta.json").is_file(),
+    })
+}
+
+/// `chunks.json` and its vectors, checked against each other; `None` when
+/// there is no `chunks.json`.
+fn read_meta(dir: &Path) -> Result<Option<(Meta, Vec<f32>)>, RagError> {
+    let meta_path = dir.join("chunks.json");
+    let corrupt = |what: String| RagError::Corrupt {
+        path: dir.into(),
+        what,
+    };
+    let bytes = match std::fs::read(&meta_path) {
+        Ok(b) => b,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(source) => {
+            return Err(RagError::Io {
+                path: meta_path,
+                source,
+            })
+        }
+    };
+    let meta: Meta =
+        serde_json::from_slice(&bytes).map_err(|e| corrupt(format!("chunks.json: {e}")))?;
+    let name = meta.vectors_file();
+    if name.contains('/') || name.contains("..") {
+        return Err(corrupt(format!("chunks.json names vectors file {name:?}")));
+    }
+    let vec_path = dir.join(name);
+    let raw = std::fs::read(&vec_path).map_err(|source| RagError::Io {
+        path: vec_path.clone(),
+        source,
+    })?;
+    if raw.len() != meta.chunks.len() * meta.dim * 4 {
+        return Err(corrupt(format!(
+            "{name} has {} bytes for {} chunks",
+            raw.len(),
+            meta.chunks.len()
+        )));
+    }
+    let v = raw
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        .collect();
+    Ok(Some((meta, v)))
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -130,31 +214,9 @@ impl RagIndex {
             move |source| RagError::Io { path, source }
         };
         std::fs::create_dir_all(dir).map_err(io(dir))?;
-        let meta_path = dir.join("chunks.json");
-        let vec_path = dir.join("vectors.f32");
-        let corrupt = |what: String| RagError::Corrupt {
-            path: dir.into(),
-            what,
-        };
-        let (meta, vectors) = match std::fs::read(&meta_path) {
-            Ok(bytes) => {
-                let meta: Meta = serde_json::from_slice(&bytes)
-                    .map_err(|e| corrupt(format!("chunks.json: {e}")))?;
-                let raw = std::fs::read(&vec_path).map_err(io(&vec_path))?;
-                if raw.len() != meta.chunks.len() * meta.dim * 4 {
-                    return Err(corrupt(format!(
-                        "vectors.f32 has {} bytes for {} chunks",
-                        raw.len(),
-                        meta.chunks.len()
-                    )));
-                }
-                let v = raw
-                    .chunks_exact(4)
-                    .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-                    .collect();
-                (meta, v)
-            }
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => (
+        let (meta, vectors) = match read_meta(dir)? {
+            Some(mv) => mv,
+            None => (
                 Meta {
                     embedder: embedder.map(|e| e.name()).unwrap_or_default(),
                     dim: embedder.map(|e| e.dim()).unwrap_or(0),
@@ -162,7 +224,6 @@ impl RagIndex {
                 },
                 Vec::new(),
             ),
-            Err(e) => return Err(io(&meta_path)(e)),
         };
         if let Some(e) = embedder {
             if meta.embedder != e.name() || meta.dim != e.dim() {
@@ -303,16 +364,31 @@ impl RagIndex {
         Ok(gone)
     }
 
-    fn commit(&mut self, meta: Meta, vectors: Vec<f32>) -> Result<(), RagError> {
+    fn commit(&mut self, mut meta: Meta, vectors: Vec<f32>) -> Result<(), RagError> {
         if let Some(dir) = &self.dir {
             let bytes: Vec<u8> = vectors.iter().flat_map(|f| f.to_le_bytes()).collect();
             let werr = |e: crate::util::WriteError| RagError::Io {
                 path: e.path,
                 source: e.cause,
             };
-            crate::util::write_atomic(&dir.join("vectors.f32"), &bytes).map_err(werr)?;
+            let old = self.meta.vectors_file().to_string();
+            let name = format!("vectors-{}.f32", meta.next_id);
+            let name = if name == old {
+                format!("vectors-{}b.f32", meta.next_id)
+            } else {
+                name
+            };
+            crate::util::write_atomic(&dir.join(&name), &bytes).map_err(werr)?;
+            meta.vectors_file = Some(name.clone());
             let json = serde_json::to_vec(&meta).expect("serialises");
-            crate::util::write_atomic(&dir.join("chunks.json"), &json).map_err(werr)?;
+            if let Err(e) = crate::util::write_atomic(&dir.join("chunks.json"), &json) {
+                let _ = std::fs::remove_file(dir.join(&name));
+                return Err(werr(e));
+            }
+            // Only now is the old file no one's.
+            if old != name {
+                let _ = std::fs::remove_file(dir.join(&old));
+            }
         }
         self.meta = meta;
         self.vectors = vectors;
