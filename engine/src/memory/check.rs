@@ -134,6 +134,38 @@ pub fn check(
     Ok(c.report)
 }
 
+/// `dir`'s entries whose own type (a symlink is never followed here: a
+/// repair's chmod would reach whatever it points at) passes `want`, with
+/// that metadata, sorted by path; none when `dir` cannot be read.
+fn entries(dir: &Path, want: fn(&std::fs::Metadata) -> bool) -> Vec<(PathBuf, std::fs::Metadata)> {
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let mut out: Vec<(PathBuf, std::fs::Metadata)> = rd
+        .flatten()
+        .map(|e| e.path())
+        .filter_map(|p| std::fs::symlink_metadata(&p).ok().map(|m| (p, m)))
+        .filter(|(_, m)| want(m))
+        .collect();
+    out.sort_by(|a, b| a.0.cmp(&b.0));
+    out
+}
+
+/// A temporary file of a killed write, noticed and, on repair, kept aside.
+fn stray_temp(c: &mut Checker, t: &Path) -> Result<(), MemoryError> {
+    let i = c.notice(
+        t,
+        "a temporary file of a write that never finished (the file it was replacing is intact)"
+            .into(),
+        Some("keep it aside"),
+    );
+    if c.repair {
+        c.keep(t)?;
+        c.done(i);
+    }
+    Ok(())
+}
+
 /// Temporary files a killed write left in `dir` (the file each was to
 /// replace is intact). Only a writer makes them, so none is in use while the
 /// caller holds the lock; a plain check may see one mid-write, which is why
@@ -141,31 +173,15 @@ pub fn check(
 /// In the index folder, a vectors file other than the one `chunks.json`
 /// names (`vectors`) is a commit's leftover too.
 fn stray_temps(c: &mut Checker, dir: &Path, vectors: Option<&str>) -> Result<(), MemoryError> {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return Ok(());
-    };
     let leftover = |p: &Path| {
         let name = p.file_name().and_then(|n| n.to_str()).unwrap_or_default();
         p.extension().is_some_and(|x| x == "tmp")
             || vectors
                 .is_some_and(|v| name != v && name.starts_with("vectors") && name.ends_with(".f32"))
     };
-    let mut temps: Vec<PathBuf> = entries
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| leftover(p) && std::fs::symlink_metadata(p).is_ok_and(|m| m.is_file()))
-        .collect();
-    temps.sort();
-    for t in temps {
-        let i = c.notice(
-            &t,
-            "a temporary file of a write that never finished (the file it was replacing is intact)"
-                .into(),
-            Some("keep it aside"),
-        );
-        if c.repair {
-            c.keep(&t)?;
-            c.done(i);
+    for (t, _) in entries(dir, std::fs::Metadata::is_file) {
+        if leftover(&t) {
+            stray_temp(c, &t)?;
         }
     }
     Ok(())
@@ -222,58 +238,16 @@ fn check_graph(c: &mut Checker) -> Result<Vec<String>, MemoryError> {
 fn check_dataset(c: &mut Checker) -> Result<(), MemoryError> {
     use std::os::unix::fs::PermissionsExt;
     let memories = c.home.join("memories");
-    let Ok(users) = std::fs::read_dir(&memories) else {
-        return Ok(());
-    };
-    let mut dirs: Vec<PathBuf> = users.flatten().map(|e| e.path()).collect();
-    dirs.sort();
-    for user in dirs {
-        let Ok(meta) = std::fs::symlink_metadata(&user) else {
-            continue;
-        };
-        if !meta.is_dir() {
-            continue;
-        }
+    for (user, meta) in entries(&memories, std::fs::Metadata::is_dir) {
         let pending = user.file_name().is_some_and(|n| n == ".pending");
-        let mut sessions: Vec<PathBuf> = std::fs::read_dir(&user)
-            .map(|r| {
-                r.flatten()
-                    .map(|e| e.path())
-                    // Not through a symlink: a repair's chmod would reach
-                    // whatever it points at.
-                    .filter(|p| std::fs::symlink_metadata(p).is_ok_and(|m| m.is_dir()))
-                    .collect()
-            })
-            .unwrap_or_default();
-        sessions.sort();
         check_mode(c, &user, 0o700, meta.permissions().mode())?;
-        for s in sessions {
+        for (s, m) in entries(&user, std::fs::Metadata::is_dir) {
             c.report.sessions += 1;
-            if let Ok(m) = std::fs::symlink_metadata(&s) {
-                check_mode(c, &s, 0o700, m.permissions().mode())?;
-            }
+            check_mode(c, &s, 0o700, m.permissions().mode())?;
             let live = dataset::in_use(&s);
-            let mut files: Vec<PathBuf> = std::fs::read_dir(&s)
-                .map(|r| r.flatten().map(|e| e.path()).collect())
-                .unwrap_or_default();
-            files.sort();
-            for f in files {
-                let Ok(m) = std::fs::symlink_metadata(&f) else {
-                    continue;
-                };
-                if !m.is_file() {
-                    continue;
-                }
+            for (f, m) in entries(&s, std::fs::Metadata::is_file) {
                 if f.extension().is_some_and(|x| x == "tmp") && !live {
-                    let i = c.notice(
-                        &f,
-                        "a temporary file of a write that never finished (the file it was replacing is intact)".into(),
-                        Some("keep it aside"),
-                    );
-                    if c.repair {
-                        c.keep(&f)?;
-                        c.done(i);
-                    }
+                    stray_temp(c, &f)?;
                     continue;
                 }
                 check_mode(c, &f, 0o600, m.permissions().mode())?;
@@ -425,183 +399,5 @@ fn check_rag(
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::memory::dataset::Dataset;
-    use crate::memory::graph::ingest::NoExtractor;
-    use crate::memory::Memory;
-    use crate::testing::embed::FakeEmbedder;
-    use crate::trainer::PoseLibrary;
-    use std::os::unix::fs::PermissionsExt;
-
-    const SUMMARY_TEXT: &str = "# General information\nName: Ada\nSession: s1\nLanguage: en\nTraining level: 1\n\n# Interests and activities\nHobbies: knitting\nCurrent sports: swimming\n";
-
-    /// A home whose memory holds Ada's session, ingested.
-    fn home_with_ada(root: &Path) {
-        let memories = root.join("memories");
-        let mut d = Dataset::create(&memories, "s1").unwrap();
-        d.chat(0.0, "user", "I am Ada").unwrap();
-        d.assign_user("Ada").unwrap();
-        d.write_summary(SUMMARY_TEXT).unwrap();
-        drop(d);
-        let mut emb = FakeEmbedder { dim: 16 };
-        let mut m = Memory::open(root, Some(&emb), &PoseLibrary::embedded()).unwrap();
-        let r = m
-            .ingest(&[memories], &mut NoExtractor, Some(&mut emb), &mut |_| {})
-            .unwrap();
-        assert_eq!(r.failed(), 0, "{r:?}");
-        assert!(r.chunks_added > 0);
-    }
-
-    #[test]
-    fn a_clean_home_has_no_findings() {
-        let d = tempfile::tempdir().unwrap();
-        home_with_ada(d.path());
-        let r = check(d.path(), false, None).unwrap();
-        assert!(r.findings.is_empty(), "{:?}", r.findings);
-        assert_eq!((r.people, r.sessions), (1, 1));
-        assert!(r.chunks > 0);
-    }
-
-    #[test]
-    fn damage_is_named_then_repaired_with_a_copy_of_what_was_dropped() {
-        let d = tempfile::tempdir().unwrap();
-        let home = d.path();
-        home_with_ada(home);
-        let session = home.join("memories/ada/s1");
-        // A crash mid-append, mid-write, a loose mode, a session killed
-        // before the name, and the index deleted.
-        let journal = home.join("graph/graph.journal");
-        let mut j = std::fs::read(&journal).unwrap_or_default();
-        j.extend_from_slice(b"0123abc half a record");
-        std::fs::write(&journal, &j).unwrap();
-        std::fs::write(session.join("Summary.tmp"), "half").unwrap();
-        std::fs::set_permissions(
-            session.join("Summary.txt"),
-            std::fs::Permissions::from_mode(0o644),
-        )
-        .unwrap();
-        drop(Dataset::create(&home.join("memories"), "s2").unwrap());
-        std::fs::remove_dir_all(home.join("rag")).unwrap();
-
-        let r = check(home, false, None).unwrap();
-        let problems: Vec<&str> = r.findings.iter().map(|f| f.problem.as_str()).collect();
-        assert_eq!(r.unrepaired(), 3, "{problems:#?}");
-        assert_eq!(r.findings.len(), 5, "{problems:#?}");
-        for want in [
-            "torn by a crash",
-            "temporary file",
-            "mode 644",
-            "before the user said",
-            "missing while the graph knows 1",
-        ] {
-            assert!(
-                problems.iter().any(|p| p.contains(want)),
-                "{want}: {problems:#?}"
-            );
-        }
-        // A check changes nothing.
-        assert!(session.join("Summary.tmp").exists() && !home.join("rag").exists());
-
-        let mut emb = FakeEmbedder { dim: 16 };
-        let r = check(home, true, Some(&mut emb)).unwrap();
-        assert_eq!(r.unrepaired(), 0, "{:#?}", r.findings);
-        let kept = PathBuf::from(r.kept.unwrap());
-        assert_eq!(
-            std::fs::read_to_string(kept.join("memories/ada/s1/Summary.tmp")).unwrap(),
-            "half"
-        );
-        let aside: Vec<_> = std::fs::read_dir(home.join("graph"))
-            .unwrap()
-            .flatten()
-            .filter(|e| {
-                e.file_name()
-                    .to_string_lossy()
-                    .starts_with("graph.journal.torn-")
-            })
-            .collect();
-        assert_eq!(
-            std::fs::read(aside[0].path()).unwrap(),
-            b"0123abc half a record"
-        );
-        assert!(home.join("memories/unknown/s2/session.log").is_file());
-
-        let r = check(home, false, None).unwrap();
-        assert_eq!(r.unrepaired(), 0, "{:#?}", r.findings);
-        assert!(r.chunks > 0, "the index was rebuilt from Ada's session");
-        // The cut-off session stays a notice: its turns are kept.
-        assert!(r.findings.iter().all(|f| f.notice), "{:#?}", r.findings);
-    }
-
-    #[test]
-    fn a_plain_check_changes_nothing_and_a_lost_text_index_comes_back_from_the_chunks() {
-        let d = tempfile::tempdir().unwrap();
-        let home = d.path();
-        home_with_ada(home);
-        let rag = home.join("rag");
-        let chunks = std::fs::read(rag.join("chunks.json")).unwrap();
-        std::fs::remove_dir_all(rag.join("tantivy")).unwrap();
-        std::fs::write(rag.join("chunks.tmp"), "half").unwrap();
-        // A commit killed after writing its new vectors, before chunks.json.
-        std::fs::write(rag.join("vectors-999.f32"), [0u8; 64]).unwrap();
-        let r = check(home, false, None).unwrap();
-        assert_eq!(r.unrepaired(), 1, "{:#?}", r.findings);
-        assert!(r
-            .findings
-            .iter()
-            .any(|f| f.problem.contains("text index is missing")));
-        assert_eq!(
-            r.findings.iter().filter(|f| f.notice).count(),
-            2,
-            "{:#?}",
-            r.findings
-        );
-        assert!(!rag.join("tantivy").exists(), "a check builds nothing");
-        let r = check(home, true, None).unwrap();
-        assert_eq!(r.unrepaired(), 0, "{:#?}", r.findings);
-        assert!(r.findings.iter().all(|f| f.repaired), "{:#?}", r.findings);
-        assert_eq!(std::fs::read(rag.join("chunks.json")).unwrap(), chunks);
-        assert!(!rag.join("chunks.tmp").exists() && !rag.join("vectors-999.f32").exists());
-        let kept = PathBuf::from(r.kept.unwrap());
-        assert!(
-            kept.join("rag/chunks.tmp").is_file() && kept.join("rag/vectors-999.f32").is_file()
-        );
-        assert!(check(home, false, None).unwrap().findings.is_empty());
-        let emb = FakeEmbedder { dim: 16 };
-        assert!(!RagIndex::open(&rag, Some(&emb))
-            .unwrap()
-            .chunks()
-            .is_empty());
-    }
-
-    #[test]
-    fn a_repair_of_a_damaged_index_with_leftovers_keeps_both() {
-        let d = tempfile::tempdir().unwrap();
-        let home = d.path();
-        home_with_ada(home);
-        let rag = home.join("rag");
-        std::fs::write(rag.join("chunks.json"), "{ not json").unwrap();
-        std::fs::write(rag.join("chunks.tmp"), "half").unwrap();
-        let mut emb = FakeEmbedder { dim: 16 };
-        let r = check(home, true, Some(&mut emb)).unwrap();
-        assert_eq!(r.unrepaired(), 0, "{:#?}", r.findings);
-        let kept = PathBuf::from(r.kept.unwrap());
-        assert_eq!(
-            std::fs::read_to_string(kept.join("rag/chunks.json")).unwrap(),
-            "{ not json"
-        );
-        assert!(kept.join("rag/chunks.tmp").is_file());
-        assert!(check(home, false, None).unwrap().findings.is_empty());
-    }
-
-    #[test]
-    fn a_session_still_running_is_not_called_cut_off() {
-        let d = tempfile::tempdir().unwrap();
-        let live = Dataset::create(&d.path().join("memories"), "s9").unwrap();
-        let r = check(d.path(), false, None).unwrap();
-        assert!(r.findings.is_empty(), "{:#?}", r.findings);
-        drop(live);
-        let r = check(d.path(), false, None).unwrap();
-        assert!(r.findings.iter().any(|f| f.problem.contains("cut off")));
-    }
-}
+#[path = "check_tests.rs"]
+mod tests;
