@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # Fuzzes the tutor's parsers (session scripts, Cypher, summaries, pose, keys
-# and manifest TOML, the STT protocol, WAV headers) with `tutor bench fuzz`,
-# a mutational fuzzer on the stable toolchain. Usage:
+# and manifest TOML, the paper's pose JSON, the STT protocol, WAV headers)
+# with `tutor bench fuzz`, a mutational fuzzer on the stable toolchain. Usage:
 #   app/fuzz/run.sh [SECONDS] [TARGET...]
-# SECONDS per target (default 600); targets: script cypher summary pose keys
-# manifest stt wav (default all, one after another). A crash, a hang or an
-# abort leaves its input in fuzz-artifacts/<target>/ and fails.
+# SECONDS per target (default 600); targets: script cypher summary pose
+# paper_pose keys manifest stt wav (default all, one after another). A crash,
+# a hang or an abort leaves its input in fuzz-artifacts/<target>/ and fails.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 secs="${1:-600}"

@@ -7,7 +7,7 @@ mod cmd;
 mod tui;
 mod wiring;
 
-use cmd::{ask, eval, face, forget, graph, listen, memory, models, pose, say, session};
+use cmd::{ask, eval, face, forget, graph, listen, memory, models, pose, poses, say, session};
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -60,6 +60,11 @@ enum Command {
     Listen(listen::ListenArgs),
     /// Keypoints and segment angles from an image, a directory, a video or a camera
     Pose(pose::PoseArgs),
+    /// Pose libraries: import the paper's (level_N/<name>_pose.JSON), list one
+    Poses {
+        #[command(subcommand)]
+        command: poses::PosesCommand,
+    },
     /// Speak text with the Piper voice into a WAV file
     Say(say::SayArgs),
     /// The face database: enroll, identify, list
@@ -105,6 +110,7 @@ fn main() -> std::process::ExitCode {
         Command::Bench { command } => bench::run(&home, command),
         Command::Listen(args) => listen::run(&home, args),
         Command::Pose(args) => pose::run(&home, args),
+        Command::Poses { command } => poses::run(&home, command),
         Command::Face { command } => face::run(&home, command),
         Command::Say(args) => say::run(&home, args),
         Command::Tui(args) => tui::run(&home, args),

@@ -10,7 +10,7 @@
 //! | [`memory`] | long-term memory: the memory dataset, the knowledge graph, RAG, recall, embeddings, questions | [`memory::embed::Embedder`], [`memory::recall::MemoryRecall`] |
 //! | [`session`] | the session runner, scripts, timing, senses, the body, the operator's controls | |
 //! | [`perception`] | speech, faces, tracking | [`perception::SpeechToText`], [`perception::PoseEstimator`], [`perception::FaceEncoder`], [`perception::FrameReader`] |
-//! | [`trainer`] | poses, angles, the coach, synthetic frames | |
+//! | [`trainer`] | poses (and the paper's pose library read into them), angles, the coach, synthetic frames | |
 //! | [`robot`] | actions, drivers, the supervised link, the simulator, approval | [`robot::RobotDriver`], [`robot::supervisor::Transport`] |
 //! | [`voice`] | the speaker: sentences, synthesis, sinks | [`voice::Synthesizer`], [`voice::AudioSink`] |
 //! | [`eval`] | synthetic users, the study, questions and scores | |

@@ -301,3 +301,73 @@ fn the_default_model_extracts_facts_and_answers_with_every_method() {
         }
     }
 }
+
+/// A lab's folder of the original system's summaries (invented people, both
+/// layouts, everyone's sessions named s1, s2): read by code, with no model
+/// installed or loaded; levels, poses and sessions per person in the graph;
+/// a second ingest extracts nothing.
+#[test]
+fn the_papers_summaries_ingest_without_a_model() {
+    let home = scratch("mem-paper");
+    let dir = "data/fixtures/paper/dev";
+    let started = std::time::Instant::now();
+    let out = ok(&run(&["memory", "ingest", dir, "--fake-embedder"], &home));
+    assert!(
+        out.contains("40 sessions: 40 added, 0 unchanged, 0 failed"),
+        "{out}"
+    );
+    println!("40 summaries ingested in {:?}", started.elapsed());
+    let truth: Value = serde_json::from_str(
+        &std::fs::read_to_string(repo().join(dir).join("truth.json")).unwrap(),
+    )
+    .unwrap();
+    let people = truth["people"].as_array().unwrap();
+    // Every person's latest level, counted per level.
+    let mut want = [0u64; 3];
+    for p in people {
+        let last = p["sessions"].as_array().unwrap().last().unwrap();
+        want[last["level"].as_u64().unwrap() as usize - 1] += 1;
+    }
+    let got = rows(
+        &home,
+        "MATCH (p:Person)-[r:HAS_LEVEL]->(l:TrainingLevel) WHERE r.valid RETURN l.level AS level, count(p) AS n ORDER BY level",
+    );
+    assert_eq!(
+        got,
+        json!([{"level": 1, "n": want[0]}, {"level": 2, "n": want[1]}, {"level": 3, "n": want[2]}])
+    );
+    // Sessions per person: nobody attended anyone else's s1.
+    let got = rows(
+        &home,
+        "MATCH (p:Person)-[:ATTENDED]->(s:Session) RETURN s.key AS s, count(DISTINCT p) AS n ORDER BY n DESC LIMIT 1",
+    );
+    assert_eq!(got[0]["n"], json!(1), "{got}");
+    // The original library's poses are poses (marked as not in this
+    // library), never sports.
+    let got = rows(
+        &home,
+        "MATCH (y:YogaPose {name: 'granchio'}) RETURN y.in_library AS lib, y.level AS level",
+    );
+    assert_eq!(got, json!([{"lib": false, "level": 1}]));
+    let got = rows(
+        &home,
+        "MATCH (s:Sport) WHERE s.name IN ['fenicottero', 'aeroplano', 'lottatore', 'guerriero', 'not extensively'] RETURN count(s) AS n",
+    );
+    assert_eq!(got, json!([{"n": 0}]));
+    // Poses done correctly, per person and session, from the two lists.
+    let correct: usize = people
+        .iter()
+        .flat_map(|p| p["sessions"].as_array().unwrap())
+        .map(|s| s["poses_correct"].as_array().unwrap().len())
+        .sum();
+    let got = rows(
+        &home,
+        "MATCH (p:Person)-[r:PERFORMED]->(y:YogaPose) WHERE r.success RETURN count(r) AS n",
+    );
+    assert_eq!(got, json!([{"n": correct}]));
+    let out = ok(&run(&["memory", "ingest", dir, "--fake-embedder"], &home));
+    assert!(
+        out.contains("40 sessions: 0 added, 40 unchanged, 0 failed"),
+        "{out}"
+    );
+}

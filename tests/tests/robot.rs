@@ -117,6 +117,46 @@ fn a_serial_robot_gets_the_line_protocol_and_its_refusals_and_silence_are_report
     );
 }
 
+/// A pose shown by a motion sequence and a correction's gesture, as the
+/// paper's imported poses have them: `PLAY <name>` lines.
+#[test]
+fn a_serial_robot_plays_sequences_and_gestures() {
+    let pty = Pty::new("play");
+    let lines = fake_robot(&pty.b);
+    let t = tutor_models::robot::serial::SerialTransport::new(
+        pty.a.to_str().unwrap(),
+        115_200,
+        Duration::from_millis(300),
+    );
+    let mut d = Supervised::start("serial", t.describe(), t, Backoff::default());
+    d.act(Action::ShowPose {
+        pose: "aeroplano".into(),
+        moves: vec![],
+        sequence: Some("aeroplano".into()),
+    });
+    d.act(Action::Gesture {
+        name: "aeroplano_armL".into(),
+    });
+    let r = d.flush(Duration::from_secs(3));
+    let got: Vec<String> = lines.try_iter().collect();
+    assert_eq!(
+        got,
+        [
+            "HELLO",
+            "POSE aeroplano",
+            "PLAY aeroplano",
+            "PLAY aeroplano_armL"
+        ]
+    );
+    assert_eq!(
+        r.iter()
+            .filter(|r| matches!(r, RobotReport::Done { .. }))
+            .count(),
+        2,
+        "{r:?}"
+    );
+}
+
 #[test]
 fn a_session_drives_a_serial_robot() {
     let pty = Pty::new("session");

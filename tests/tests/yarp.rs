@@ -18,7 +18,7 @@ use tutor_engine::SessionEvent;
 /// this binary's `netns_` tests inside one.
 #[test]
 fn yarp_tests_run_in_a_private_network_namespace() {
-    run_netns_tests(3);
+    run_netns_tests(4);
 }
 
 const PARTS: [&str; 5] = ["torso", "left_arm", "right_arm", "left_leg", "right_leg"];
@@ -272,4 +272,48 @@ fn netns_a_lost_port_is_retried_and_the_robot_shows_the_present() {
         "only the newest face is replayed: {r:?}"
     );
     assert_eq!(d.link(), LinkState::Connected);
+}
+
+/// An imported pose shown by its motion sequence and a correction's gesture:
+/// both go to the motion player as `play <name>` (README "Robots and voice").
+#[test]
+#[ignore = "run inside the network namespace by yarp_tests_run_in_a_private_network_namespace"]
+fn netns_sequences_and_gestures_go_to_the_motion_player() {
+    let mut y = Yarp::start("motion");
+    y.echo("/motionPlayer/rpc");
+    let mut d = yarp_driver();
+    d.act(Action::ShowPose {
+        pose: "aeroplano".into(),
+        moves: vec![],
+        sequence: Some("aeroplano".into()),
+    });
+    d.act(Action::Gesture {
+        name: "aeroplano_armL".into(),
+    });
+    let r = flush_until(&mut d, "both to be played", |r| {
+        r.iter()
+            .filter(|r| matches!(r, RobotReport::Done { .. }))
+            .count()
+            == 2
+    });
+    let sent: Vec<(String, String, Option<String>)> = r
+        .iter()
+        .flat_map(|r| match r {
+            RobotReport::Done { sent, .. } => sent.clone(),
+            _ => vec![],
+        })
+        .map(|s| (s.target, s.command, s.reply))
+        .collect();
+    let played = |name: &str| {
+        (
+            "/motionPlayer/rpc".to_string(),
+            format!("play {name}"),
+            Some(format!("play {name}")),
+        )
+    };
+    assert_eq!(
+        sent,
+        [played("aeroplano"), played("aeroplano_armL")],
+        "{r:?}"
+    );
 }

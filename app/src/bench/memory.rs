@@ -195,6 +195,7 @@ fn session(rng: &mut Rng, poses: &PoseLibrary, u: usize, s: usize) -> (SessionDo
         attempts,
         source: "generated".into(),
         digest: format!("{u}-{s}"),
+        paper: None,
     };
     (doc, facts)
 }

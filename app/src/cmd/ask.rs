@@ -5,7 +5,7 @@ use crate::wiring::engine::{load_llm, EngineArgs};
 use crate::wiring::home::Home;
 use anyhow::Result;
 use clap::Args;
-use tutor_engine::memory::qa::{ask, AskOpts, Method};
+use tutor_engine::memory::qa::{answer_by_code, ask, AskOpts, Method};
 use tutor_engine::memory::Memory;
 use tutor_engine::trainer::PoseLibrary;
 
@@ -48,17 +48,31 @@ pub fn run(home: &Home, args: AskArgs) -> Result<()> {
     if mem.graph.graph().nodes.is_empty() {
         eprintln!("note: long-term memory is empty; run a session or `tutor memory ingest DIR`");
     }
-    let mut llm = load_llm(home, &args.engine)?;
     let opts = AskOpts {
         method: args.method,
         user: args.user.clone(),
         k: args.k,
         history: args.with_history,
     };
-    let emb = embedder
-        .as_mut()
-        .map(|e| e.as_mut() as &mut dyn tutor_engine::memory::embed::Embedder);
-    let a = ask(llm.as_mut(), &mem, emb, &args.question, &opts)?;
+    // A question the code answers needs no model: no load, no prompt.
+    let by_code = answer_by_code(
+        &mem,
+        embedder
+            .as_mut()
+            .map(|e| e.as_mut() as &mut dyn tutor_engine::memory::embed::Embedder),
+        &args.question,
+        &opts,
+    );
+    let a = match by_code {
+        Some(a) => a?,
+        None => {
+            let mut llm = load_llm(home, &args.engine)?;
+            let emb = embedder
+                .as_mut()
+                .map(|e| e.as_mut() as &mut dyn tutor_engine::memory::embed::Embedder);
+            ask(llm.as_mut(), &mem, emb, &args.question, &opts)?
+        }
+    };
     if args.json {
         println!("{}", serde_json::to_string(&a)?);
         return Ok(());

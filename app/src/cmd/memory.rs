@@ -13,6 +13,48 @@ use tutor_engine::memory::lock::HomeLock;
 use tutor_engine::memory::Memory;
 use tutor_engine::trainer::PoseLibrary;
 
+/// The extractor's model, loaded at the first summary that needs it: the
+/// paper's summaries and unchanged sessions are read without it, so a lab's
+/// folder of them ingests in seconds, not after a model load.
+struct LazyLlm<'h> {
+    load: Box<dyn FnMut() -> Result<Box<dyn tutor_engine::llm::LanguageModel>> + 'h>,
+    llm: Option<Box<dyn tutor_engine::llm::LanguageModel>>,
+    /// Why the model could not be loaded: said for every session that needs
+    /// it, and not tried again.
+    failed: Option<String>,
+}
+
+impl Extractor for LazyLlm<'_> {
+    fn extract(
+        &mut self,
+        doc: &tutor_engine::memory::graph::sources::SessionDoc,
+    ) -> Result<
+        Vec<tutor_engine::memory::graph::ingest::Fact>,
+        tutor_engine::memory::graph::ingest::ExtractError,
+    > {
+        let unloaded =
+            |message: &str| tutor_engine::memory::graph::ingest::ExtractError::Malformed {
+                field: "(model)".into(),
+                message: format!("the extraction model could not be loaded: {message}"),
+            };
+        if let Some(why) = &self.failed {
+            return Err(unloaded(why));
+        }
+        if self.llm.is_none() {
+            match (self.load)() {
+                Ok(llm) => self.llm = Some(llm),
+                Err(e) => {
+                    let why = format!("{e:#}");
+                    self.failed = Some(why.clone());
+                    return Err(unloaded(&why));
+                }
+            }
+        }
+        let llm = self.llm.as_mut().expect("just loaded");
+        LlmExtractor { llm: llm.as_mut() }.extract(doc)
+    }
+}
+
 #[derive(Subcommand)]
 pub enum MemoryCommand {
     /// Build or update the knowledge graph and the RAG index from memory dataset
@@ -67,17 +109,17 @@ pub fn run(home: &Home, cmd: MemoryCommand) -> Result<()> {
     let mut embedder = load_embedder(home, &embed)?;
     let poses = PoseLibrary::embedded();
     let mut mem = Memory::open(&home.root, Some(embedder.as_ref()), &poses)?;
-    let mut llm_box;
     let mut none = NoExtractor;
-    let mut llm_ex;
+    let mut lazy;
     let extractor: &mut dyn Extractor = if no_llm {
         &mut none
     } else {
-        llm_box = load_llm(home, &engine)?;
-        llm_ex = LlmExtractor {
-            llm: llm_box.as_mut(),
+        lazy = LazyLlm {
+            load: Box::new(|| load_llm(home, &engine)),
+            llm: None,
+            failed: None,
         };
-        &mut llm_ex
+        &mut lazy
     };
     let mut progress = |o: &Outcome| {
         if json {

@@ -12,5 +12,6 @@ pub mod listen;
 pub mod memory;
 pub mod models;
 pub mod pose;
+pub mod poses;
 pub mod say;
 pub mod session;

@@ -623,6 +623,7 @@ fn action_label(a: &Action) -> String {
         Action::Speak { .. } => "speak".into(),
         Action::Look { .. } => "look".into(),
         Action::Rest { .. } => "rest".into(),
+        Action::Gesture { name } => format!("gesture {name}"),
     }
 }
 

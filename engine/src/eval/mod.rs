@@ -8,6 +8,7 @@ pub mod faithfulness;
 pub mod generate;
 pub mod harness;
 pub mod oracle;
+pub mod paper;
 pub mod population;
 pub mod questions;
 pub mod report;

@@ -18,6 +18,7 @@ pub mod dataset;
 pub mod embed;
 pub mod graph;
 pub mod lock;
+pub mod planner;
 pub mod qa;
 pub mod rag;
 pub mod recall;

@@ -7,6 +7,7 @@ use crate::memory::embed::Embedder;
 use crate::memory::graph::cypher::{self, QueryOpts};
 use crate::memory::graph::render;
 use crate::memory::graph::schema::Schema;
+use crate::memory::planner;
 use crate::memory::rag::RagError;
 use crate::memory::Memory;
 use serde_json::Value;
@@ -164,21 +165,207 @@ pub fn write_query(
     Ok((Some(text), Some(msg), 2))
 }
 
-/// Answer `question` with `opts.method`.
-pub fn ask(
-    llm: &mut dyn LanguageModel,
+/// The person a question is about: the one asked for, else the one person
+/// the question names (resolved against the graph: "sofia", "Sofia
+/// Ferarro"). Rag then retrieves only that person's chunks and the naive
+/// method takes that person's subgraph.
+fn person_asked(memory: &Memory, question: &str, user: Option<&str>) -> Option<String> {
+    if let Some(u) = user {
+        return Some(u.to_string());
+    }
+    let named: Vec<String> = planner::people_named(memory.graph.graph(), question)
+        .into_iter()
+        .filter_map(|w| match w {
+            planner::Who::Known(n) => Some(n),
+            planner::Who::Unknown(_) => None,
+        })
+        .collect();
+    match named.as_slice() {
+        [one] => Some(one.clone()),
+        _ => None,
+    }
+}
+
+/// The answer code can give with no model: a question about someone memory
+/// does not know (any method), or one the planner understands (graph-query
+/// and hybrid). `None`: the model is needed. A caller that loads the model
+/// only when it is needed (`tutor ask`) asks this first.
+pub fn answer_by_code(
     memory: &Memory,
     embedder: Option<&mut dyn Embedder>,
     question: &str,
     opts: &AskOpts,
+) -> Option<Result<Answer, QaError>> {
+    let total = Instant::now();
+    let g = memory.graph.graph();
+    if let Some(u) = &opts.user {
+        if g.person(u).is_none() {
+            return Some(Err(QaError::UnknownUser(u.clone())));
+        }
+    }
+    let t = Instant::now();
+    let understood = planner::plan(g, &memory.resolver, question, opts.user.as_deref());
+    let mut a = Answer {
+        method: opts.method.as_str().to_string(),
+        ..Default::default()
+    };
+    a.timings_ms.insert("plan".into(), ms(t));
+    let planned = match understood? {
+        planner::Understood::Unknown(name) => {
+            a.answer = format!("I have no memory of anyone called {name}.");
+            a.timings_ms.insert("total".into(), ms(total));
+            return Some(Ok(a));
+        }
+        planner::Understood::Planned(p) => p,
+    };
+    if opts.method == Method::Rag {
+        return rag_by_code(memory, embedder?, question, opts, &planned, a, total);
+    }
+    if !matches!(opts.method, Method::GraphQuery | Method::Hybrid) {
+        return None;
+    }
+    let t = Instant::now();
+    let qo = QueryOpts {
+        history: opts.history,
+        ..Default::default()
+    };
+    let r = match cypher::query(g, &planned.cypher, &qo) {
+        Ok(r) => r,
+        Err(e) => {
+            tracing::warn!(query = %planned.cypher, "the planned query failed: {e}");
+            return None;
+        }
+    };
+    a.timings_ms.insert("execute".into(), ms(t));
+    let rows = r.objects();
+    a.answer = planner::render(&planned.render, &rows);
+    let mut context = format!("Query: {}\nResult:\n{}", planned.cypher, r.table());
+    if opts.method == Method::Hybrid {
+        if let (Some(rag), Some(emb)) = (memory.rag.as_ref(), embedder) {
+            let t = Instant::now();
+            let who = person_asked(memory, question, opts.user.as_deref());
+            if let Ok(mut v) = emb.embed(&[question.to_string()]) {
+                if let Ok(hits) = rag.search(question, &v.remove(0), who.as_deref(), opts.k) {
+                    for h in hits {
+                        context.push_str(&format!(
+                            "\n\n[{} / session {}]\n{}",
+                            h.chunk.user, h.chunk.session, h.chunk.text
+                        ));
+                    }
+                }
+            }
+            a.timings_ms.insert("retrieve".into(), ms(t));
+        }
+    }
+    let (context, truncated) = cut(&context, MAX_CONTEXT_CHARS);
+    a.context = context;
+    a.context_truncated = truncated;
+    a.query = Some(planned.cypher);
+    a.rows = Some(rows);
+    a.timings_ms.insert("total".into(), ms(total));
+    Some(Ok(a))
+}
+
+/// Rag for a question the planner understands: the chunks retrieved (the
+/// named person's only), joined back into their sessions' text, read by the
+/// same code that reads summaries at ingest, and the planned query run on
+/// what they say alone. The answer comes from the retrieved text and nothing
+/// else, without a model: the 0.5B model took 25-40 s per answer here and
+/// read a husband's golf as the user's sport. Text in no layout the code
+/// reads leaves the question to the model.
+fn rag_by_code(
+    memory: &Memory,
+    emb: &mut dyn Embedder,
+    question: &str,
+    opts: &AskOpts,
+    planned: &planner::Planned,
+    mut a: Answer,
+    total: Instant,
+) -> Option<Result<Answer, QaError>> {
+    use crate::memory::graph::{ingest, model::Graph, prose, schema::Schema, sources};
+    let rag = memory.rag.as_ref()?;
+    let who = person_asked(memory, question, opts.user.as_deref());
+    let t = Instant::now();
+    let qv = match emb.embed(&[question.to_string()]) {
+        Ok(mut v) => v.remove(0),
+        Err(e) => return Some(Err(e.into())),
+    };
+    a.timings_ms.insert("embed_question".into(), ms(t));
+    let t = Instant::now();
+    let hits = match rag.search(question, &qv, who.as_deref(), opts.k) {
+        Ok(h) => h,
+        Err(e) => return Some(Err(e.into())),
+    };
+    a.timings_ms.insert("retrieve".into(), ms(t));
+    // The retrieved chunks of each session, in their order.
+    type Session = ((String, String), Vec<(u64, String)>);
+    let mut sessions: Vec<Session> = Vec::new();
+    for h in &hits {
+        let key = (h.chunk.user.clone(), h.chunk.session.clone());
+        match sessions.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, v)) => v.push((h.chunk.id, h.chunk.text.clone())),
+            None => sessions.push((key, vec![(h.chunk.id, h.chunk.text.clone())])),
+        }
+    }
+    let mut g = Graph::build(Vec::new(), Vec::new());
+    let mut context = Vec::new();
+    for ((user, session), mut chunks) in sessions {
+        chunks.sort();
+        let text: Vec<String> = chunks.into_iter().map(|c| c.1).collect();
+        let text = text.join("\n");
+        context.push(format!("[{user} / session {session}]\n{text}"));
+        let doc = sources::doc_from_text(&text, &user, &session)?;
+        let paper = doc.paper.as_ref()?;
+        let facts = prose::facts(paper, &memory.resolver);
+        let cs = ingest::plan(&g, Schema::embedded(), &memory.resolver, &doc, &facts);
+        // Distinct sessions only add: a write the graph cannot apply in
+        // place leaves the question to the model.
+        if !g.apply(&cs.nodes, &cs.edges) {
+            return None;
+        }
+    }
+    let rows = match cypher::query(&g, &planned.cypher, &QueryOpts::default()) {
+        Ok(r) => r.objects(),
+        Err(e) => {
+            tracing::warn!(query = %planned.cypher, "the planned query failed on the retrieved text: {e}");
+            return None;
+        }
+    };
+    a.answer = planner::render(&planned.render, &rows);
+    let (context, truncated) = cut(&context.join("\n\n"), MAX_CONTEXT_CHARS);
+    a.context = context;
+    a.context_truncated = truncated;
+    a.rows = Some(rows);
+    a.timings_ms.insert("total".into(), ms(total));
+    Some(Ok(a))
+}
+
+/// Answer `question` with `opts.method`.
+pub fn ask(
+    llm: &mut dyn LanguageModel,
+    memory: &Memory,
+    mut embedder: Option<&mut dyn Embedder>,
+    question: &str,
+    opts: &AskOpts,
 ) -> Result<Answer, QaError> {
+    let by_code = {
+        let emb: Option<&mut dyn Embedder> = match embedder.as_mut() {
+            Some(e) => Some(&mut **e),
+            None => None,
+        };
+        answer_by_code(memory, emb, question, opts)
+    };
+    if let Some(a) = by_code {
+        return a;
+    }
     let total = Instant::now();
     let g = memory.graph.graph();
     let mut a = Answer {
         method: opts.method.as_str().to_string(),
         ..Default::default()
     };
-    let person = match &opts.user {
+    let user = person_asked(memory, question, opts.user.as_deref());
+    let person = match &user {
         Some(u) => Some(g.person(u).ok_or_else(|| QaError::UnknownUser(u.clone()))?),
         None => None,
     };
@@ -236,7 +423,7 @@ pub fn ask(
         let qv = emb.embed(&[question.to_string()])?.remove(0);
         a.timings_ms.insert("embed_question".into(), ms(t));
         let t = Instant::now();
-        let hits = rag.search(question, &qv, opts.user.as_deref(), opts.k)?;
+        let hits = rag.search(question, &qv, user.as_deref(), opts.k)?;
         a.timings_ms.insert("retrieve".into(), ms(t));
         let chunks: Vec<String> = hits
             .iter()

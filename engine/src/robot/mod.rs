@@ -91,22 +91,38 @@ pub enum Action {
     Look {
         gaze: Gaze,
     },
-    /// Show a pose with the body.
+    /// Show a pose with the body: the joint targets, then the motion
+    /// sequence when the pose names one (`[icub] sequence`, played by the
+    /// robot's motion player, see [`Action::Gesture`]).
     ShowPose {
         pose: String,
         moves: Vec<PartMove>,
+        /// Absent (and left out of the JSON) for poses shown by joints only,
+        /// so their events read as they always did.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        sequence: Option<String>,
     },
     /// Back to the home posture.
     Rest {
         moves: Vec<PartMove>,
+    },
+    /// Play one of the robot's own motion sequences by name (the paper's
+    /// `show_correction` gestures: `aeroplano_armL`, `rest_position`): how
+    /// the robot shows a correction. The drivers hand the name to whatever
+    /// plays sequences on the robot (YARP: `play <name>` to the motion
+    /// player's rpc port; serial: `PLAY <name>`).
+    Gesture {
+        name: String,
     },
 }
 
 impl Action {
     /// State the robot holds (a face, a gaze, a posture) rather than an event:
     /// replayed when a lost link comes back, so the robot shows the present.
+    /// A gesture is an event too: one that missed its moment (the link was
+    /// down) would show a correction for a mistake already past.
     pub fn is_state(&self) -> bool {
-        !matches!(self, Action::Speak { .. })
+        !matches!(self, Action::Speak { .. } | Action::Gesture { .. })
     }
 
     /// Which state slot it fills (a later one of the same kind replaces it).
@@ -116,6 +132,7 @@ impl Action {
             Action::Expression { .. } => "face",
             Action::Look { .. } => "gaze",
             Action::ShowPose { .. } | Action::Rest { .. } => "body",
+            Action::Gesture { .. } => "gesture",
         }
     }
 
@@ -127,8 +144,18 @@ impl Action {
                 "look {:.0} {:.0} {:.0}",
                 gaze.azimuth, gaze.elevation, gaze.vergence
             ),
-            Action::ShowPose { pose, .. } => format!("show pose {pose}"),
+            Action::ShowPose {
+                pose,
+                sequence: None,
+                ..
+            } => format!("show pose {pose}"),
+            Action::ShowPose {
+                pose,
+                sequence: Some(s),
+                ..
+            } => format!("show pose {pose} sequence {s}"),
             Action::Rest { .. } => "rest".into(),
+            Action::Gesture { name } => format!("gesture {name}"),
         }
     }
 }

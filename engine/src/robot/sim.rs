@@ -22,6 +22,11 @@ pub struct SimState {
     pub joints: BTreeMap<String, Vec<f64>>,
     pub pose: Option<String>,
     pub spoken: usize,
+    /// The motion sequence the body played last (a pose's or a gesture);
+    /// cleared by the home posture.
+    pub sequence: Option<String>,
+    /// Gestures played so far.
+    pub gestures: usize,
 }
 
 #[derive(Default)]
@@ -86,17 +91,29 @@ impl RobotDriver for SimRobot {
             Action::Speak { .. } => s.spoken += 1,
             Action::Expression { expression } => s.expression = Some(*expression),
             Action::Look { gaze } => s.gaze = Some(*gaze),
-            Action::ShowPose { pose, moves } => {
+            Action::ShowPose {
+                pose,
+                moves,
+                sequence,
+            } => {
                 s.pose = Some(pose.clone());
                 for m in moves {
                     s.joints.insert(m.part.clone(), m.positions.clone());
                 }
+                if sequence.is_some() {
+                    s.sequence = sequence.clone();
+                }
             }
             Action::Rest { moves } => {
                 s.pose = None;
+                s.sequence = None;
                 for m in moves {
                     s.joints.insert(m.part.clone(), m.positions.clone());
                 }
+            }
+            Action::Gesture { name } => {
+                s.sequence = Some(name.clone());
+                s.gestures += 1;
             }
         }
         g.records.push(SimRecord {

@@ -138,9 +138,20 @@ impl<'a> Runner<'a> {
             self.act(Action::ShowPose {
                 pose: spec.name.clone(),
                 moves: icub.moves(),
+                sequence: icub.sequence.clone(),
             });
         }
         self.act(Action::Look { gaze: Gaze::USER });
+    }
+
+    /// A correction: the robot looks at the user, then plays the gestures
+    /// the pose file gives the corrected joint (`[gestures]`), in order.
+    /// Poses without gestures only look, as they always did.
+    pub(crate) fn correction_acts(&mut self, gestures: &[String]) {
+        self.act(Action::Look { gaze: Gaze::USER });
+        for name in gestures {
+            self.act(Action::Gesture { name: name.clone() });
+        }
     }
 
     pub(crate) fn pose_end_acts(&mut self, success: bool) {

@@ -133,9 +133,14 @@ impl<'a> Runner<'a> {
                     text,
                 } => {
                     self.utter(&text)?;
-                    self.act(crate::robot::Action::Look {
-                        gaze: crate::robot::Gaze::USER,
-                    });
+                    // The pose in progress is the one corrected (a
+                    // correction never ends the attempt).
+                    let gestures = self
+                        .pose
+                        .as_ref()
+                        .map(|a| a.spec.gestures(joint).to_vec())
+                        .unwrap_or_default();
+                    self.correction_acts(&gestures);
                     self.out(SessionEvent::Correction {
                         pose: name.clone(),
                         joint,

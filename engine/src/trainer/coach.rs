@@ -189,6 +189,11 @@ impl Coach {
         let mut errors = [None; 9];
         for j in Joint::ALL {
             let i = j.index();
+            // A joint the pose has no target for is not scored: no error,
+            // so it is never the worst joint nor holds the pose back.
+            let Some(target) = self.pose.target(j) else {
+                continue;
+            };
             match segment_direction(&frame.keypoints, j, self.cfg.min_score) {
                 Some(d) => {
                     let a = self.cfg.smoothing;
@@ -197,7 +202,7 @@ impl Coach {
                         None => d,
                     };
                     self.smoothed[i] = Some(s);
-                    let e = angular_difference(angle_deg(&s), self.pose.target(j));
+                    let e = angular_difference(angle_deg(&s), target);
                     errors[i] = Some(e);
                     self.sums[i] += e;
                     self.counts[i] += 1;

@@ -2,6 +2,7 @@
 
 pub mod angles;
 pub mod coach;
+pub mod import;
 pub mod pose;
 pub mod synth;
 

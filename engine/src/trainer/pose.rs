@@ -1,5 +1,27 @@
 //! Pose files (`data/poses/*.toml`): target segment angles, the joints that must
 //! be visible, and spoken corrections per joint in each language.
+//!
+//! The format grew to take in the paper's own pose library (`tutor poses
+//! import`, [`super::import`]) without touching a shipped file: every
+//! addition is optional, and a file that has none of them reads and scores
+//! exactly as before.
+//! - A pose may leave out a joint's target. The paper's library has two poses
+//!   with no `neck`: inventing one would score users against an angle nobody
+//!   chose, so a joint without a target is simply not scored (and so cannot
+//!   be a key joint, carry a correction or a gesture).
+//! - `[gestures]` names, per joint, the robot's motion sequences that show
+//!   that joint's correction (the paper's `show_correction`); the coach's
+//!   correction of the joint plays them after the words. A separate table,
+//!   not a field of `[corrections.*]`, because corrections are words in two
+//!   languages and gestures are the robot's, the same in both.
+//! - `[critical_joints]` keeps the paper's short Italian phrases per joint as
+//!   they were. Scoring never reads them: what must be visible is
+//!   `key_joints` (an import makes it the critical joints' segments), so the
+//!   phrases stay for the people who wrote them, not as a second rule.
+//! - `[icub]` may name a motion `sequence` instead of (or beside) joint
+//!   targets: the paper's robot showed a pose by playing a sequence of its
+//!   own, and a lab that has one should not have to reverse it into joint
+//!   angles. With both, the joints are reached first, then the sequence plays.
 
 use super::angles::Joint;
 use crate::lang::Lang;
@@ -34,34 +56,51 @@ pub struct PoseSpec {
     pub display: Bilingual,
     #[serde(default)]
     pub aliases: Vec<String>,
-    /// Target segment angles in degrees (image x axis, y up).
+    /// Target segment angles in degrees (image x axis, y up). A joint left
+    /// out is not scored.
     pub targets: BTreeMap<String, f64>,
     /// Joints that must be visible to score the pose at all.
     pub key_joints: Vec<String>,
     /// Overrides the session tolerance for this pose.
     pub tolerance_deg: Option<f64>,
     pub corrections: BTreeMap<String, Bilingual>,
+    /// The robot's motion sequences that show a joint's correction, played
+    /// in order after the correction is said.
+    #[serde(default)]
+    pub gestures: BTreeMap<String, Vec<String>>,
+    /// The paper's `critical_joints` phrases, kept as written (never scored).
+    #[serde(default)]
+    pub critical_joints: BTreeMap<String, Vec<String>>,
     /// What the robot says when it shows the pose.
     pub instruction: Bilingual,
     /// How iCub shows it (required: the tutor demonstrates every pose).
     pub icub: Option<IcubPose>,
 }
 
-/// ctpService joint targets per part (`left_arm = [...]`), reached in `time_s`.
+/// How the robot shows a pose: ctpService joint targets per part
+/// (`left_arm = [...]`) reached in `time_s`, a motion `sequence` the robot's
+/// motion player knows, or both (joints first).
 #[derive(Debug, Clone, Deserialize)]
 pub struct IcubPose {
-    pub time_s: f64,
+    /// Seconds to reach the joint targets; required with them.
+    pub time_s: Option<f64>,
+    pub sequence: Option<String>,
     #[serde(flatten)]
     pub parts: BTreeMap<String, Vec<f64>>,
 }
 
+/// Seconds a move takes when a pose built in code names none (a parsed file
+/// with joint targets always does).
+const DEFAULT_MOVE_S: f64 = 3.0;
+
 impl IcubPose {
     pub fn moves(&self) -> Vec<crate::robot::PartMove> {
+        let time_s = self.time_s.unwrap_or(DEFAULT_MOVE_S);
         self.parts
             .iter()
             .map(|(part, positions)| crate::robot::PartMove {
                 part: part.clone(),
-                time_s: self.time_s,
+                time_s,
                 positions: positions.clone(),
             })
             .collect()
@@ -69,8 +108,17 @@ impl IcubPose {
 }
 
 impl PoseSpec {
-    pub fn target(&self, j: Joint) -> f64 {
-        self.targets[j.name()]
+    /// The joint's target angle, or `None` where the pose does not score it.
+    pub fn target(&self, j: Joint) -> Option<f64> {
+        self.targets.get(j.name()).copied()
+    }
+
+    /// The joints this pose scores, in [`Joint::ALL`] order.
+    pub fn scored(&self) -> Vec<Joint> {
+        Joint::ALL
+            .into_iter()
+            .filter(|j| self.targets.contains_key(j.name()))
+            .collect()
     }
 
     pub fn key(&self) -> Vec<Joint> {
@@ -78,6 +126,11 @@ impl PoseSpec {
             .iter()
             .filter_map(|n| Joint::from_name(n))
             .collect()
+    }
+
+    /// The gestures that show `j`'s correction (none for most poses).
+    pub fn gestures(&self, j: Joint) -> &[String] {
+        self.gestures.get(j.name()).map_or(&[], |g| g.as_slice())
     }
 }
 
@@ -222,6 +275,25 @@ pub fn parse(path: &Path, text: &str) -> Result<PoseSpec, PoseError> {
 /// (-180, 180]; -180 is the same direction as 180 and is accepted too.
 pub const TARGET_RANGE_DEG: std::ops::RangeInclusive<f64> = -180.0..=180.0;
 
+/// Longest motion sequence name: the names are the lab's own (`aeroplano_armL`,
+/// `rest_position`); 64 characters is room for any of them.
+pub const MAX_SEQUENCE_NAME: usize = 64;
+
+/// A motion sequence name (`[icub] sequence`, `[gestures]`) the drivers can
+/// send as one token: it becomes a word in a YARP Bottle and the argument of
+/// a serial `PLAY` line, so spaces, quotes and control characters, which
+/// would split or break either, are refused here rather than on the robot.
+pub fn check_sequence_name(field: &str, name: &str) -> Result<(), String> {
+    let ok = |c: char| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.');
+    if name.is_empty() || name.len() > MAX_SEQUENCE_NAME || !name.chars().all(ok) {
+        return Err(format!(
+            "{field} = {name:?} is not a motion sequence name: 1 to {MAX_SEQUENCE_NAME} \
+             ASCII letters, digits, '_', '-' or '.'"
+        ));
+    }
+    Ok(())
+}
+
 fn validate(p: &PoseSpec) -> Result<(), String> {
     if !(1..=3).contains(&p.level) {
         return Err(format!("level {} is not 1, 2 or 3", p.level));
@@ -241,26 +313,62 @@ fn validate(p: &PoseSpec) -> Result<(), String> {
             .map_err(|e| format!("pose {:?}: {e}", p.name))?;
     }
     let Some(icub) = &p.icub else {
-        return Err("[icub] is missing: the joint targets the robot shows the pose with".into());
+        return Err(
+            "[icub] is missing: the joint targets or the motion sequence the robot shows the pose with"
+                .into(),
+        );
     };
-    if !(0.5..=10.0).contains(&icub.time_s) {
-        return Err(format!(
-            "icub.time_s = {} is not within 0.5..10 s",
-            icub.time_s
-        ));
+    if let Some(seq) = &icub.sequence {
+        check_sequence_name("icub.sequence", seq)?;
     }
-    if icub.parts.is_empty() {
-        return Err("[icub] names no part".into());
+    match icub.time_s {
+        Some(t) if !(0.5..=10.0).contains(&t) => {
+            return Err(format!("icub.time_s = {t} is not within 0.5..10 s"));
+        }
+        None if !icub.parts.is_empty() => {
+            return Err(
+                "icub.time_s is missing: the seconds (0.5..10) the joint targets are reached in"
+                    .into(),
+            );
+        }
+        _ => {}
+    }
+    if icub.parts.is_empty() && icub.sequence.is_none() {
+        return Err("[icub] names no part and no sequence".into());
     }
     for (part, pos) in &icub.parts {
         crate::robot::icub::check(part, pos).map_err(|e| format!("icub: {e}"))?;
     }
+    if p.targets.is_empty() {
+        return Err("[targets] is empty: a pose scores at least one joint".into());
+    }
     for j in Joint::ALL {
-        if !p.targets.contains_key(j.name()) {
-            return Err(format!("targets.{} is missing", j.name()));
+        let n = j.name();
+        let targeted = p.targets.contains_key(n);
+        if targeted && !p.corrections.contains_key(n) {
+            return Err(format!("corrections.{n} is missing"));
         }
-        if !p.corrections.contains_key(j.name()) {
-            return Err(format!("corrections.{} is missing", j.name()));
+        if targeted {
+            continue;
+        }
+        // A joint without a target is not scored: nothing may depend on it.
+        let unscored = |what: String| {
+            format!(
+                "targets.{n} is missing, but {what}: a joint without a target is not scored, \
+                 so it can have no correction, gesture or critical phrase and cannot be a key joint"
+            )
+        };
+        if p.corrections.contains_key(n) {
+            return Err(unscored(format!("corrections.{n} is given")));
+        }
+        if p.key_joints.iter().any(|k| k == n) {
+            return Err(unscored(format!("key_joints names {n}")));
+        }
+        if p.gestures.contains_key(n) {
+            return Err(unscored(format!("gestures.{n} is given")));
+        }
+        if p.critical_joints.contains_key(n) {
+            return Err(unscored(format!("critical_joints.{n} is given")));
         }
     }
     for k in p
@@ -268,9 +376,21 @@ fn validate(p: &PoseSpec) -> Result<(), String> {
         .keys()
         .chain(p.corrections.keys())
         .chain(p.key_joints.iter())
+        .chain(p.gestures.keys())
+        .chain(p.critical_joints.keys())
     {
         if Joint::from_name(k).is_none() {
             return Err(format!("{k:?} is not a joint; joints: {}", joint_list()));
+        }
+    }
+    for (joint, names) in &p.gestures {
+        for (i, g) in names.iter().enumerate() {
+            check_sequence_name(&format!("gestures.{joint}[{i}]"), g)?;
+        }
+    }
+    for (joint, phrases) in &p.critical_joints {
+        if let Some(i) = phrases.iter().position(|t| t.trim().is_empty()) {
+            return Err(format!("critical_joints.{joint}[{i}] is empty"));
         }
     }
     Ok(())
@@ -349,6 +469,88 @@ mod tests {
         )
         .unwrap();
         PoseLibrary::load(dir.path()).unwrap();
+    }
+
+    /// The additions for imported libraries, each on a shipped file: a joint
+    /// left unscored, gestures, critical phrases, a pose shown by a sequence.
+    #[test]
+    fn unscored_joints_gestures_and_sequences_are_read_and_checked() {
+        let text = EMBEDDED.iter().find(|(f, _)| *f == "tree.toml").unwrap().1;
+        let no_neck = text.replace("neck = 90\n", "").replace(
+            "[corrections.neck]\nen = \"Keep your head upright, in line with your spine.\"\n\
+             it = \"Tieni la testa dritta, in linea con la schiena.\"\n",
+            "",
+        );
+        let body = text.split("[icub]").next().unwrap();
+        let p = parse(Path::new("t.toml"), &no_neck).unwrap();
+        assert_eq!(p.target(Joint::Neck), None);
+        assert_eq!(p.scored().len(), 8);
+        let ok = |t: &str| parse(Path::new("t.toml"), t).unwrap();
+        let refused = |t: &str| parse(Path::new("t.toml"), t).unwrap_err().to_string();
+        let p = ok(&format!(
+            "{text}\n[gestures]\nleft_knee = [\"albero_legL\", \"rest_position\"]\n"
+        ));
+        assert_eq!(
+            p.gestures(Joint::LeftKnee),
+            ["albero_legL", "rest_position"]
+        );
+        assert!(p.gestures(Joint::Neck).is_empty());
+        let p = ok(&format!("{body}[icub]\nsequence = \"albero\"\n"));
+        let icub = p.icub.unwrap();
+        assert_eq!(icub.sequence.as_deref(), Some("albero"));
+        assert!(icub.moves().is_empty());
+        let p = ok(&format!("{text}sequence = \"albero\"\n"));
+        assert_eq!(p.icub.unwrap().moves().len(), 5);
+        let p = ok(&format!(
+            "{text}\n[critical_joints]\nleft_knee = [\"ginocchio in fuori\"]\n"
+        ));
+        assert_eq!(p.critical_joints["left_knee"], ["ginocchio in fuori"]);
+        for (t, says) in [
+            (
+                no_neck.replace("key_joints = [", "key_joints = [\"neck\", "),
+                "targets.neck is missing, but key_joints names neck",
+            ),
+            (
+                format!("{no_neck}\n[gestures]\nneck = [\"albero_head\"]\n"),
+                "targets.neck is missing, but gestures.neck is given",
+            ),
+            (
+                format!("{no_neck}\n[critical_joints]\nneck = [\"testa\"]\n"),
+                "targets.neck is missing, but critical_joints.neck is given",
+            ),
+            (
+                format!("{text}\n[gestures]\nleft_knee = [\"two words\"]\n"),
+                "gestures.left_knee[0] = \"two words\" is not a motion sequence name",
+            ),
+            (
+                format!("{text}\n[gestures]\nleft_tail = [\"x\"]\n"),
+                "\"left_tail\" is not a joint",
+            ),
+            (
+                format!("{text}\n[critical_joints]\nleft_knee = [\" \"]\n"),
+                "critical_joints.left_knee[0] is empty",
+            ),
+            (
+                format!("{body}[icub]\nsequence = \"a;b\"\n"),
+                "icub.sequence = \"a;b\" is not a motion sequence name",
+            ),
+            (
+                format!("{body}[icub]\nleft_arm = [-95, 25, 10, 70]\n"),
+                "icub.time_s is missing",
+            ),
+            (
+                format!("{body}[icub]\ntime_s = 2.0\n"),
+                "[icub] names no part and no sequence",
+            ),
+            (
+                text.split("[targets]").next().unwrap().to_string()
+                    + "[targets]\n[corrections]\n[icub]\nsequence = \"x\"\n",
+                "[targets] is empty",
+            ),
+        ] {
+            let e = refused(&t);
+            assert!(e.contains("t.toml") && e.contains(says), "{says}: {e}");
+        }
     }
 
     #[test]

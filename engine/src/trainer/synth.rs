@@ -190,7 +190,8 @@ pub fn frames_iter<'a>(
         let dt = i as f64 / spec.fps;
         let broken = spec.fix_after_s.is_none_or(|f| dt < f);
         let angle = |j: Joint, rng: &mut Rng| {
-            let mut a = pose.target(j) + rng.next() * spec.noise_deg;
+            let mut a =
+                pose.target(j).unwrap_or_else(|| rest_angle(j)) + rng.next() * spec.noise_deg;
             if broken {
                 a += spec.errors.get(j.name()).copied().unwrap_or(0.0);
             }
@@ -207,6 +208,18 @@ pub fn frames_iter<'a>(
             keypoints: kp,
         }
     }))
+}
+
+/// Where the figure holds a joint its pose does not score (the paper's poses
+/// without a `neck`): head up, shoulders level, arms down, legs straight.
+/// Nothing scores it, so any angle would do; a person's at rest keeps the
+/// figure a plausible body for whatever else looks at the frames.
+fn rest_angle(j: Joint) -> f64 {
+    match j {
+        Joint::LeftShoulder => 0.0,
+        Joint::RightShoulder => 180.0,
+        _ => 90.0,
+    }
 }
 
 /// A stick figure whose segments have the given angles.

@@ -6,10 +6,13 @@
 //! HELLO                      -> OK <robot name>     (on connect)
 //! FACE <neu|hap|sad|sur|ang|evi|shy|cun>
 //! LOOK <azimuth> <elevation> <vergence>             (degrees)
-//! POSE <name>                                       (then its MOVEs)
+//! POSE <name>                                       (then its MOVEs, then PLAY
+//!                                                    when the pose names a sequence)
 //! MOVE <part> <ms> <deg> <deg> ...                  (iCub part names and joint order)
 //! REST                                              (then its MOVEs)
 //! SAY <text>                                        (one line, no newlines)
+//! PLAY <sequence>                                   (a named motion: a pose's
+//!                                                    sequence, a correction's gesture)
 //! ```
 
 use std::io::{Read, Write};
@@ -147,9 +150,23 @@ impl Transport for SerialTransport {
                 "LOOK {:.1} {:.1} {:.1}",
                 gaze.azimuth, gaze.elevation, gaze.vergence
             ))?]),
-            Action::ShowPose { pose, moves } => self.moves(&format!("POSE {pose}"), moves),
+            Action::ShowPose {
+                pose,
+                moves,
+                sequence,
+            } => {
+                let mut all = self.moves(&format!("POSE {pose}"), moves)?;
+                if let Some(seq) = sequence {
+                    match self.command(&format!("PLAY {seq}")) {
+                        Ok(s) => all.push(s),
+                        Err(e) => return Err(e.after(all)),
+                    }
+                }
+                Ok(all)
+            }
             Action::Rest { moves } => self.moves("REST", moves),
             Action::Speak { text } => Ok(vec![self.command(&format!("SAY {text}"))?]),
+            Action::Gesture { name } => Ok(vec![self.command(&format!("PLAY {name}"))?]),
         }
     }
 

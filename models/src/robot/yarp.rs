@@ -5,6 +5,12 @@
 //! - gaze: `look ang (abs azi ele ver)` to `/iKinGazeCtrl/rpc`
 //! - body: `ctpq time T off 0 pos (deg ...)` to `/ctpservice/<part>/rpc`
 //! - speech: `"text"` written to `/iSpeak` (when the robot speaks for itself)
+//! - motion sequences (a pose's `[icub] sequence`, a correction's gesture):
+//!   `play <name>` to `/motionPlayer/rpc` (config `motion`). iCub has no one
+//!   standard player of named sequences (labs script ctpService `ctpf`
+//!   files, yarpmotiongui or their own module), so tutor names the request
+//!   and the port and a lab points it at theirs, or at a small rpc server
+//!   that maps the name to its files; it answers like every other module.
 //!
 //! Our ports are registered with the name server (`<prefix>/face:o`, ...) and
 //! re-registered after it restarts.
@@ -36,6 +42,8 @@ pub struct YarpConfig {
     pub gaze: String,
     pub ctp: String,
     pub speech: String,
+    /// The rpc port of the lab's motion player, which takes `play <name>`.
+    pub motion: String,
     /// The address our ports listen on.
     pub ip: String,
     pub timeout_ms: u64,
@@ -52,6 +60,7 @@ impl Default for YarpConfig {
             gaze: "/iKinGazeCtrl/rpc".into(),
             ctp: "/ctpservice/{part}/rpc".into(),
             speech: "/iSpeak".into(),
+            motion: "/motionPlayer/rpc".into(),
             ip: "127.0.0.1".into(),
             timeout_ms: 1000,
         }
@@ -218,6 +227,12 @@ fn word(s: &str) -> Value {
     Value::String(s.into())
 }
 
+/// `play <name>`: play one named motion sequence. Pose files only hold
+/// names that are one token (`pose::check_sequence_name`).
+pub fn play(name: &str) -> Bottle {
+    vec![word("play"), word(name)]
+}
+
 /// `ctpq time T off 0 pos (deg ...)`: queue a move of one part.
 pub fn ctpq(m: &PartMove) -> Bottle {
     vec![
@@ -257,8 +272,13 @@ impl Transport for YarpTransport {
         match action {
             Action::Expression { .. } => self.cfg.fill(&self.cfg.face, ""),
             Action::Look { .. } => self.cfg.gaze.clone(),
+            // A pose shown by a sequence alone waits only on the player.
+            Action::ShowPose { moves, .. } if moves.is_empty() => {
+                self.cfg.fill(&self.cfg.motion, "")
+            }
             Action::ShowPose { .. } | Action::Rest { .. } => BODY.into(),
             Action::Speak { .. } => self.cfg.speech.clone(),
+            Action::Gesture { .. } => self.cfg.fill(&self.cfg.motion, ""),
         }
     }
 
@@ -282,10 +302,14 @@ impl Transport for YarpTransport {
         let port = match action {
             Action::Expression { .. } => &self.cfg.face,
             Action::Look { .. } => &self.cfg.gaze,
-            Action::ShowPose { .. } | Action::Rest { .. } => &self.cfg.ctp,
+            // Joints and a sequence go to two modules: each is left out
+            // alone (below) when its port is configured away.
+            Action::ShowPose { .. } => "",
+            Action::Rest { .. } => &self.cfg.ctp,
             Action::Speak { .. } => &self.cfg.speech,
+            Action::Gesture { .. } => &self.cfg.motion,
         };
-        if port.is_empty() {
+        if port.is_empty() && !matches!(action, Action::ShowPose { .. }) {
             return Ok(vec![]);
         }
         match action {
@@ -308,7 +332,28 @@ impl Transport for YarpTransport {
                 ];
                 Ok(vec![self.rpc("gaze", &target, cmd)?])
             }
-            Action::ShowPose { moves, .. } | Action::Rest { moves } => self.moves(moves),
+            Action::ShowPose {
+                moves, sequence, ..
+            } => {
+                let mut sent = if self.cfg.ctp.is_empty() {
+                    vec![]
+                } else {
+                    self.moves(moves)?
+                };
+                if let Some(seq) = sequence.as_deref().filter(|_| !self.cfg.motion.is_empty()) {
+                    let target = self.cfg.fill(&self.cfg.motion, "");
+                    match self.rpc("motion", &target, play(seq)) {
+                        Ok(s) => sent.push(s),
+                        Err(e) => return Err(e.after(sent)),
+                    }
+                }
+                Ok(sent)
+            }
+            Action::Rest { moves } => self.moves(moves),
+            Action::Gesture { name } => {
+                let target = self.cfg.fill(&self.cfg.motion, "");
+                Ok(vec![self.rpc("motion", &target, play(name))?])
+            }
             Action::Speak { text } => {
                 let target = self.cfg.speech.clone();
                 Ok(vec![self.write("speech", &target, vec![word(text)])?])

@@ -1,8 +1,9 @@
 //! `tutor bench fuzz`: a mutational fuzzer for every parser that reads
 //! outside input (session scripts, Cypher, summaries and performance
-//! tables, pose, keys and manifest TOML, the speech protocol, WAV headers),
-//! on the stable toolchain: cargo-fuzz needs nightly and sanitizer builds
-//! of the whole engine, which take hours on a small machine.
+//! tables, pose, keys and manifest TOML, the paper's pose JSON, the speech
+//! protocol, WAV headers), on the stable toolchain: cargo-fuzz needs nightly
+//! and sanitizer builds of the whole engine, which take hours on a small
+//! machine.
 //!
 //! Feedback is cheap and coarse: an input that reaches a signature not seen
 //! before (accepted or refused, and the shape of the result or the start of

@@ -69,6 +69,12 @@ pub fn all() -> Vec<Target> {
             make: || Box::new(|b| pose_file(&text(b))),
         },
         Target {
+            name: "paper_pose",
+            dict: PAPER_POSE_DICT,
+            seeds: paper_pose_seeds,
+            make: || Box::new(|b| paper_pose(&text(b))),
+        },
+        Target {
             name: "keys",
             dict: KEYS_DICT,
             seeds: |_| KEYS_SEEDS.iter().map(|s| s.as_bytes().to_vec()).collect(),
@@ -285,6 +291,7 @@ fn graph() -> GraphStore {
                 attempts,
                 source: "fuzz".into(),
                 digest: format!("{u}-{s}"),
+                paper: None,
             };
             let mut practises = fact("PRACTISES", "Sport", sport);
             practises.props.insert("frequency".into(), json!("weekly"));
@@ -395,8 +402,17 @@ fn pose_file(text: &str) -> Outcome {
         Ok(p) => {
             assert!((1..=3).contains(&p.level), "level {}", p.level);
             for j in Joint::ALL {
-                let t = p.target(j);
-                assert!(pose::TARGET_RANGE_DEG.contains(&t), "{j:?} {t}");
+                if let Some(t) = p.target(j) {
+                    assert!(pose::TARGET_RANGE_DEG.contains(&t), "{j:?} {t}");
+                }
+            }
+            // What an accepted file scores or plays is what the coach and
+            // the robot can use: only scored key joints, sendable names.
+            for j in p.key() {
+                assert!(p.target(j).is_some(), "key joint {j:?} has no target");
+            }
+            for g in p.gestures.values().flatten() {
+                pose::check_sequence_name("gesture", g).unwrap();
             }
             let moves = p.icub.as_ref().map(|i| i.moves().len()).unwrap_or(0);
             Outcome::Accepted(format!(
@@ -404,6 +420,67 @@ fn pose_file(text: &str) -> Outcome {
                 p.level,
                 p.key().len(),
                 bucket(p.aliases.len())
+            ))
+        }
+        Err(e) => Outcome::Refused(e.to_string()),
+    }
+}
+
+fn paper_pose_seeds(root: &Path) -> Vec<Vec<u8>> {
+    let lib = root.join("tests/fixtures/paper_poses");
+    let mut out = vec![br#"{"value": {"neck": 90}, "ins": {"english": {"neck": ["Up."]}, "italian": {"neck": "Su."}}, "critical_joints": {"neck": ["testa"]}, "show_correction": {"neck": ["x_head"]}}"#.to_vec()];
+    for l in 1..=3 {
+        let dir = lib.join(format!("level_{l}"));
+        out.extend(files(&dir, ".JSON", 8));
+        out.extend(files(&dir, ".json", 8));
+    }
+    out
+}
+
+/// One file of the paper's pose library (`tutor poses import`): what it
+/// accepts must make a pose file the library accepts, and read back to the
+/// same angles, words and gestures (the TOML is written by hand).
+fn paper_pose(text: &str) -> Outcome {
+    use tutor_engine::trainer::import::{Angles, Draft};
+    let path = Path::new("level_1/fuzz_pose.JSON");
+    let mut warnings = Vec::new();
+    let angles = Angles::Paper;
+    match Draft::read(
+        path,
+        text,
+        1,
+        "fuzz",
+        Some("fuzz test"),
+        angles,
+        &mut warnings,
+    ) {
+        Ok(d) => {
+            let p = d
+                .finish(path, path, 1)
+                .unwrap_or_else(|e| panic!("an accepted file makes a refused pose file: {e}"));
+            let spec = &p.spec;
+            for (j, v) in &d.targets {
+                assert!(*v > -180.0 && *v <= 180.0, "{j:?} {v}");
+                assert_eq!(angles.to_tutor(d.file_values[j]), *v, "{j:?}");
+                assert_eq!(
+                    spec.target(*j).map(f64::to_bits),
+                    Some(v.to_bits()),
+                    "{j:?}"
+                );
+            }
+            for (j, (en, it)) in &d.corrections {
+                let c = &spec.corrections[j.name()];
+                assert_eq!((&c.en, &c.it), (&en[0], &it[0]), "{j:?}");
+            }
+            for (j, g) in &d.gestures {
+                assert_eq!(spec.gestures(*j), g.as_slice(), "{j:?}");
+            }
+            assert_eq!(spec.key(), d.critical.keys().copied().collect::<Vec<_>>());
+            Outcome::Accepted(format!(
+                "scored={} gestures={} warnings={}",
+                spec.scored().len(),
+                bucket(spec.gestures.len()),
+                bucket(warnings.len())
             ))
         }
         Err(e) => Outcome::Refused(e.to_string()),

@@ -47,6 +47,12 @@ pub struct QaArgs {
     /// A memory dataset folder to ingest and ask about instead of the study's memory
     #[arg(long, requires = "questions")]
     pub memories: Option<PathBuf>,
+    /// A folder of summaries in the paper's layouts with a `truth.json`
+    /// (`data/fixtures/paper/held`): ingested, and asked population questions
+    /// and user questions that name the person (no --user), truth computed
+    /// from the file
+    #[arg(long, conflicts_with_all = ["questions", "memories", "study"])]
+    pub paper: Option<PathBuf>,
     /// The judge model (GGUF) [default: the manifest's quality model, qwen2.5-coder-1.5b-instruct]
     #[arg(long)]
     pub judge_model: Option<PathBuf>,
@@ -198,7 +204,39 @@ pub fn run(home: &Home, args: QaArgs) -> Result<()> {
     stages.push(("load models".into(), t.elapsed().as_secs_f64()));
 
     let t = Instant::now();
-    let (memory_root, study, questions, people) = if let Some(mem_dir) = &args.memories {
+    let (memory_root, study, questions, people) = if let Some(dir) = &args.paper {
+        let root = out.join("home");
+        if root.exists() {
+            std::fs::remove_dir_all(&root)?;
+        }
+        let mut mem = Memory::open(&root, embedder.as_deref(), &PoseLibrary::embedded())?;
+        let mut llm = answerer.clone();
+        let mut ex = tutor_engine::memory::graph::extract::LlmExtractor { llm: &mut llm };
+        let emb = embedder
+            .as_mut()
+            .map(|e| e.as_mut() as &mut dyn tutor_engine::memory::embed::Embedder);
+        let r = mem.ingest(std::slice::from_ref(dir), &mut ex, emb, &mut |_| {})?;
+        eprintln!(
+            "ingested {} sessions from {} ({} failed)",
+            r.outcomes.len(),
+            dir.display(),
+            r.failed()
+        );
+        let tpath = dir.join("truth.json");
+        let truth: Value = serde_json::from_str(
+            &std::fs::read_to_string(&tpath)
+                .with_context(|| format!("reading {}", tpath.display()))?,
+        )
+        .with_context(|| format!("{}: not JSON", tpath.display()))?;
+        let people = tutor_engine::eval::paper::people(&truth, &mem.resolver);
+        let mut qs = tutor_engine::eval::paper::population(&people);
+        qs.extend(tutor_engine::eval::paper::user(&people));
+        if args.quick {
+            qs = qs.into_iter().step_by(5).collect();
+        }
+        let names = people.iter().map(|p| p.name.clone()).collect();
+        (root, None, qs, names)
+    } else if let Some(mem_dir) = &args.memories {
         let root = out.join("home");
         if root.exists() {
             std::fs::remove_dir_all(&root)?;

@@ -8,6 +8,7 @@ use std::fs::{File, OpenOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+pub mod paper;
 pub mod summary;
 
 /// The memory dataset's files, one session folder each (the paper's layout,

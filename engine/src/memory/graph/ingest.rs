@@ -95,7 +95,14 @@ pub fn ingest(
             });
         }
     }
-    let facts = match extractor.extract(doc) {
+    // A paper summary's prose is read by code: its fields are labelled and
+    // its sentences formulaic (the model took half a minute a summary and
+    // filed pose names as sports).
+    let extracted = match &doc.paper {
+        Some(p) => Ok(super::prose::facts(p, resolver)),
+        None => extractor.extract(doc),
+    };
+    let facts = match extracted {
         Ok(f) => f,
         Err(e) => {
             return Ok(Outcome::Failed {
@@ -327,6 +334,23 @@ impl<'a> Planner<'a> {
     }
 }
 
+/// A pose node's level, and whether it is one of the library's: a lab's
+/// summaries name the original library's poses, which become pose nodes
+/// marked `in_library = false` (with the original level) until that
+/// library is imported.
+fn pose_props(resolver: &Resolver, pose: &str) -> Props {
+    match resolver.pose(pose) {
+        Some((_, l)) => Props::from_iter([("level".to_string(), json!(l))]),
+        None => {
+            let mut p = Props::from_iter([("in_library".to_string(), json!(false))]);
+            if let Some((_, _, l)) = super::lexicon::paper_pose(pose) {
+                p.insert("level".into(), json!(l));
+            }
+            p
+        }
+    }
+}
+
 fn language_name(code: &str) -> String {
     match code.trim().to_lowercase().as_str() {
         "en" | "english" | "inglese" => "English".into(),
@@ -461,10 +485,7 @@ pub fn plan(
         }
     }
     for a in &doc.attempts {
-        let level = resolver.pose(&a.pose).map(|(_, l)| l);
-        let extra = level
-            .map(|l| Props::from_iter([("level".to_string(), json!(l))]))
-            .unwrap_or_default();
+        let extra = pose_props(resolver, &a.pose);
         let Some(pose) = p.node("YogaPose", &a.pose, extra) else {
             continue;
         };

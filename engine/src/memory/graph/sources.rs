@@ -32,6 +32,9 @@ pub struct SessionDoc {
     pub source: PathBuf,
     /// Of the summary and performance files: an unchanged session is skipped.
     pub digest: String,
+    /// The summary read as one of the original system's layouts: its facts
+    /// are then read by code (`prose`), not by the extractor.
+    pub paper: Option<crate::memory::dataset::paper::PaperSummary>,
 }
 
 #[derive(Debug, Clone, thiserror::Error)]
@@ -254,11 +257,16 @@ fn doc(
         return Err(serr(path, "the summary is empty"));
     }
     let f = crate::memory::dataset::summary::parse(summary);
-    let user = f
-        .get("name")
-        .or(f.get("nome"))
-        .filter(|n| !is_none(n))
-        .cloned()
+    let paper = crate::memory::dataset::paper::read(summary);
+    let user = paper
+        .as_ref()
+        .and_then(|p| p.name.clone())
+        .or_else(|| {
+            f.get("name")
+                .or(f.get("nome"))
+                .filter(|n| !is_none(n))
+                .cloned()
+        })
         .or(fallback_user)
         .filter(|u| !u.trim().is_empty() && u != "unknown")
         .ok_or_else(|| {
@@ -285,9 +293,26 @@ fn doc(
                 &digest[..8]
             )
         });
-    let attempts = match meta {
-        Some((mp, m)) => parse_meta(mp, m)?,
-        None => {
+    let attempts = match (meta, &paper) {
+        (Some((mp, m)), _) => parse_meta(mp, m)?,
+        // The paper's two lists: every pose practiced, a success when it is
+        // also among those done correctly.
+        (None, Some(p)) => {
+            let mut names: Vec<&String> = p.practiced.iter().collect();
+            names.extend(p.correct.iter().filter(|c| !p.practiced.contains(c)));
+            names
+                .into_iter()
+                .map(|pose| PoseAttempt {
+                    pose: pose.clone(),
+                    success: p.correct.contains(pose),
+                    mean_errors: BTreeMap::new(),
+                    time_to_success_s: None,
+                    time_held_s: None,
+                    frames: None,
+                })
+                .collect()
+        }
+        (None, None) => {
             let mut a = Vec::new();
             for (key, success) in [("poses done", true), ("poses failed", false)] {
                 for p in list(f.get(key)) {
@@ -304,22 +329,46 @@ fn doc(
             a
         }
     };
-    let level = f
-        .get("training level")
-        .and_then(|l| l.trim().chars().next())
-        .and_then(|c| c.to_digit(10))
-        .filter(|d| (1..=3).contains(d))
-        .map(|d| d as u8);
+    let level = match &paper {
+        Some(p) => p.level,
+        None => f
+            .get("training level")
+            .and_then(|l| l.trim().chars().next())
+            .and_then(|c| c.to_digit(10))
+            .filter(|d| (1..=3).contains(d))
+            .map(|d| d as u8),
+    };
+    let language = match &paper {
+        Some(p) => p.language.clone(),
+        None => f.get("language").filter(|l| !is_none(l)).cloned(),
+    };
     Ok(SessionDoc {
         user: user.trim().to_string(),
         session,
-        language: f.get("language").filter(|l| !is_none(l)).cloned(),
+        language,
         level,
         summary: summary.to_string(),
         attempts,
         source: path.into(),
         digest,
+        paper,
     })
+}
+
+/// A summary's text as a session of `user`: for text that was not read
+/// from a file (retrieved chunks, joined again).
+pub fn doc_from_text(text: &str, user: &str, session: &str) -> Option<SessionDoc> {
+    let mut d = doc(
+        Path::new("(retrieved text)"),
+        text,
+        None,
+        Some(user.to_string()),
+        Some(session.to_string()),
+    )
+    .ok()?;
+    d.user = user.to_string();
+    d.session = session.to_string();
+    Some(d)
 }
 
 /// Every session under `paths`, sorted by session id (oldest first, since

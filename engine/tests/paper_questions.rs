@@ -1,0 +1,205 @@
+//! Questions over the paper-layout fixtures (`data/fixtures/paper/`), truth
+//! computed from their `truth.json`, answered by graph-query with no model
+//! where the code understands the question, and scored exactly: the count
+//! and the names. `dev/` prints what went wrong; `held/` is for measuring.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use tutor_engine::eval::paper;
+use tutor_engine::eval::questions::Question;
+use tutor_engine::eval::score;
+use tutor_engine::memory::graph::ingest::NoExtractor;
+use tutor_engine::memory::qa::{answer_by_code, AskOpts, Method};
+use tutor_engine::memory::Memory;
+use tutor_engine::trainer::PoseLibrary;
+
+fn run(part: &str, print: bool) -> (f64, f64, usize, usize) {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../data/fixtures/paper")
+        .join(part);
+    let home = tempfile::tempdir().unwrap();
+    let poses = PoseLibrary::embedded();
+    let mut mem = Memory::open(home.path(), None, &poses).unwrap();
+    mem.ingest(
+        std::slice::from_ref(&dir),
+        &mut NoExtractor,
+        None,
+        &mut |_| {},
+    )
+    .unwrap();
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("truth.json")).unwrap()).unwrap();
+    let people = paper::people(&truth, &mem.resolver);
+    let names: Vec<String> = people.iter().map(|p| p.name.clone()).collect();
+    let pop = paper::population(&people);
+    let users = paper::user(&people);
+    let mut result = Vec::new();
+    for (scope, qs) in [("population", &pop), ("user", &users)] {
+        let mut by_cat: BTreeMap<String, (usize, usize)> = BTreeMap::new();
+        for q in qs.iter() {
+            let q: &Question = q;
+            let opts = AskOpts {
+                method: Method::GraphQuery,
+                user: None,
+                k: 4,
+                history: false,
+            };
+            let answer = match answer_by_code(&mem, None, &q.question, &opts) {
+                Some(Ok(a)) => a.answer,
+                Some(Err(e)) => format!("error: {e}"),
+                None => "(not understood: the model would write the query)".into(),
+            };
+            let s = score::score(&answer, &q.truth, &names);
+            let right = s.correct == Some(true)
+                && s.precision.is_none_or(|p| p == 1.0)
+                && s.recall.is_none_or(|r| r == 1.0);
+            let e = by_cat.entry(q.category.clone()).or_default();
+            e.0 += usize::from(right);
+            e.1 += 1;
+            if print && !right {
+                println!(
+                    "{part} {scope} WRONG: {}\n    answer: {answer}\n    truth:  {}",
+                    q.question, q.reference
+                );
+            }
+        }
+        let (r, n) = by_cat.values().fold((0, 0), |a, x| (a.0 + x.0, a.1 + x.1));
+        println!("{part} {scope}: {r}/{n} exact ({:.3})", r as f64 / n as f64);
+        for (c, (r, n)) in &by_cat {
+            println!("    {c:<16} {r}/{n}");
+        }
+        result.push((r, n));
+    }
+    (
+        result[0].0 as f64 / result[0].1 as f64,
+        result[1].0 as f64 / result[1].1 as f64,
+        result[0].1,
+        result[1].1,
+    )
+}
+
+#[test]
+fn counting_listing_and_named_person_questions_are_answered_exactly() {
+    let (dp, du, np, nu) = run("dev", true);
+    let (hp, hu, hnp, hnu) = run("held", false);
+    println!("graph-query exact: dev population {dp:.3} ({np} questions), user {du:.3} ({nu}); held population {hp:.3} ({hnp}), user {hu:.3} ({hnu})");
+    assert!(np >= 40, "at least 40 population questions on dev: {np}");
+    assert!(
+        dp >= 0.9 && du >= 0.9,
+        "dev: population {dp:.3}, user {du:.3}"
+    );
+    assert!(
+        hp >= 0.85 && hu >= 0.85,
+        "held: population {hp:.3}, user {hu:.3}"
+    );
+}
+
+/// A question about someone memory does not know says so, by every method,
+/// with no model; a known person's first name alone, in lowercase, or with
+/// a letter wrong is that person.
+#[test]
+fn people_are_resolved_by_name_and_strangers_are_named() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/fixtures/paper/dev");
+    let home = tempfile::tempdir().unwrap();
+    let poses = PoseLibrary::embedded();
+    let mut mem = Memory::open(home.path(), None, &poses).unwrap();
+    mem.ingest(&[dir], &mut NoExtractor, None, &mut |_| {})
+        .unwrap();
+    for method in Method::ALL {
+        let opts = AskOpts {
+            method,
+            user: None,
+            k: 4,
+            history: false,
+        };
+        let a = answer_by_code(
+            &mem,
+            None,
+            "Which sports does Zoe Hartmann practise?",
+            &opts,
+        )
+        .expect("answered by code")
+        .unwrap();
+        assert!(
+            a.answer.contains("no memory of anyone called Zoe Hartmann"),
+            "{method:?}: {}",
+            a.answer
+        );
+    }
+    let g = mem.graph.graph();
+    use tutor_engine::memory::planner::{people_named, Who};
+    for q in [
+        "What are Sofia Ferraro's hobbies?",
+        "what are sofia ferraro's hobbies?",
+        "What are Sofia Ferarro's hobbies?",
+        "What does Sofia like?",
+    ] {
+        assert_eq!(
+            people_named(g, q),
+            vec![Who::Known("Sofia Ferraro".into())],
+            "{q}"
+        );
+    }
+    assert!(people_named(g, "How many people practise dancing?").is_empty());
+}
+
+#[test]
+fn a_full_name_that_shares_only_a_first_name_is_someone_else() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/fixtures/paper/dev");
+    let home = tempfile::tempdir().unwrap();
+    let mut mem = Memory::open(home.path(), None, &PoseLibrary::embedded()).unwrap();
+    mem.ingest(&[dir], &mut NoExtractor, None, &mut |_| {})
+        .unwrap();
+    use tutor_engine::memory::planner::{people_named, Who};
+    let g = mem.graph.graph();
+    assert_eq!(
+        people_named(g, "What are Marco Rossi's hobbies?"),
+        vec![Who::Unknown("Marco Rossi".into())]
+    );
+    assert_eq!(
+        people_named(g, "What are Marco's hobbies?"),
+        vec![Who::Known("Marco Gallo".into())]
+    );
+}
+
+/// Shapes the code was not written for go to the model (`None`), never to a
+/// confident wrong answer; a first name that differs is someone else.
+#[test]
+fn unwritten_shapes_are_left_to_the_model() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/fixtures/paper/dev");
+    let home = tempfile::tempdir().unwrap();
+    let mut mem = Memory::open(home.path(), None, &PoseLibrary::embedded()).unwrap();
+    mem.ingest(&[dir], &mut NoExtractor, None, &mut |_| {})
+        .unwrap();
+    use tutor_engine::memory::planner::{people_named, plan, Understood, Who};
+    let g = mem.graph.graph();
+    for q in [
+        "Who doesn't play football?",
+        "How many beginners play tennis?",
+        "Who else plays tennis besides Sofia Ferraro?",
+        "Which poses did Sofia not do correctly?",
+    ] {
+        assert_eq!(plan(g, &mem.resolver, q, None), None, "{q}");
+    }
+    for q in [
+        "Who speaks French?",
+        "Who enjoys Reading?",
+        "Which users practise Nordic Walking?",
+    ] {
+        assert!(
+            !matches!(
+                plan(g, &mem.resolver, q, None),
+                Some(Understood::Unknown(_))
+            ),
+            "{q}"
+        );
+    }
+    assert_eq!(
+        people_named(g, "Which sports does Sofio Ferraro practise?"),
+        vec![Who::Unknown("Sofio Ferraro".into())]
+    );
+    match plan(g, &mem.resolver, "Which sports does Sofia like?", None) {
+        Some(Understood::Planned(p)) => assert!(p.cypher.contains("PRACTISES"), "{}", p.cypher),
+        other => panic!("{other:?}"),
+    }
+}
