@@ -78,6 +78,16 @@ fn run(part: &str, print: bool) -> (f64, f64, usize, usize) {
     )
 }
 
+/// The dev fixtures ingested into a home of their own, with no model.
+fn dev_memory() -> (tempfile::TempDir, Memory) {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/fixtures/paper/dev");
+    let home = tempfile::tempdir().unwrap();
+    let mut mem = Memory::open(home.path(), None, &PoseLibrary::embedded()).unwrap();
+    mem.ingest(&[dir], &mut NoExtractor, None, &mut |_| {})
+        .unwrap();
+    (home, mem)
+}
+
 #[test]
 fn counting_listing_and_named_person_questions_are_answered_exactly() {
     let (dp, du, np, nu) = run("dev", true);
@@ -99,12 +109,7 @@ fn counting_listing_and_named_person_questions_are_answered_exactly() {
 /// a letter wrong is that person.
 #[test]
 fn people_are_resolved_by_name_and_strangers_are_named() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/fixtures/paper/dev");
-    let home = tempfile::tempdir().unwrap();
-    let poses = PoseLibrary::embedded();
-    let mut mem = Memory::open(home.path(), None, &poses).unwrap();
-    mem.ingest(&[dir], &mut NoExtractor, None, &mut |_| {})
-        .unwrap();
+    let (_home, mem) = dev_memory();
     for method in Method::ALL {
         let opts = AskOpts {
             method,
@@ -145,11 +150,7 @@ fn people_are_resolved_by_name_and_strangers_are_named() {
 
 #[test]
 fn a_full_name_that_shares_only_a_first_name_is_someone_else() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/fixtures/paper/dev");
-    let home = tempfile::tempdir().unwrap();
-    let mut mem = Memory::open(home.path(), None, &PoseLibrary::embedded()).unwrap();
-    mem.ingest(&[dir], &mut NoExtractor, None, &mut |_| {})
-        .unwrap();
+    let (_home, mem) = dev_memory();
     use tutor_engine::memory::planner::{people_named, Who};
     let g = mem.graph.graph();
     assert_eq!(
@@ -166,11 +167,7 @@ fn a_full_name_that_shares_only_a_first_name_is_someone_else() {
 /// confident wrong answer; a first name that differs is someone else.
 #[test]
 fn unwritten_shapes_are_left_to_the_model() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/fixtures/paper/dev");
-    let home = tempfile::tempdir().unwrap();
-    let mut mem = Memory::open(home.path(), None, &PoseLibrary::embedded()).unwrap();
-    mem.ingest(&[dir], &mut NoExtractor, None, &mut |_| {})
-        .unwrap();
+    let (_home, mem) = dev_memory();
     use tutor_engine::memory::planner::{people_named, plan, Understood, Who};
     let g = mem.graph.graph();
     for q in [

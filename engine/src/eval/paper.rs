@@ -30,7 +30,9 @@ pub struct PersonTruth {
     pub yoga_before: Option<bool>,
 }
 
-fn canonical(table: &[(&'static str, &[&str])], s: &str) -> String {
+/// A sport's or hobby's stored name when the whole of `s` is one of its
+/// forms ("nuoto" → swimming), else `s` lowercased.
+pub fn canonical(table: &[(&'static str, &[&str])], s: &str) -> String {
     let l = s.to_lowercase();
     match find_all(table, &l).as_slice() {
         [(a, b, n)] if *b - *a == l.len() => n.to_string(),

@@ -157,6 +157,34 @@ fn judge_path(home: &Home, args: &QaArgs) -> Result<PathBuf> {
     })
 }
 
+/// A fresh home under `out` with `dir` ingested into it (the extractor is
+/// the answering model, for summaries the code does not read).
+fn ingest_fresh(
+    out: &Path,
+    dir: &Path,
+    answerer: &Shared<dyn LanguageModel>,
+    embedder: &mut Option<Box<dyn tutor_engine::memory::embed::Embedder>>,
+) -> Result<(PathBuf, Memory)> {
+    let root = out.join("home");
+    if root.exists() {
+        std::fs::remove_dir_all(&root)?;
+    }
+    let mut mem = Memory::open(&root, embedder.as_deref(), &PoseLibrary::embedded())?;
+    let mut llm = answerer.clone();
+    let mut ex = tutor_engine::memory::graph::extract::LlmExtractor { llm: &mut llm };
+    let emb = embedder
+        .as_mut()
+        .map(|e| e.as_mut() as &mut dyn tutor_engine::memory::embed::Embedder);
+    let r = mem.ingest(&[dir.to_path_buf()], &mut ex, emb, &mut |_| {})?;
+    eprintln!(
+        "ingested {} sessions from {} ({} failed)",
+        r.outcomes.len(),
+        dir.display(),
+        r.failed()
+    );
+    Ok((root, mem))
+}
+
 pub fn run(home: &Home, args: QaArgs) -> Result<()> {
     let started = Instant::now();
     let mut stages: Vec<(String, f64)> = Vec::new();
@@ -205,23 +233,7 @@ pub fn run(home: &Home, args: QaArgs) -> Result<()> {
 
     let t = Instant::now();
     let (memory_root, study, questions, people) = if let Some(dir) = &args.paper {
-        let root = out.join("home");
-        if root.exists() {
-            std::fs::remove_dir_all(&root)?;
-        }
-        let mut mem = Memory::open(&root, embedder.as_deref(), &PoseLibrary::embedded())?;
-        let mut llm = answerer.clone();
-        let mut ex = tutor_engine::memory::graph::extract::LlmExtractor { llm: &mut llm };
-        let emb = embedder
-            .as_mut()
-            .map(|e| e.as_mut() as &mut dyn tutor_engine::memory::embed::Embedder);
-        let r = mem.ingest(std::slice::from_ref(dir), &mut ex, emb, &mut |_| {})?;
-        eprintln!(
-            "ingested {} sessions from {} ({} failed)",
-            r.outcomes.len(),
-            dir.display(),
-            r.failed()
-        );
+        let (root, mem) = ingest_fresh(&out, dir, &answerer, &mut embedder)?;
         let tpath = dir.join("truth.json");
         let truth: Value = serde_json::from_str(
             &std::fs::read_to_string(&tpath)
@@ -237,23 +249,7 @@ pub fn run(home: &Home, args: QaArgs) -> Result<()> {
         let names = people.iter().map(|p| p.name.clone()).collect();
         (root, None, qs, names)
     } else if let Some(mem_dir) = &args.memories {
-        let root = out.join("home");
-        if root.exists() {
-            std::fs::remove_dir_all(&root)?;
-        }
-        let mut mem = Memory::open(&root, embedder.as_deref(), &PoseLibrary::embedded())?;
-        let mut llm = answerer.clone();
-        let mut ex = tutor_engine::memory::graph::extract::LlmExtractor { llm: &mut llm };
-        let emb = embedder
-            .as_mut()
-            .map(|e| e.as_mut() as &mut dyn tutor_engine::memory::embed::Embedder);
-        let r = mem.ingest(std::slice::from_ref(mem_dir), &mut ex, emb, &mut |_| {})?;
-        eprintln!(
-            "ingested {} sessions from {} ({} failed)",
-            r.outcomes.len(),
-            mem_dir.display(),
-            r.failed()
-        );
+        let (root, mem) = ingest_fresh(&out, mem_dir, &answerer, &mut embedder)?;
         let qs = load_external(args.questions.as_deref().expect("clap requires it"))?;
         let g = mem.graph.graph();
         let people: Vec<String> = g
