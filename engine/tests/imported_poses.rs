@@ -43,6 +43,7 @@ fn a_session_on_an_imported_library_plays_the_correction_gestures() {
         memories: home.join("memories"),
         trainer: TrainerConfig::default(),
         summary_attempts: 1,
+        second_reader: false,
     };
     let script = Script::parse(
         Path::new("imported.jsonl"),

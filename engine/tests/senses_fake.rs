@@ -45,6 +45,7 @@ fn run(
         memories,
         trainer: TrainerConfig::default(),
         summary_attempts: 1,
+        second_reader: false,
     };
     let report = Runner::new(manager, cfg, &mut emit)
         .unwrap()
@@ -136,6 +137,7 @@ fn wav_turns_become_user_turns_and_an_empty_one_is_not_a_turn() {
         memories: d.join("m2"),
         trainer: TrainerConfig::default(),
         summary_attempts: 1,
+        second_reader: false,
     };
     let e = Runner::new(manager, cfg, &mut emit)
         .unwrap()

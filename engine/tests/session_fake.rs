@@ -42,6 +42,7 @@ fn fake_session(
         memories: memories.into(),
         trainer: TrainerConfig::default(),
         summary_attempts,
+        second_reader: false,
     };
     (manager, cfg)
 }
@@ -382,6 +383,7 @@ fn code_stages_stop_and_skip_during_poses() {
         memories: tmp.path().into(),
         trainer: TrainerConfig::default(),
         summary_attempts: 1,
+        second_reader: false,
     };
     let mut events = Vec::new();
     let mut emit = |ev: &SessionEvent| events.push(ev.clone());

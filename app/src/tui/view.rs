@@ -487,6 +487,13 @@ impl View {
                 self.say(Who::Note, "ingested into long-term memory");
                 self.moment(Kind::Memory, "ingested");
             }
+            SessionEvent::Reread { filed, error, .. } => match error {
+                Some(e) => self.failed("reread_error", e),
+                None => self.say(
+                    Who::Note,
+                    format!("second reader filed {} more facts", filed.len()),
+                ),
+            },
             SessionEvent::SummaryError { error, .. } => self.failed("summary_error", error),
             SessionEvent::IngestError { error } => self.failed("ingest_error", error),
             SessionEvent::HearError { error, .. } => self.failed("hear_error", error),

@@ -72,6 +72,11 @@ pub struct EngineArgs {
     /// the microphone, the console), off for scripted replays]
     #[arg(long, value_enum, value_name = "on|off")]
     pub evaluate_ahead: Option<Toggle>,
+    /// After the session, the model reads again the user's lines that the
+    /// word lists filed nothing from, and places each clause in a summary
+    /// field or none (a choice of one word: it never writes a fact)
+    #[arg(long, value_enum, value_name = "on|off", default_value_t = Toggle::Off)]
+    pub second_reader: Toggle,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -273,6 +278,7 @@ pub fn new_runner<'a>(
             memories,
             trainer,
             summary_attempts: 3,
+            second_reader: args.second_reader == Toggle::On,
         },
         emit,
     )?

@@ -113,6 +113,8 @@ pub struct Manager {
     turns: usize,
     last_say: Option<String>,
     last_intent: Option<Intent>,
+    /// What the user said where facts are filed, for the after-session reader.
+    heard: Vec<facts::reader::Heard>,
 }
 
 impl Manager {
@@ -140,6 +142,7 @@ impl Manager {
             turns: 0,
             last_say: None,
             last_intent: None,
+            heard: Vec::new(),
         };
         m.refresh_goal();
         m
@@ -163,6 +166,26 @@ impl Manager {
 
     pub fn transcript(&self) -> &str {
         &self.transcript
+    }
+
+    /// The user's lines where facts are filed, with the tutor's words
+    /// before each.
+    pub fn heard(&self) -> &[facts::reader::Heard] {
+        &self.heard
+    }
+
+    /// File what the after-session reader finds in the lines the word
+    /// lists did not cover ([`facts::reader`]), with `llm` (the session's
+    /// model when `None`).
+    pub fn read_again(
+        &mut self,
+        llm: Option<&mut dyn LanguageModel>,
+    ) -> Result<facts::reader::ReadReport, crate::llm::LlmError> {
+        let llm = match llm {
+            Some(l) => l,
+            None => self.llm.as_mut(),
+        };
+        facts::reader::read(llm, &self.heard, &mut self.wm.facts)
     }
 
     /// A face was recognised: the user is known before they speak.
@@ -336,7 +359,27 @@ impl Manager {
     /// File what the user said about themselves before the stage is decided,
     /// so a volunteered fact skips its question.
     fn capture(&mut self, user_text: &str, intent: Intent) {
+        use facts::reader::{Heard, Phase};
         let wm = &mut self.wm;
+        let phase = match wm.status {
+            Status::NotStarted
+                if matches!(intent, Intent::Answer | Intent::Name | Intent::Ready) =>
+            {
+                Some(Phase::Profile)
+            }
+            Status::FeedbackAsked
+            | Status::TrainingStarted
+            | Status::PoseInProgress
+            | Status::TrainingFinished => Some(Phase::Training),
+            _ => None,
+        };
+        if let Some(phase) = phase {
+            self.heard.push(Heard {
+                phase,
+                tutor: self.last_say.clone(),
+                text: user_text.to_string(),
+            });
+        }
         match wm.status {
             Status::NotStarted
                 if matches!(intent, Intent::Answer | Intent::Name | Intent::Ready) =>

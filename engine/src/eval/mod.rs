@@ -11,6 +11,7 @@ pub mod oracle;
 pub mod paper;
 pub mod population;
 pub mod questions;
+pub mod replay;
 pub mod report;
 pub mod rng;
 pub mod score;

@@ -103,6 +103,38 @@ impl<'a> UserSimulator<'a> {
         &self.bio
     }
 
+    /// The facts this person has told so far, by summary field (keys of
+    /// [`crate::memory::dataset::summary::FIELDS`]), as a dialogue's
+    /// `meta.facts` states them: the truth a summary is scored against. Each
+    /// told line was checked to hold its fact's words (forced otherwise), so
+    /// a fact counted here was said. The job has no field: a summary that
+    /// files it anywhere writes something nobody stated there.
+    pub fn stated(&self) -> BTreeMap<String, Vec<String>> {
+        let it = self.bio.language == Lang::It;
+        let mut out: BTreeMap<String, Vec<String>> = BTreeMap::new();
+        let told = self.told.min(4);
+        if told >= 1 {
+            let sports = if self.bio.sports.is_empty() {
+                vec![if it { "nessuno" } else { "none" }.to_string()]
+            } else {
+                // The names: a line is checked to hold them, not the
+                // frequency, so a frequency may never have been said.
+                self.bio.sports.iter().map(|s| s.name.clone()).collect()
+            };
+            out.insert("current_sports".into(), sports);
+        }
+        if told >= 2 && !self.bio.interests.is_empty() {
+            out.insert("hobbies".into(), self.bio.interests.clone());
+        }
+        if told >= 4 {
+            out.insert(
+                "yoga_experience".into(),
+                vec![if it { "mai" } else { "never" }.to_string()],
+            );
+        }
+        out
+    }
+
     /// What this person would say now, as a stage direction for the writer:
     /// the stage the tutor is in says what it asked, and the person answers it
     /// with a fact from the bio not yet told, or their real pose results.

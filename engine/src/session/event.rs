@@ -106,6 +106,16 @@ pub enum SessionEvent {
         attempt: u32,
         error: String,
     },
+    /// The after-session reader (`--second-reader on`): how many clauses the
+    /// word lists left, and the facts the model placed (field, clause). An
+    /// error leaves the lists' facts as they were.
+    Reread {
+        candidates: usize,
+        filed: Vec<(String, String)>,
+        ms: f64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        error: Option<String>,
+    },
     Ingest {
         outcomes: Vec<Outcome>,
         unreadable: Vec<String>,

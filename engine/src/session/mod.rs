@@ -56,6 +56,9 @@ pub struct SessionConfig {
     pub memories: PathBuf,
     pub trainer: TrainerConfig,
     pub summary_attempts: u32,
+    /// Read the user's lines again after the session with the model, for
+    /// the clauses the word lists did not file ([`crate::agent::facts::reader`]).
+    pub second_reader: bool,
 }
 
 #[derive(Debug, Clone, serde::Serialize)]
@@ -715,6 +718,19 @@ impl<'a> Runner<'a> {
             return Ok((false, Some(NO_CONVERSATION.into())));
         }
         let lang = self.manager.wm.language;
+        if self.cfg.second_reader && self.manager.wm.stages_by_code {
+            let t = std::time::Instant::now();
+            let (candidates, filed, error) = match self.manager.read_again(None) {
+                Ok(r) => (r.candidates, r.filed, None),
+                Err(e) => (0, Vec::new(), Some(e.to_string())),
+            };
+            self.out(SessionEvent::Reread {
+                candidates,
+                filed,
+                ms: (t.elapsed().as_secs_f64() * 1e4).round() / 10.0,
+                error,
+            })?;
+        }
         let mut last_err = None;
         for attempt in 1..=self.cfg.summary_attempts.max(1) {
             let prompts = self.manager.prompts().clone();

@@ -165,6 +165,8 @@ pub fn run(home: &Home, args: StudyArgs) -> Result<()> {
     let (mut judged, mut right) = (0usize, 0usize);
     let mut failure_kinds: BTreeMap<String, usize> = BTreeMap::new();
     let (mut completed, mut architecture_ok) = (0usize, 0usize);
+    // Each summary's fields against what the simulated person told.
+    let mut fields = tutor_engine::eval::dialogues::DialogueReport::default();
     for bio in &bios {
         let t = Instant::now();
         bar.set_message(bio.name.clone());
@@ -194,6 +196,7 @@ pub fn run(home: &Home, args: StudyArgs) -> Result<()> {
                 memories: memories.clone(),
                 trainer: opts.trainer.clone(),
                 summary_attempts: 3,
+                second_reader: args.engine.second_reader == crate::wiring::engine::Toggle::On,
             },
             &mut emit,
         )?
@@ -208,6 +211,8 @@ pub fn run(home: &Home, args: StudyArgs) -> Result<()> {
             drive(&mut runner, &mut sim, &opts).and_then(|log| Ok((log, runner.finish()?)));
         let draws = sim.draws.clone();
         let forced_facts = sim.forced_facts;
+        let stated = sim.stated();
+        let stated_json = json!(stated);
         let entry = match outcome {
             Ok((simlog, report)) => {
                 let f = failures(bio, &report, simlog.closed, simlog.simulator_errors.len());
@@ -220,6 +225,25 @@ pub fn run(home: &Home, args: StudyArgs) -> Result<()> {
                 completed += (simlog.closed && report.summary_written) as usize;
                 judged += report.oracle_judged;
                 right += report.oracle_matched;
+                let summary =
+                    Path::new(&report.session_dir).join(tutor_engine::memory::dataset::SUMMARY);
+                let mut written = std::fs::read_to_string(&summary)
+                    .map(|t| tutor_engine::memory::dataset::summary::fields(&t))
+                    .unwrap_or_default();
+                // The person's reactions to their poses are real difficulties
+                // and feedback that no bio states: only the profile is scored.
+                written.retain(|k, _| {
+                    [
+                        "current_sports",
+                        "hobbies",
+                        "past_sports",
+                        "yoga_experience",
+                    ]
+                    .contains(&k.as_str())
+                });
+                if report.summary_written {
+                    fields.add_summary(&stated, &written);
+                }
                 if let Ok(text) = std::fs::read_to_string(
                     Path::new(&report.session_dir).join(tutor_engine::memory::dataset::SESSION_LOG),
                 ) {
@@ -234,7 +258,7 @@ pub fn run(home: &Home, args: StudyArgs) -> Result<()> {
                 json!({"bio": bio, "recorded_name": report.user, "session_dir": report.session_dir,
                     "closed": simlog.closed, "user_turns": simlog.user_turns, "failures": f,
                     "draws": draws, "simulator_ms": Percentiles::of(&simlog.simulator_ms),
-                    "simulator_forced_facts": forced_facts,
+                    "simulator_forced_facts": forced_facts, "stated": stated_json,
                     "report": report, "wall_s": t.elapsed().as_secs_f64()})
             }
             Err(e) => {
@@ -262,6 +286,12 @@ pub fn run(home: &Home, args: StudyArgs) -> Result<()> {
         "architecture_success": architecture_ok as f64 / n.max(1) as f64,
         "module_failures": failure_kinds, "turn_latency_ms": lat,
         "wall_s": started.elapsed().as_secs_f64(), "model_load_s": load_s,
+        "summary_fields": {
+            "recall": fields.field_recall(), "precision": fields.field_precision(),
+            "per_field": fields.fields.iter().map(|(k, f)| (k.clone(), json!({
+                "found": f.found, "stated": f.stated, "supported": f.supported, "written": f.written,
+            }))).collect::<serde_json::Map<String, Value>>(),
+        },
     });
     let study = json!({"seed": args.seed, "users_dir": args.users.display().to_string(),
         "tutor_model": tutor_model, "simulator_model": sim_model, "threads": args.engine.threads,
@@ -295,6 +325,27 @@ pub fn study_markdown(study: &Value) -> String {
         study["simulator_model"].as_str().unwrap_or(""), study["threads"], study["seed"],
         s["wall_s"].as_f64().unwrap_or(0.0), s["wall_s"].as_f64().unwrap_or(0.0) / 60.0
     ));
+    let f = &s["summary_fields"];
+    if f.is_object() {
+        md.push_str(&format!(
+            "- summary fields against what the simulated users told: recall {:.3}, precision {:.3}",
+            f["recall"].as_f64().unwrap_or(0.0),
+            f["precision"].as_f64().unwrap_or(0.0)
+        ));
+        if let Some(per) = f["per_field"].as_object() {
+            let parts: Vec<String> = per
+                .iter()
+                .map(|(k, v)| {
+                    format!(
+                        "{k} {}/{} found, {}/{} supported",
+                        v["found"], v["stated"], v["supported"], v["written"]
+                    )
+                })
+                .collect();
+            md.push_str(&format!(" ({})", parts.join("; ")));
+        }
+        md.push('\n');
+    }
     if let Some(m) = s["module_failures"].as_object().filter(|m| !m.is_empty()) {
         md.push_str("- module failures: ");
         md.push_str(

@@ -280,7 +280,21 @@ pub(super) fn is_discourse(norm: &str) -> bool {
 }
 
 pub(super) fn about_someone_else(norm: &str) -> bool {
-    has_lead(norm, OTHER_PERSON) && !has(norm, WITH_ME)
+    (has_lead(norm, OTHER_PERSON) || kin_lead(norm)) && !has(norm, WITH_ME)
+}
+
+/// "My grandson plays rugby", "my son's mad about football", "il mio
+/// vicino va in bici": a clause whose subject is one of the user's people.
+fn kin_lead(norm: &str) -> bool {
+    const MINE: &[&str] = &["my", "our", "mio", "mia", "miei", "mie", "nostro", "nostra"];
+    let w: Vec<&str> = norm.split_whitespace().collect();
+    let (poss, kin) = match w.as_slice() {
+        ["il" | "la" | "i" | "le", p, k, ..] => (*p, *k),
+        [p, k, ..] => (*p, *k),
+        _ => return false,
+    };
+    let kin = kin.trim_end_matches("'s").trim_end_matches('\'');
+    MINE.contains(&poss) && KIN.contains(&kin)
 }
 
 pub(super) fn words_count(s: &str) -> usize {

@@ -8,6 +8,7 @@
 
 mod clauses;
 mod cues;
+pub mod reader;
 mod talk;
 
 use crate::agent::intent::{has, normalise};
@@ -112,6 +113,15 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
         if sentence.is_empty() {
             continue;
         }
+        // "Da giovane, andavo in bici": a sentence that opens on the past
+        // is about the past throughout.
+        let past_opening = sentence.first().is_some_and(|p| {
+            has(&p.norm, PAST)
+                && !has(&p.norm, &["was", "did", "played", "ho fatto"])
+                && !has(&p.norm, SPORTS)
+                && !has(&p.norm, SPORTS_MORE)
+                && words_count(&p.norm) <= 3
+        });
         let topic_filed = std::cell::Cell::new(false);
         let groups = group(&sentence, true, |p| {
             let n = &p.norm;
@@ -130,14 +140,17 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
             if (about_yoga || asked == Some(Slot::Yoga))
                 && (n.contains(" yoga ")
                     || has(n, SOME_EXPERIENCE) && !has(n, PAST_SPORT_ONLY)
-                    || (asked == Some(Slot::Yoga) && !sport))
+                    // At the yoga question a pastime and nothing of yoga
+                    // ("I love music and fashion") is a hobby, and the
+                    // question is still unanswered.
+                    || (asked == Some(Slot::Yoga) && !sport && !has(n, HOBBIES)))
             {
                 // "Off and on for a decade, nothing fancy" is one answer.
                 // A clause with its own subject is a fact of its own.
                 return (!topic_filed.replace(true) || n.contains(" yoga ") || starts_anew(n))
                     .then_some(Profile::Yoga);
             }
-            let past = has(n, PAST);
+            let past = has(n, PAST) || past_opening;
             let strong_past = has(n, STRONG_PAST);
             let did = strong_past && has(n, ACTIVITY_VERBS);
             let played = has(n, PAST_VERBS);

@@ -64,7 +64,7 @@ pub fn capture_talk(facts: &mut Facts, text: &str, asked: bool) {
             .collect();
         found.extend(group(&pieces, false, |p| {
             let n = &p.norm;
-            if is_past_sport(n) || has(n, MADE_IT) {
+            if is_past_sport(n) || is_own_hobby(n) || has(n, MADE_IT) {
                 // "I used to swim laps at the Y": a past sport, filed there.
                 // "Ce l'ho fatta": how the pose went.
                 None
@@ -116,6 +116,15 @@ fn is_past_sport(norm: &str) -> bool {
     !said.past_sports.is_empty() && !is_difficulty(norm)
 }
 
+/// A pastime of the user's said at the feedback question or during the
+/// training ("I bake most weekends"): a hobby, not an opinion. A pastime
+/// named about the pose ("stiff from all the gardening") is a difficulty.
+fn is_own_hobby(norm: &str) -> bool {
+    let mut said = Facts::default();
+    capture(&mut said, norm, None);
+    !said.hobbies.is_empty() && !is_difficulty(norm) && !has(norm, POSITIVE)
+}
+
 /// A past sport volunteered during the training ("I was a gymnast until I
 /// was fifteen"): filed as the profiling answers file it. Only the past:
 /// a sport or pastime named now ("stiff from all the gardening") is about
@@ -126,6 +135,20 @@ pub fn capture_past(facts: &mut Facts, text: &str) {
     for p in said.past_sports {
         if !is_difficulty(&norm(&p)) {
             Facts::add(&mut facts.past_sports, p);
+        }
+    }
+    // A pastime clause by itself: what stands beside it in the sentence is
+    // about the session ("mi sento le gambe leggere, la sera suono il piano").
+    if said.hobbies.is_empty() {
+        return;
+    }
+    for sentence in statements(text) {
+        for p in sentence.pieces {
+            let mut one = Facts::default();
+            capture(&mut one, &p.text, None);
+            if !one.hobbies.is_empty() && !is_difficulty(&p.norm) && !has(&p.norm, POSITIVE) {
+                Facts::add(&mut facts.hobbies, p.text);
+            }
         }
     }
 }

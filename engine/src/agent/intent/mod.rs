@@ -363,6 +363,26 @@ fn is_rhetorical(n: &str) -> bool {
             | "sport"
             | "sports"
             | "lo sport"
+            // Uptalk before the answer: "Sort of? I've got an app."
+            | "sort of"
+            | "kind of"
+            | "kinda"
+            | "sorta"
+            | "i guess"
+            | "maybe"
+            | "not really"
+            | "i think so"
+            | "more or less"
+            | "a bit"
+            | "a little"
+            | "sometimes"
+            | "piu o meno"
+            | "forse"
+            | "un po'"
+            | "insomma"
+            | "diciamo"
+            | "cosi cosi"
+            | "tipo"
             // Said to oneself before a long answer.
             | "where do i start"
             | "where do i begin"
@@ -397,6 +417,28 @@ fn starts_question(n: &str) -> bool {
         (Some(aux), Some(subject)) if AUXILIARIES.contains(&aux) && SUBJECTS.contains(&subject)
     )
 }
+
+/// Titles said before a name.
+const TITLES: &[&str] = &[
+    "signor",
+    "signore",
+    "signora",
+    "signorina",
+    "sig",
+    "mr",
+    "mrs",
+    "ms",
+    "miss",
+    "dr",
+    "doctor",
+    "dottor",
+    "dottore",
+    "dottoressa",
+    "prof",
+    "professor",
+    "professore",
+    "professoressa",
+];
 
 /// Words that open a sentence before what it says: "wait", "so", "oh".
 const INTERJECTIONS: &[&str] = &[
@@ -469,6 +511,18 @@ pub fn extract_name(text: &str) -> Option<String> {
     let lowercase_writer = !text.chars().any(char::is_uppercase);
     let written_as_name =
         |w: &str| lowercase_writer || w.chars().next().is_some_and(char::is_uppercase);
+    // "Sono il signor Bruno Ferraris", "I'm Dr Patel": the title is not
+    // the name.
+    let after_titles = |mut k: usize| {
+        while k + 1 < lower.len()
+            && (TITLES.contains(&lower[k].as_str())
+                || matches!(lower[k].as_str(), "il" | "la")
+                    && TITLES.contains(&lower[k + 1].as_str()))
+        {
+            k += 1;
+        }
+        k
+    };
     for i in 0..lower.len() {
         for cue in cues {
             let end = i + cue.len();
@@ -477,10 +531,11 @@ pub fn extract_name(text: &str) -> Option<String> {
                     .iter()
                     .map(String::as_str)
                     .eq(cue.iter().copied())
-                && is_name(words[end])
-                && written_as_name(words[end])
             {
-                return Some(clean(words[end]));
+                let at = after_titles(end);
+                if is_name(words[at]) && written_as_name(words[at]) {
+                    return Some(clean(words[at]));
+                }
             }
         }
     }
