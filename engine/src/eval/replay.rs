@@ -13,9 +13,10 @@ use crate::agent::prompts::Prompts;
 use crate::agent::summary::fields_from_facts;
 use crate::agent::{Effect, Manager, ManagerConfig, StageDecider};
 use crate::llm::{LanguageModel, LlmError};
-use crate::memory::recall::{MemoryRecall, RecallError, Recollection, SummaryRecall};
+use crate::memory::recall::{MemoryRecall, SummaryRecall};
 use crate::session::script::{Event, FrameSource, Script, ScriptError};
 use crate::testing::llm::FakeLlm;
+use crate::testing::recall::FakeRecall;
 use crate::trainer::{PoseLibrary, PoseOutcome};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -44,14 +45,6 @@ pub enum ReplayError {
     Script(#[from] ScriptError),
     #[error("the after-session reader: {0}")]
     Reader(#[from] LlmError),
-}
-
-struct NobodyKnown;
-
-impl MemoryRecall for NobodyKnown {
-    fn recall(&self, _: &str) -> Result<Option<Recollection>, RecallError> {
-        Ok(None)
-    }
 }
 
 fn outcome(pose: &str, success: bool) -> PoseOutcome {
@@ -88,7 +81,8 @@ pub fn replay(
         .unwrap_or_default();
     let recall: Box<dyn MemoryRecall> = match &script.meta.memories {
         Some(m) => Box::new(SummaryRecall::new(m)),
-        None => Box::new(NobodyKnown),
+        // Nobody known: a new user's dialogue has no past.
+        None => Box::new(FakeRecall::default()),
     };
     let cfg = ManagerConfig {
         lang: script.meta.lang,

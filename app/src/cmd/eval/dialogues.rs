@@ -40,12 +40,8 @@ pub struct DialoguesArgs {
 }
 
 fn corpus(dir: &Path) -> Result<Vec<PathBuf>> {
-    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
-        .with_context(|| format!("reading the corpus {}", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|e| e == "jsonl"))
-        .collect();
-    v.sort();
+    let v = tutor_engine::eval::replay::corpus(dir)
+        .with_context(|| format!("reading the corpus {}", dir.display()))?;
     if v.is_empty() {
         anyhow::bail!("{} holds no .jsonl dialogues", dir.display());
     }
