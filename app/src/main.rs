@@ -24,6 +24,11 @@ struct Cli {
     /// Data directory for models and memories [env: TUTOR_HOME; default: $XDG_DATA_HOME/tutor]
     #[arg(long, global = true)]
     home: Option<PathBuf>,
+    /// Where the knowledge graph lives: `embedded` (the home's own store) or
+    /// falkordb://HOST:PORT/GRAPH, a lab's server shared by its robots
+    /// [env: TUTOR_GRAPH; default: embedded]
+    #[arg(long, global = true, value_name = "LOCATION")]
+    graph: Option<String>,
     #[command(subcommand)]
     command: Command,
 }
@@ -99,6 +104,15 @@ fn main() -> std::process::ExitCode {
             return std::process::ExitCode::FAILURE;
         }
     };
+    if let Some(g) = &cli.graph {
+        // Checked once here; set for this process and every process it
+        // starts (a study's sessions, the speech child), before any thread.
+        if let Err(e) = tutor_engine::memory::graph::backend::GraphTarget::parse(g, &home.root) {
+            eprintln!("error: --graph: {e}");
+            return std::process::ExitCode::from(2);
+        }
+        std::env::set_var(tutor_engine::memory::graph::backend::GRAPH_ENV, g);
+    }
     let result = match cli.command {
         Command::Models { command } => models::run(&home, command),
         Command::Session(args) => session::run(&home, args),

@@ -1,22 +1,100 @@
 //! The knowledge graph end to end on a fixture: ingest through the real
 //! extraction code on a scripted fake model, entity resolution, time, the
 //! Cypher executor, exports, forgetting, and the store's failure modes.
+//!
+//! One contract suite, two backends: every test that is not about the
+//! embedded store's files runs on the embedded store (`embedded::…`) and on
+//! a real FalkorDB server started for it (`falkordb::…`, queries run
+//! natively there). `setup-falkordb.sh` (run by `setup.sh`) fetches the server.
 
 use serde_json::{json, Value};
 use std::path::Path;
-use tutor_engine::memory::graph::cypher::{query, CypherError, QueryOpts};
+use tutor_engine::memory::graph::backend::GraphTarget;
+use tutor_engine::memory::graph::cypher::{CypherError, QueryOpts};
 use tutor_engine::memory::graph::export::{export, Format};
 use tutor_engine::memory::graph::extract::LlmExtractor;
 use tutor_engine::memory::graph::ingest::Outcome;
 use tutor_engine::memory::graph::schema::Schema;
 use tutor_engine::memory::graph::store::GraphStore;
 use tutor_engine::memory::{graph_path, Memory};
+use tutor_engine::testing::falkor::FalkorServer;
 use tutor_engine::testing::{FakeEmbedder, FakeLlm, Scratch};
 use tutor_engine::trainer::PoseLibrary;
 
 fn tmp(name: &str) -> Scratch {
     Scratch::new(&format!("graph-{name}"))
 }
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Backend {
+    Embedded,
+    Falkor,
+}
+
+/// A test's home, and where its graph lives: the home's own store, or a
+/// graph of its own on a FalkorDB server that lives as long as the test.
+struct Home {
+    dir: Scratch,
+    target: GraphTarget,
+    _server: Option<FalkorServer>,
+}
+
+impl std::ops::Deref for Home {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.dir
+    }
+}
+
+fn home(name: &str, b: Backend) -> Home {
+    let dir = tmp(name);
+    match b {
+        Backend::Embedded => Home {
+            target: GraphTarget::Embedded(graph_path(&dir)),
+            dir,
+            _server: None,
+        },
+        Backend::Falkor => {
+            let server = FalkorServer::start().unwrap_or_else(|e| panic!("{e}"));
+            Home {
+                target: GraphTarget::parse(&server.url(name), &dir).unwrap(),
+                dir,
+                _server: Some(server),
+            }
+        }
+    }
+}
+
+fn open(h: &Home, emb: Option<&FakeEmbedder>) -> Memory {
+    let emb = emb.map(|e| e as &dyn tutor_engine::memory::embed::Embedder);
+    Memory::open_on(h, &h.target, emb, &PoseLibrary::embedded()).unwrap()
+}
+
+/// Each named test, once per backend.
+macro_rules! on_both {
+    ($($name:ident),* $(,)?) => {
+        mod embedded {
+            $(#[test] fn $name() { super::$name(super::Backend::Embedded) })*
+        }
+        mod falkordb {
+            $(#[test] fn $name() { super::$name(super::Backend::Falkor) })*
+        }
+    };
+}
+
+on_both!(
+    shared_concepts_link_users_and_resolution_merges_spellings,
+    later_sessions_invalidate_contradicted_facts,
+    the_executor_answers_counting_and_grouping_queries,
+    bad_queries_say_what_and_where,
+    reingest_changes_nothing_and_the_store_survives_reopening,
+    sessions_named_alike_for_everyone_stay_apart_per_person,
+    a_legacy_shared_session_node_is_split_per_person,
+    a_failed_extraction_leaves_the_graph_as_it_was,
+    forget_removes_a_person_everywhere,
+    exports_parse_in_their_formats,
+    recall_by_identity_renders_the_two_hop_subgraph_and_the_current_level,
+);
 
 fn session(root: &Path, user: &str, id: &str, level: u8, body: &str, meta: Option<&str>) {
     let d = root.join(user).join(id);
@@ -86,13 +164,12 @@ fn fixture(root: &Path) -> Vec<Value> {
     ]
 }
 
-fn build(name: &str) -> (Scratch, Memory) {
-    let home = tmp(name);
+fn build(name: &str, b: Backend) -> (Home, Memory) {
+    let home = home(name, b);
     let mem_dir = home.join("memories");
     let replies = fixture(&mem_dir);
-    let poses = PoseLibrary::embedded();
     let emb = FakeEmbedder { dim: 64 };
-    let mut m = Memory::open(&home, Some(&emb), &poses).unwrap();
+    let mut m = open(&home, Some(&emb));
     let mut llm = FakeLlm::new(replies);
     let mut ex = LlmExtractor { llm: &mut llm };
     let mut emb = FakeEmbedder { dim: 64 };
@@ -106,14 +183,31 @@ fn build(name: &str) -> (Scratch, Memory) {
 }
 
 fn q(m: &Memory, src: &str) -> Vec<Value> {
-    query(m.graph.graph(), src, &QueryOpts::default())
+    m.graph
+        .query(src, &QueryOpts::default())
         .unwrap_or_else(|e| panic!("{src}: {e}"))
         .objects()
+        .into_iter()
+        .map(by_value)
+        .collect()
 }
 
-#[test]
-fn shared_concepts_link_users_and_resolution_merges_spellings() {
-    let (_h, m) = build("shared");
+/// Numbers compared by value: FalkorDB's `sum()` is a float even over
+/// integers, where the embedded executor keeps an integer.
+fn by_value(v: Value) -> Value {
+    match v {
+        Value::Number(n) => match n.as_f64() {
+            Some(f) if f.fract() == 0.0 && f.abs() < 1e15 => json!(f as i64),
+            _ => Value::Number(n),
+        },
+        Value::Array(a) => Value::Array(a.into_iter().map(by_value).collect()),
+        Value::Object(o) => Value::Object(o.into_iter().map(|(k, v)| (k, by_value(v))).collect()),
+        other => other,
+    }
+}
+
+fn shared_concepts_link_users_and_resolution_merges_spellings(b: Backend) {
+    let (_h, m) = build("shared", b);
     let g = m.graph.graph();
     assert_eq!(g.with_label("Person").len(), 3);
     // "painting" and "paintings" are one hobby linking Giulia and Marco.
@@ -141,16 +235,15 @@ fn shared_concepts_link_users_and_resolution_merges_spellings() {
     assert!(Schema::embedded().label("Pet").is_none());
 }
 
-#[test]
-fn later_sessions_invalidate_contradicted_facts() {
-    let (_h, m) = build("time");
+fn later_sessions_invalidate_contradicted_facts(b: Backend) {
+    let (_h, m) = build("time", b);
     // Giulia stopped swimming: only Marco swims now; history shows both.
     let now = q(
         &m,
         "MATCH (p:Person)-[:PRACTISES]->(:Sport {name: 'swimming'}) RETURN collect(p.name) AS who",
     );
     assert_eq!(now, vec![json!({"who": ["Marco"]})]);
-    let hist = query(m.graph.graph(), "MATCH (p:Person)-[:PRACTISES]->(:Sport {name: 'swimming'}) RETURN p.name AS who ORDER BY who", &QueryOpts { history: true, ..Default::default() }).unwrap().objects();
+    let hist = m.graph.query("MATCH (p:Person)-[:PRACTISES]->(:Sport {name: 'swimming'}) RETURN p.name AS who ORDER BY who", &QueryOpts { history: true, ..Default::default() }).unwrap().objects();
     assert_eq!(
         hist,
         vec![json!({"who": "Giulia"}), json!({"who": "Marco"})]
@@ -173,9 +266,8 @@ fn later_sessions_invalidate_contradicted_facts() {
     assert_eq!(f, vec![json!({"f": null})]);
 }
 
-#[test]
-fn the_executor_answers_counting_and_grouping_queries() {
-    let (_h, m) = build("exec");
+fn the_executor_answers_counting_and_grouping_queries(b: Backend) {
+    let (_h, m) = build("exec", b);
     let fails = q(&m, "MATCH (p:Person)-[r:PERFORMED]->(y:YogaPose) WHERE r.success = false RETURN y.name AS pose, count(*) AS fails ORDER BY fails DESC, pose LIMIT 2");
     assert_eq!(
         fails,
@@ -198,7 +290,9 @@ fn the_executor_answers_counting_and_grouping_queries() {
             json!({"name": "Marco", "job": "teacher"})
         ]
     );
-    let hop2 = q(&m, "MATCH (a:Person {name: 'Giulia'})-[:ENJOYS]->(:Hobby)<-[:ENJOYS]-(b:Person) RETURN DISTINCT b.name AS other");
+    // `b <> a`: openCypher never walks one relationship twice in a pattern,
+    // FalkorDB does (Giulia would find herself through her own hobby).
+    let hop2 = q(&m, "MATCH (a:Person {name: 'Giulia'})-[:ENJOYS]->(:Hobby)<-[:ENJOYS]-(b:Person) WHERE b <> a RETURN DISTINCT b.name AS other");
     assert_eq!(hop2, vec![json!({"other": "Marco"})]);
     let by_level = q(&m, "MATCH (l:TrainingLevel)<-[:HAS_LEVEL]-(p:Person)-[r:PERFORMED]->(y:YogaPose) RETURN l.level AS level, sum(CASE WHEN r.success THEN 1 ELSE 0 END) AS ok, count(r) AS tries ORDER BY level");
     assert_eq!(
@@ -210,7 +304,7 @@ fn the_executor_answers_counting_and_grouping_queries() {
         ]
     );
     let avg = q(&m, "MATCH (p:Person {name: 'Giulia'})-[r:PERFORMED]->(y:YogaPose) WHERE r.mean_error IS NOT NULL RETURN round(avg(r.mean_error), 1) AS e, min(r.time_held_s) AS lo, max(r.frames) AS hi");
-    assert_eq!(avg, vec![json!({"e": 16.0, "lo": 3.0, "hi": 600})]);
+    assert_eq!(avg, vec![json!({"e": 16, "lo": 3, "hi": 600})]);
     let none = q(
         &m,
         "MATCH (p:Person)-[:PRACTISES]->(:Sport {name: 'rowing'}) RETURN count(p) AS n",
@@ -220,17 +314,16 @@ fn the_executor_answers_counting_and_grouping_queries() {
     assert_eq!(listed, vec![json!({"l": 1}), json!({"l": 1})]);
 }
 
-#[test]
-fn bad_queries_say_what_and_where() {
-    let (_h, m) = build("errors");
-    let g = m.graph.graph();
+fn bad_queries_say_what_and_where(b: Backend) {
+    let (_h, m) = build("errors", b);
+    let g = m.graph.as_ref();
+    let query = |src: &str, o: &QueryOpts| g.query(src, o);
     let o = QueryOpts::default();
-    match query(g, "MATCH (p:Person RETURN p", &o) {
+    match query("MATCH (p:Person RETURN p", &o) {
         Err(CypherError::Syntax { line, col, .. }) => assert_eq!((line, col), (1, 7)),
         other => panic!("{other:?}"),
     }
     match query(
-        g,
         "MATCH (p:Person)\nCREATE (p)-[:ENJOYS]->(:Hobby {name: 'x'}) RETURN p",
         &o,
     ) {
@@ -239,7 +332,7 @@ fn bad_queries_say_what_and_where() {
         }
         other => panic!("{other:?}"),
     }
-    let e = query(g, "MATCH (p:Sprot) RETURN p", &o).unwrap_err();
+    let e = query("MATCH (p:Sprot) RETURN p", &o).unwrap_err();
     assert!(
         matches!(&e, CypherError::Unknown { kind, name, col: 10, .. } if kind == "label" && name == "Sprot"),
         "{e}"
@@ -249,7 +342,6 @@ fn bad_queries_say_what_and_where() {
         "lists the known labels: {e}"
     );
     let e = query(
-        g,
         "MATCH (p:Person)-[r:PERFORMED]->(y) WHERE r.sucess RETURN y",
         &o,
     )
@@ -258,20 +350,19 @@ fn bad_queries_say_what_and_where() {
         matches!(&e, CypherError::Unknown { kind, name, .. } if kind == "property" && name == "sucess"),
         "{e}"
     );
-    let e = query(g, "MATCH (p:Person)-[:LIKES]->(y) RETURN y", &o).unwrap_err();
+    let e = query("MATCH (p:Person)-[:LIKES]->(y) RETURN y", &o).unwrap_err();
     assert!(
         matches!(&e, CypherError::Unknown { kind, .. } if kind == "relationship type"),
         "{e}"
     );
-    let e = query(g, "MATCH (p:Person) RETURN q.name", &o).unwrap_err();
+    let e = query("MATCH (p:Person) RETURN q.name", &o).unwrap_err();
     assert!(
         matches!(&e, CypherError::Unknown { kind, .. } if kind == "variable"),
         "{e}"
     );
-    let e = query(g, "MATCH (p:Person) DETACH DELETE p", &o).unwrap_err();
+    let e = query("MATCH (p:Person) DETACH DELETE p", &o).unwrap_err();
     assert!(matches!(e, CypherError::Write { .. }), "{e}");
     let limited = query(
-        g,
         "MATCH (n) RETURN n",
         &QueryOpts {
             row_limit: 3,
@@ -280,8 +371,12 @@ fn bad_queries_say_what_and_where() {
     )
     .unwrap();
     assert!(limited.truncated && limited.rows.len() == 3);
+    if b == Backend::Falkor {
+        // A server has no cap on the rows a clause makes on the way; its
+        // time limit stops a runaway query instead.
+        return;
+    }
     let e = query(
-        g,
         "MATCH (a), (b), (c) RETURN count(*)",
         &QueryOpts {
             max_rows: 1000,
@@ -292,10 +387,11 @@ fn bad_queries_say_what_and_where() {
     assert!(matches!(e, CypherError::TooManyRows(1000)), "{e}");
 }
 
-#[test]
-fn reingest_changes_nothing_and_the_store_survives_reopening() {
-    let (home, mut m) = build("idem");
-    let before = std::fs::read(graph_path(&home)).unwrap();
+fn reingest_changes_nothing_and_the_store_survives_reopening(b: Backend) {
+    let (home, mut m) = build("idem", b);
+    let before = canonical(m.graph.graph());
+    let file = || std::fs::read(graph_path(&home)).ok();
+    let bytes = file();
     let mut llm = FakeLlm::new([]);
     let mut ex = LlmExtractor { llm: &mut llm };
     let mut emb = FakeEmbedder { dim: 64 };
@@ -314,21 +410,24 @@ fn reingest_changes_nothing_and_the_store_survives_reopening() {
         "{r:?}"
     );
     assert_eq!(r.chunks_added, 0);
-    assert_eq!(std::fs::read(graph_path(&home)).unwrap(), before);
-    // The view kept up in place equals the one rebuilt from snapshot + journal.
-    let reopened = GraphStore::open(&graph_path(&home)).unwrap();
-    assert_eq!(canonical(reopened.graph()), canonical(m.graph.graph()));
-    assert!(
-        home.join("graph/graph.journal").exists(),
-        "later sessions are journal records"
-    );
+    assert_eq!(file(), bytes);
+    assert_eq!(canonical(m.graph.graph()), before);
+    // The view kept up in place equals the one read again from the store
+    // (snapshot + journal, or the server).
+    let reopened = home.target.open().unwrap();
+    assert_eq!(canonical(reopened.graph()), before);
+    if b == Backend::Embedded {
+        assert!(
+            home.join("graph/graph.journal").exists(),
+            "later sessions are journal records"
+        );
+    }
 }
 
 /// A lab's folders: everyone's first session is `s1`. Each person attends a
 /// session of their own, and an unchanged re-ingest extracts nothing.
-#[test]
-fn sessions_named_alike_for_everyone_stay_apart_per_person() {
-    let home = tmp("s1-everyone");
+fn sessions_named_alike_for_everyone_stay_apart_per_person(b: Backend) {
+    let home = home("s1-everyone", b);
     let mem_dir = home.join("memories");
     for (user, sport) in [("ada", "swimming"), ("bruno", "rowing"), ("carla", "judo")] {
         session(
@@ -341,7 +440,7 @@ fn sessions_named_alike_for_everyone_stay_apart_per_person() {
         );
     }
     let reply = |sport: &str| json!({"current_sports": [{"name": sport, "frequency": "weekly"}], "past_sports": [], "hobbies": [], "interests": [], "job": [], "feedback": [], "emotions": [], "difficulties": [], "other": []});
-    let mut m = Memory::open(&home, None, &PoseLibrary::embedded()).unwrap();
+    let mut m = open(&home, None);
     let mut llm = FakeLlm::new([reply("swimming"), reply("rowing"), reply("judo")]);
     let r = m
         .ingest(
@@ -384,11 +483,10 @@ fn sessions_named_alike_for_everyone_stay_apart_per_person() {
 /// A store written before sessions were keyed per person: Ada's and Bruno's
 /// `s1` were one node. Ingesting them again gives each a session of their
 /// own, moves their attendance there, and counts each one session.
-#[test]
-fn a_legacy_shared_session_node_is_split_per_person() {
+fn a_legacy_shared_session_node_is_split_per_person(b: Backend) {
     use tutor_engine::memory::graph::model::{Node, Props, StoredEdge};
     use tutor_engine::memory::graph::store::{node_id, ChangeSet};
-    let home = tmp("legacy-s1");
+    let home = home("legacy-s1", b);
     let mem_dir = home.join("memories");
     for (user, sport) in [("ada", "swimming"), ("bruno", "rowing")] {
         session(
@@ -408,7 +506,7 @@ fn a_legacy_shared_session_node_is_split_per_person() {
             ("key".to_string(), json!(key)),
         ]),
     };
-    let mut m = Memory::open(&home, None, &PoseLibrary::embedded()).unwrap();
+    let mut m = open(&home, None);
     let attended = |who: &str| StoredEdge {
         from: node_id("Person", who),
         to: node_id("Session", "s1"),
@@ -476,7 +574,7 @@ fn canonical(g: &tutor_engine::memory::graph::model::Graph) -> (Vec<String>, Vec
 
 #[test]
 fn a_journal_record_torn_by_a_crash_is_a_change_that_never_happened() {
-    let (home, m) = build("torn");
+    let (home, m) = build("torn", Backend::Embedded);
     let jp = home.join("graph/graph.journal");
     let full = std::fs::read(&jp).unwrap();
     let records = full.iter().filter(|&&b| b == b'\n').count();
@@ -535,10 +633,10 @@ fn a_journal_record_torn_by_a_crash_is_a_change_that_never_happened() {
     );
 }
 
-#[test]
-fn a_failed_extraction_leaves_the_graph_as_it_was() {
-    let (home, mut m) = build("fail");
-    let before = std::fs::read(graph_path(&home)).unwrap();
+fn a_failed_extraction_leaves_the_graph_as_it_was(b: Backend) {
+    let (home, mut m) = build("fail", b);
+    let file = || std::fs::read(graph_path(&home)).ok();
+    let (before, bytes) = (canonical(m.graph.graph()), file());
     let extra = home.join("more");
     session(
         &extra,
@@ -556,13 +654,14 @@ fn a_failed_extraction_leaves_the_graph_as_it_was() {
         matches!(&r.outcomes[0], Outcome::Failed { user, .. } if user == "Luca"),
         "{r:?}"
     );
-    assert_eq!(std::fs::read(graph_path(&home)).unwrap(), before);
+    assert_eq!(file(), bytes);
+    assert_eq!(canonical(home.target.open().unwrap().graph()), before);
     assert!(m.graph.graph().person("luca").is_none());
 }
 
 #[test]
 fn a_corrupt_store_is_detected_at_open() {
-    let (home, _m) = build("corrupt");
+    let (home, _m) = build("corrupt", Backend::Embedded);
     let p = graph_path(&home);
     let mut bytes = std::fs::read(&p).unwrap();
     let n = bytes.len();
@@ -575,9 +674,8 @@ fn a_corrupt_store_is_detected_at_open() {
     );
 }
 
-#[test]
-fn forget_removes_a_person_everywhere() {
-    let (home, mut m) = build("forget");
+fn forget_removes_a_person_everywhere(b: Backend) {
+    let (home, mut m) = build("forget", b);
     let r = m.forget("giulia", &home.join("memories")).unwrap();
     assert!(r.found());
     assert_eq!(r.graph.sessions, 2);
@@ -602,14 +700,24 @@ fn forget_removes_a_person_everywhere() {
     );
     let rag = m.rag.as_ref().unwrap();
     assert!(rag.chunks().iter().all(|c| c.user != "Giulia"));
-    let reopened = GraphStore::open(&graph_path(&home)).unwrap();
+    let reopened = home.target.open().unwrap();
     assert!(reopened.graph().person("giulia").is_none());
+    assert_eq!(
+        reopened
+            .query(
+                "MATCH (p:Person) RETURN count(p) AS n",
+                &QueryOpts::default()
+            )
+            .unwrap()
+            .objects(),
+        vec![json!({"n": 2})]
+    );
     assert!(!m.forget("giulia", &home.join("memories")).unwrap().found());
 }
 
 #[test]
 fn rag_fuses_bm25_and_dense_ranks_and_filters_by_user() {
-    let (_h, m) = build("rag");
+    let (_h, m) = build("rag", Backend::Embedded);
     let rag = m.rag.as_ref().unwrap();
     let mut emb = FakeEmbedder { dim: 64 };
     use tutor_engine::memory::embed::Embedder;
@@ -624,9 +732,8 @@ fn rag_fuses_bm25_and_dense_ranks_and_filters_by_user() {
     assert!(!only.is_empty() && only.iter().all(|h| h.chunk.user == "Marco"));
 }
 
-#[test]
-fn exports_parse_in_their_formats() {
-    let (_h, m) = build("export");
+fn exports_parse_in_their_formats(b: Backend) {
+    let (_h, m) = build("export", b);
     let g = m.graph.graph();
     let cy = export(g, Format::Cypher);
     let statements: Vec<&str> = cy
@@ -649,12 +756,11 @@ fn exports_parse_in_their_formats() {
     assert_eq!(js["nodes"].as_array().unwrap().len(), g.nodes.len());
 }
 
-#[test]
-fn recall_by_identity_renders_the_two_hop_subgraph_and_the_current_level() {
+fn recall_by_identity_renders_the_two_hop_subgraph_and_the_current_level(b: Backend) {
     use tutor_engine::memory::graph::recall::GraphRecall;
     use tutor_engine::memory::recall::MemoryRecall;
-    let (home, _m) = build("recall");
-    let r = GraphRecall::new(graph_path(&home))
+    let (home, _m) = build("recall", b);
+    let r = GraphRecall::new(home.target.clone())
         .recall("giulia")
         .unwrap()
         .unwrap();
@@ -676,8 +782,71 @@ fn recall_by_identity_renders_the_two_hop_subgraph_and_the_current_level() {
         "{}",
         r.facts
     );
-    assert!(GraphRecall::new(graph_path(&home))
+    assert!(GraphRecall::new(home.target.clone())
         .recall("nobody")
         .unwrap()
         .is_none());
+}
+
+/// The server holds what the embedded store holds: the same fixture read
+/// back from FalkorDB (attempts, maps, times, custom labels) is the same
+/// graph, and the same questions get the same answers natively.
+#[test]
+fn falkordb_holds_and_answers_what_the_embedded_store_does() {
+    use tutor_engine::memory::graph::model::{Node, Props};
+    use tutor_engine::memory::graph::store::{node_id, ChangeSet};
+    let (_e, mut e) = build("same-e", Backend::Embedded);
+    let (fh, mut f) = build("same-f", Backend::Falkor);
+    // Text that would end a Cypher string, and text that is not ASCII.
+    let odd = "O'Brien \\ \"quoted\"\nnew line ünïcödé 😀 `tick`";
+    let cs = ChangeSet {
+        nodes: vec![Node {
+            id: node_id("Hobby", "odd"),
+            label: "Hobby".into(),
+            props: Props::from_iter([
+                ("name".to_string(), json!(odd)),
+                ("key".to_string(), json!("odd")),
+                ("list".to_string(), json!(["a", "b'c"])),
+                ("f".to_string(), json!(0.1)),
+            ]),
+        }],
+        ..Default::default()
+    };
+    e.graph.apply(&cs).unwrap();
+    f.graph.apply(&cs).unwrap();
+    let reread = fh.target.open().unwrap();
+    assert_eq!(canonical(reread.graph()), canonical(e.graph.graph()));
+    for src in [
+        "MATCH (p:Person)-[r:PERFORMED]->(y:YogaPose) RETURN p.name AS who, y.name AS pose, r.success AS ok, r.joint_errors AS j ORDER BY who, pose, ok",
+        "MATCH (p:Person {name: 'GIULIA'})-[:PRACTISES]->(s:Sport) RETURN s.name AS s ORDER BY s",
+        "MATCH (p:Person)-[:ENJOYS]->(h:Hobby) WHERE h.name = 'Paintings' RETURN p.name AS p ORDER BY p",
+        "MATCH (h:Hobby) WHERE h.name STARTS WITH 'O' RETURN h.name AS n, h.custom AS c",
+        "MATCH (p:Person)-[r:PRACTISES]->(s) RETURN p, r, s ORDER BY p.name, s.name",
+    ] {
+        assert_eq!(q(&f, src), q(&e, src), "{src}");
+    }
+}
+
+/// A server that goes away is a named error, never an empty memory.
+#[test]
+fn a_lost_graph_server_is_named_and_the_memory_dataset_stays() {
+    let (home, m) = build("lost", Backend::Falkor);
+    drop(m);
+    let Home {
+        dir,
+        target,
+        _server,
+    } = home;
+    let mut server = _server.unwrap();
+    server.stop();
+    let e = Memory::open_on(&dir, &target, None, &PoseLibrary::embedded())
+        .err()
+        .expect("no server");
+    assert!(e.is_unreachable(), "{e}");
+    let text = e.to_string();
+    assert!(
+        text.contains("cannot be reached") && text.contains("tutor memory ingest"),
+        "{text}"
+    );
+    assert!(dir.join("memories/giulia").exists());
 }

@@ -5,11 +5,10 @@ use anyhow::{Context, Result};
 use clap::Subcommand;
 use std::path::PathBuf;
 use std::time::Duration;
-use tutor_engine::memory::graph::cypher::{query, QueryOpts};
+use tutor_engine::memory::graph::backend::GraphTarget;
+use tutor_engine::memory::graph::cypher::QueryOpts;
 use tutor_engine::memory::graph::export::{export, Format};
 use tutor_engine::memory::graph::schema::Schema;
-use tutor_engine::memory::graph::store::GraphStore;
-use tutor_engine::memory::graph_path;
 
 #[derive(Subcommand)]
 pub enum GraphCommand {
@@ -47,7 +46,7 @@ pub fn run(home: &Home, cmd: GraphCommand) -> Result<()> {
         print!("{}", Schema::embedded().markdown());
         return Ok(());
     }
-    let store = GraphStore::open(&graph_path(&home.root))?;
+    let store = GraphTarget::for_home(&home.root)?.open()?;
     let g = store.graph();
     match cmd {
         GraphCommand::Query {
@@ -63,7 +62,7 @@ pub fn run(home: &Home, cmd: GraphCommand) -> Result<()> {
                 time_limit: Duration::from_millis(timeout_ms),
                 ..Default::default()
             };
-            let r = query(g, &cypher, &opts)?;
+            let r = store.query(&cypher, &opts)?;
             if json {
                 println!("{}", serde_json::to_string(&r.objects())?);
                 if r.truncated {

@@ -189,6 +189,12 @@ fn stray_temps(c: &mut Checker, dir: &Path, vectors: Option<&str>) -> Result<(),
 
 /// The graph's people (their names as stored), after any repair.
 fn check_graph(c: &mut Checker) -> Result<Vec<String>, MemoryError> {
+    let target = super::graph::backend::GraphTarget::for_home(c.home)?;
+    if !target.is_embedded() {
+        // A server's graph has no files here to tear; what it holds is read.
+        let g = target.open()?;
+        return Ok(people(g.graph()));
+    }
     let path = graph_path(c.home);
     let journal = path.with_extension("journal");
     let store = match GraphStore::open(&path) {
@@ -224,13 +230,15 @@ fn check_graph(c: &mut Checker) -> Result<Vec<String>, MemoryError> {
             c.done(i);
         }
     }
-    Ok(store
-        .graph()
-        .nodes
+    Ok(people(store.graph()))
+}
+
+fn people(g: &super::graph::model::Graph) -> Vec<String> {
+    g.nodes
         .iter()
         .filter(|n| n.label == "Person")
         .map(|n| n.name().to_string())
-        .collect())
+        .collect()
 }
 
 /// Session folders: cut off by a crash, temporary files of a write that never

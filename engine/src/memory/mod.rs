@@ -4,11 +4,12 @@
 
 use crate::memory::dataset::user_dir_name;
 use crate::memory::embed::Embedder;
+use crate::memory::graph::backend::{BadTarget, GraphBackend, GraphTarget};
 use crate::memory::graph::forget::{self, Forgotten};
 use crate::memory::graph::ingest::{self, Extractor, IngestError, Outcome};
 use crate::memory::graph::resolve::Resolver;
 use crate::memory::graph::sources::{self, SourceError};
-use crate::memory::graph::store::{GraphStore, StoreError};
+use crate::memory::graph::store::StoreError;
 use crate::memory::rag::{RagError, RagIndex};
 use crate::trainer::PoseLibrary;
 use std::path::{Path, PathBuf};
@@ -33,6 +34,8 @@ pub enum MemoryError {
     Rag(#[from] RagError),
     #[error(transparent)]
     Lock(#[from] lock::LockError),
+    #[error(transparent)]
+    Target(#[from] BadTarget),
     #[error(
         "the RAG index at {path} is missing while the graph knows {people} people; \
          rebuild it with `tutor memory ingest <memories folder>` (answering from an empty index \
@@ -57,6 +60,63 @@ pub fn rag_dir(home: &Path) -> PathBuf {
     home.join("rag")
 }
 
+/// Memory folders whose ingest found the graph server unreachable, one path
+/// a line: the next ingest on this home adds them first. The folders stay the
+/// truth; this only remembers which to read again.
+pub fn pending_path(home: &Path) -> PathBuf {
+    home.join("graph").join("pending-ingest.txt")
+}
+
+/// The queued folders that still exist.
+pub fn pending(home: &Path) -> Vec<PathBuf> {
+    std::fs::read_to_string(pending_path(home))
+        .unwrap_or_default()
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(PathBuf::from)
+        .filter(|p| p.exists())
+        .collect()
+}
+
+/// Add `dir` to the queue (once), or with `None` empty it.
+pub fn set_pending(home: &Path, dir: Option<&Path>) -> Result<(), MemoryError> {
+    let path = pending_path(home);
+    let io = |source| MemoryError::Io {
+        path: path.clone(),
+        source,
+    };
+    let mut all = pending(home);
+    match dir {
+        Some(d) if !all.iter().any(|p| p == d) => all.push(d.to_path_buf()),
+        Some(_) => return Ok(()),
+        None => all.clear(),
+    }
+    if all.is_empty() {
+        return match std::fs::remove_file(&path) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(io(e)),
+            _ => Ok(()),
+        };
+    }
+    std::fs::create_dir_all(home.join("graph")).map_err(io)?;
+    let text: String = all.iter().map(|p| format!("{}\n", p.display())).collect();
+    crate::util::write_atomic(&path, text.as_bytes()).map_err(|e| MemoryError::Io {
+        path: e.path,
+        source: e.cause,
+    })
+}
+
+impl MemoryError {
+    /// The graph server could not be reached (the session goes on; its
+    /// ingest waits in the queue).
+    pub fn is_unreachable(&self) -> bool {
+        matches!(
+            self,
+            MemoryError::Store(StoreError::Unreachable { .. })
+                | MemoryError::Ingest(IngestError::Store(StoreError::Unreachable { .. }))
+        )
+    }
+}
+
 #[derive(Debug, Clone, Default, serde::Serialize)]
 pub struct IngestReport {
     pub outcomes: Vec<Outcome>,
@@ -76,7 +136,7 @@ impl IngestReport {
 
 pub struct Memory {
     home: PathBuf,
-    pub graph: GraphStore,
+    pub graph: Box<dyn GraphBackend>,
     pub rag: Option<RagIndex>,
     pub resolver: Resolver,
     /// Held by a writer from before the store is read until it is dropped.
@@ -91,10 +151,22 @@ impl Memory {
         embedder: Option<&dyn Embedder>,
         poses: &PoseLibrary,
     ) -> Result<Self, MemoryError> {
+        Self::open_on(home, &GraphTarget::for_home(home)?, embedder, poses)
+    }
+
+    /// As [`Memory::open`], with the graph at `target` (the home's own
+    /// store, or a lab's server).
+    pub fn open_on(
+        home: &Path,
+        target: &GraphTarget,
+        embedder: Option<&dyn Embedder>,
+        poses: &PoseLibrary,
+    ) -> Result<Self, MemoryError> {
         // Taken before anything is read: a writer that read before another
-        // wrote would write back without the other's people.
+        // wrote would write back without the other's people. (On a server,
+        // it still guards this home's index; the server orders the writes.)
         let lock = lock::HomeLock::acquire(home, &mut |s| tracing::warn!("{s}"))?;
-        let graph = GraphStore::open(&graph_path(home))?;
+        let graph = target.open()?;
         let rag = Some(RagIndex::open(&rag_dir(home), embedder)?);
         Ok(Memory {
             home: home.to_path_buf(),
@@ -115,10 +187,16 @@ impl Memory {
         embedder: Option<&dyn Embedder>,
         poses: &PoseLibrary,
     ) -> Result<Self, MemoryError> {
-        let graph = GraphStore::open(&graph_path(home))?;
+        let target = GraphTarget::for_home(home)?;
+        let graph = target.open()?;
         let dir = rag_dir(home);
         let rag = match embedder {
             None => None,
+            // A shared server knows the people other robots met; this
+            // home's index holds only the sessions ingested here.
+            Some(e) if !dir.join("chunks.json").exists() && !target.is_embedded() => {
+                Some(RagIndex::in_memory(e)?)
+            }
             Some(e) if !dir.join("chunks.json").exists() => {
                 let people = graph
                     .graph()
@@ -158,7 +236,7 @@ impl Memory {
             ..Default::default()
         };
         for doc in &docs {
-            let outcome = ingest::ingest(&mut self.graph, &self.resolver, extractor, doc)?;
+            let outcome = ingest::ingest(self.graph.as_mut(), &self.resolver, extractor, doc)?;
             if !matches!(outcome, Outcome::Failed { .. }) {
                 if let (Some(rag), Some(e)) = (self.rag.as_mut(), embedder.as_deref_mut()) {
                     report.chunks_added += rag.add(doc, e)?;

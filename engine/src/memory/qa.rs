@@ -229,7 +229,7 @@ pub fn answer_by_code(
         history: opts.history,
         ..Default::default()
     };
-    let r = match cypher::query(g, &planned.cypher, &qo) {
+    let r = match memory.graph.query(&planned.cypher, &qo) {
         Ok(r) => r,
         Err(e) => {
             tracing::warn!(query = %planned.cypher, "the planned query failed: {e}");
@@ -387,7 +387,10 @@ pub fn ask(
                     history: opts.history,
                     ..Default::default()
                 };
-                match cypher::query(g, a.query.as_deref().expect("a query"), &qo) {
+                match memory
+                    .graph
+                    .query(a.query.as_deref().expect("a query"), &qo)
+                {
                     Ok(r) => {
                         let mut shown = r.clone();
                         shown.rows.truncate(MAX_ROWS_IN_CONTEXT);

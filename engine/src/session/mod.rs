@@ -225,13 +225,35 @@ fn ingest_dir(
     llm: &mut dyn crate::llm::LanguageModel,
     dir: PathBuf,
 ) -> Result<crate::memory::IngestReport, crate::memory::MemoryError> {
-    let mut mem = crate::memory::Memory::open(&target.home, target.embedder.as_deref(), poses)?;
+    use crate::memory::{pending, set_pending, Memory};
+    // Folders a lost graph server left waiting go first; this one waits too
+    // if the server is still away (its memory dataset is already on disk).
+    let waiting = pending(&target.home);
+    let queue = |e: crate::memory::MemoryError| {
+        if e.is_unreachable() {
+            if let Err(q) = set_pending(&target.home, Some(&dir)) {
+                tracing::warn!("could not queue {} for the next ingest: {q}", dir.display());
+            }
+        }
+        e
+    };
+    let mut mem = Memory::open(&target.home, target.embedder.as_deref(), poses).map_err(queue)?;
     let mut ex = crate::memory::graph::extract::LlmExtractor { llm };
     let emb: Option<&mut dyn crate::memory::embed::Embedder> = match target.embedder.as_mut() {
         Some(e) => Some(e.as_mut()),
         None => None,
     };
-    mem.ingest(&[dir], &mut ex, emb, &mut |_| {})
+    let mut dirs = waiting.clone();
+    if !dirs.contains(&dir) {
+        dirs.push(dir.clone());
+    }
+    let r = mem
+        .ingest(&dirs, &mut ex, emb, &mut |_| {})
+        .map_err(queue)?;
+    if !waiting.is_empty() {
+        set_pending(&target.home, None)?;
+    }
+    Ok(r)
 }
 
 /// A console's view into a running session (reply pieces, frames).

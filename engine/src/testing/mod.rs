@@ -18,6 +18,8 @@
 //! | [`MemoryRecall`](crate::memory::recall::MemoryRecall) | [`FakeRecall`] | summaries on disk, the knowledge graph |
 //!
 //! [`Scratch`] is a test's temporary folder (a `tempfile::TempDir`).
+//! [`falkor::FalkorServer`] is no fake: a real FalkorDB on a free loopback
+//! port, for the graph contract suite that runs on both backends.
 //!
 //! [`contract`] states what each seam promises; the same suite runs on the
 //! fake (`engine/tests/contracts.rs`) and on the real adapter
@@ -25,6 +27,7 @@
 
 pub mod contract;
 pub mod embed;
+pub mod falkor;
 pub mod llm;
 pub mod perception;
 pub mod recall;

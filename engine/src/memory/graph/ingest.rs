@@ -4,11 +4,12 @@
 //! find. The merge is planned against the current graph as a [`ChangeSet`] and
 //! applied as one unit, so a failed session leaves the graph as it was.
 
+use super::backend::GraphBackend;
 use super::model::{Graph, Node, Props, StoredEdge};
 use super::resolve::{normalise, Resolver};
 use super::schema::{Schema, RELATED_TO};
 use super::sources::SessionDoc;
-use super::store::{node_id, ChangeSet, GraphStore, StoreError};
+use super::store::{node_id, ChangeSet, StoreError};
 use crate::memory::dataset::summary::is_none;
 use serde_json::{json, Value};
 use std::collections::HashMap;
@@ -76,7 +77,7 @@ pub enum IngestError {
 /// Ingest `doc` into `store`. Extraction errors are an outcome (the session is
 /// recorded as failed and the graph is untouched); store errors are errors.
 pub fn ingest(
-    store: &mut GraphStore,
+    store: &mut dyn GraphBackend,
     resolver: &Resolver,
     extractor: &mut dyn Extractor,
     doc: &SessionDoc,

@@ -1,20 +1,20 @@
 //! Recall by identity from the knowledge graph: a known user's two-hop
 //! subgraph, rendered for the interaction manager's prompt.
 
+use super::backend::GraphTarget;
 use super::render;
-use super::store::GraphStore;
 use crate::memory::recall::{MemoryRecall, RecallError, Recollection};
-use std::path::PathBuf;
 
 pub struct GraphRecall {
-    pub path: PathBuf,
+    pub target: GraphTarget,
     pub max_chars: usize,
 }
 
 impl GraphRecall {
-    pub fn new(path: PathBuf) -> Self {
+    /// Recall from `target`: a home's store (a path) or a lab's server.
+    pub fn new(target: impl Into<GraphTarget>) -> Self {
         Self {
-            path,
+            target: target.into(),
             max_chars: 900,
         }
     }
@@ -24,7 +24,10 @@ impl MemoryRecall for GraphRecall {
     fn recall(&self, user: &str) -> Result<Option<Recollection>, RecallError> {
         // Opened per call: a recall happens once a session, and the store may
         // have changed since (another session ended, an operator forgot someone).
-        let store = GraphStore::open(&self.path).map_err(|e| RecallError::Graph(e.to_string()))?;
+        let store = self
+            .target
+            .open()
+            .map_err(|e| RecallError::Graph(e.to_string()))?;
         let g = store.graph();
         let Some(p) = g.person(user) else {
             return Ok(None);

@@ -31,6 +31,10 @@ pub enum StoreError {
     Corrupt { path: PathBuf, what: String },
     #[error("graph datastore (indradb): {0}")]
     Indradb(String),
+    #[error("graph server {location} cannot be reached ({what}); start it (README: \"A lab's shared memory\") or run with --graph embedded; a session's memory stays on disk and `tutor memory ingest` adds it later")]
+    Unreachable { location: String, what: String },
+    #[error("graph server {location}: {what}")]
+    Server { location: String, what: String },
     #[error("graph name {0:?} is not a valid identifier (letters, digits, _ and - only)")]
     BadIdentifier(String),
 }

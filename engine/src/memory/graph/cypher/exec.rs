@@ -543,7 +543,7 @@ impl<'g> Exec<'g> {
     }
 }
 
-fn resolver() -> &'static crate::memory::graph::resolve::Resolver {
+pub(crate) fn resolver() -> &'static crate::memory::graph::resolve::Resolver {
     static R: std::sync::OnceLock<crate::memory::graph::resolve::Resolver> =
         std::sync::OnceLock::new();
     R.get_or_init(|| {

@@ -141,12 +141,15 @@ impl Exec<'_> {
             out.retain(|(v, _, _)| seen.insert(row_key(v)));
         }
         if !proj.order.is_empty() {
-            let mut cols = names.clone();
-            cols.extend(t.cols.iter().cloned());
+            // A RETURN alias wins over the variable it shadows (`RETURN
+            // s.name AS s ORDER BY s` orders by the name): names are looked
+            // up from the end.
+            let mut cols = t.cols.clone();
+            cols.extend(names.iter().cloned());
             let mut keyed = Vec::with_capacity(out.len());
             for (vals, src, slots) in out {
-                let mut row = vals.clone();
-                row.extend(src.iter().cloned());
+                let mut row = src.clone();
+                row.extend(vals.iter().cloned());
                 let mut k = Vec::new();
                 for (e, _) in &proj.order {
                     // An ORDER BY expression that is a projected item is its column.

@@ -1,0 +1,833 @@
+//! The graph on a FalkorDB server: one memory for every robot of a lab.
+//!
+//! The server holds the graph natively (labels, relationship types and
+//! properties as the schema names them; one relationship per pose attempt;
+//! a map property, which FalkorDB cannot store, as its JSON text), so a
+//! lab's own tools can query it. It holds two graphs: `NAME`, everything
+//! ever learnt, and `NAME:now`, without the facts a later session ended, so
+//! that a question runs natively on the server and sees what the embedded
+//! executor sees (ended facts only when the question asks for history).
+//! Both are written from the same change set in one MULTI/EXEC, so no other
+//! robot's command runs between the two; each statement is atomic on the
+//! server, so another robot never reads half of one.
+//!
+//! Planning (ingest, forget) and identity recall read a mirror of the graph
+//! loaded when the store is opened, as the embedded store reads its file;
+//! a node's name and key are set only when the server creates the node, so
+//! two robots that both see a sport for the first time write one node.
+
+use super::backend::GraphBackend;
+use super::cypher::{self, CypherError, QueryOpts, QueryResult};
+use super::model::{Graph, Node, Props, StoredEdge};
+use super::schema::{PropType, Schema};
+use super::store::{ChangeSet, GraphStore, StoreError};
+use falkordb::{
+    FalkorClientBuilder, FalkorConnectionInfo, FalkorSyncClient, FalkorValue, SyncGraph,
+};
+use serde_json::{json, Value};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::fmt::Write as _;
+use std::sync::Mutex;
+
+mod rewrite;
+
+/// Labels and types are written into queries as identifiers; anything else
+/// is refused before a query is built.
+fn check_ident(s: &str) -> Result<(), StoreError> {
+    if !s.is_empty()
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+    {
+        Ok(())
+    } else {
+        Err(StoreError::BadIdentifier(s.to_string()))
+    }
+}
+
+fn quote_ident(s: &str) -> String {
+    format!("`{}`", s.replace('`', "``"))
+}
+
+/// A JSON value as a Cypher literal. Strings are single-quoted with the
+/// escapes FalkorDB reads back exactly; everything else is written raw
+/// (FalkorDB keeps `\u` sequences as typed).
+fn literal(v: &Value, out: &mut String) {
+    match v {
+        Value::Null => out.push_str("null"),
+        Value::Bool(b) => out.push_str(if *b { "true" } else { "false" }),
+        Value::Number(n) => match (n.as_i64(), n.as_f64()) {
+            (Some(i), _) => {
+                let _ = write!(out, "{i}");
+            }
+            (None, Some(f)) if f.is_finite() => {
+                let _ = write!(out, "{f:?}");
+            }
+            _ => out.push_str("null"),
+        },
+        Value::String(s) => {
+            out.push('\'');
+            for c in s.chars() {
+                match c {
+                    '\\' => out.push_str("\\\\"),
+                    '\'' => out.push_str("\\'"),
+                    '\n' => out.push_str("\\n"),
+                    '\r' => out.push_str("\\r"),
+                    '\t' => out.push_str("\\t"),
+                    c => out.push(c),
+                }
+            }
+            out.push('\'');
+        }
+        Value::Array(a) => {
+            out.push('[');
+            for (i, x) in a.iter().enumerate() {
+                if i > 0 {
+                    out.push(',');
+                }
+                literal(x, out);
+            }
+            out.push(']');
+        }
+        Value::Object(m) => {
+            out.push('{');
+            for (i, (k, x)) in m.iter().enumerate() {
+                if i > 0 {
+                    out.push(',');
+                }
+                out.push_str(&quote_ident(k));
+                out.push(':');
+                literal(x, out);
+            }
+            out.push('}');
+        }
+    }
+}
+
+fn lit(v: &Value) -> String {
+    let mut s = String::new();
+    literal(v, &mut s);
+    s
+}
+
+/// Properties as FalkorDB stores them: a map, or a list holding one, as
+/// its JSON text.
+fn storable(p: &Props) -> Value {
+    Value::Object(
+        p.iter()
+            .map(|(k, v)| {
+                let nested = match v {
+                    Value::Object(_) => true,
+                    Value::Array(a) => a.iter().any(|x| x.is_object() || x.is_array()),
+                    _ => false,
+                };
+                let v = if nested {
+                    json!(v.to_string())
+                } else {
+                    v.clone()
+                };
+                (k.clone(), v)
+            })
+            .collect(),
+    )
+}
+
+fn hex_id(id: &[u8; 16]) -> Value {
+    json!(crate::util::hex(id))
+}
+
+fn id_from_hex(s: &str) -> Option<[u8; 16]> {
+    if s.len() != 32 {
+        return None;
+    }
+    let mut id = [0u8; 16];
+    for (i, b) in id.iter_mut().enumerate() {
+        *b = u8::from_str_radix(s.get(2 * i..2 * i + 2)?, 16).ok()?;
+    }
+    Some(id)
+}
+
+/// A value read from the server as JSON.
+fn to_json(v: &FalkorValue) -> Value {
+    match v {
+        FalkorValue::None => Value::Null,
+        FalkorValue::Bool(b) => json!(b),
+        FalkorValue::I64(i) => json!(i),
+        FalkorValue::F64(f) if f.is_finite() => json!(f),
+        FalkorValue::F64(_) => Value::Null,
+        FalkorValue::String(s) => json!(s),
+        FalkorValue::Array(a) => Value::Array(a.iter().map(to_json).collect()),
+        FalkorValue::Map(m) => Value::Object(
+            m.iter()
+                .map(|(k, v)| (k.clone(), to_json(v)))
+                .collect::<BTreeMap<_, _>>()
+                .into_iter()
+                .collect(),
+        ),
+        FalkorValue::Node(n) => Value::Object(
+            n.properties
+                .iter()
+                .map(|(k, v)| (k.clone(), to_json(v)))
+                .collect(),
+        ),
+        FalkorValue::Edge(e) => Value::Object(
+            e.properties
+                .iter()
+                .map(|(k, v)| (k.clone(), to_json(v)))
+                .collect(),
+        ),
+        other => json!(format!("{other:?}")),
+    }
+}
+
+/// A server error as the store's error: the connection's, named as such.
+fn server_err(location: &str, e: impl std::fmt::Display) -> StoreError {
+    let what = e.to_string();
+    let lower = what.to_lowercase();
+    if [
+        "connection",
+        "refused",
+        "broken pipe",
+        "timed out",
+        "reset by peer",
+        "no route",
+    ]
+    .iter()
+    .any(|w| lower.contains(w))
+    {
+        StoreError::Unreachable {
+            location: location.to_string(),
+            what,
+        }
+    } else {
+        StoreError::Server {
+            location: location.to_string(),
+            what,
+        }
+    }
+}
+
+pub struct FalkorStore {
+    location: String,
+    name: String,
+    client: FalkorSyncClient,
+    /// FalkorDB's client has no MULTI/EXEC; its Redis client does.
+    writer: Mutex<redis::Connection>,
+    reader: Mutex<SyncGraph>,
+    reader_now: Mutex<SyncGraph>,
+    /// Labels whose `id` index this process has made sure of.
+    indexed: BTreeSet<String>,
+    mirror: GraphStore,
+}
+
+impl FalkorStore {
+    pub fn connect(host: &str, port: u16, name: &str) -> Result<Self, StoreError> {
+        check_ident(name)?;
+        let location = format!("falkordb://{host}:{port}/{name}");
+        let info: FalkorConnectionInfo = format!("falkor://{host}:{port}")
+            .as_str()
+            .try_into()
+            .map_err(|e| server_err(&location, e))?;
+        let client = FalkorClientBuilder::new()
+            .with_connection_info(info)
+            .build()
+            .map_err(|e| server_err(&location, e))?;
+        let writer = redis::Client::open(format!("redis://{host}:{port}/"))
+            .and_then(|c| c.get_connection())
+            .map_err(|e| server_err(&location, e))?;
+        let reader = client.select_graph(name);
+        let reader_now = client.select_graph(format!("{name}:now"));
+        let mut s = FalkorStore {
+            location,
+            name: name.to_string(),
+            client,
+            writer: Mutex::new(writer),
+            reader: Mutex::new(reader),
+            reader_now: Mutex::new(reader_now),
+            indexed: BTreeSet::new(),
+            mirror: GraphStore::in_memory(),
+        };
+        s.refresh()?;
+        Ok(s)
+    }
+
+    fn now_name(&self) -> String {
+        format!("{}:now", self.name)
+    }
+
+    /// Rows of a read-only query on the full graph or the current one; an
+    /// empty graph (no key yet on the server) has no rows.
+    fn rows(
+        &self,
+        now: bool,
+        q: &str,
+        timeout_ms: Option<i64>,
+        limit: usize,
+    ) -> Result<(Vec<String>, Vec<Vec<FalkorValue>>, bool), String> {
+        let g = if now { &self.reader_now } else { &self.reader };
+        let mut g = g.lock().unwrap_or_else(|e| e.into_inner());
+        let b = g.ro_query(q);
+        let b = match timeout_ms {
+            Some(t) => b.with_timeout(t),
+            None => b,
+        };
+        let res = match b.execute() {
+            Ok(r) => r,
+            Err(e) if e.to_string().contains("empty key") => {
+                return Ok((Vec::new(), Vec::new(), false))
+            }
+            Err(e) => return Err(e.to_string()),
+        };
+        let header: Vec<String> = res.header.iter().cloned().collect();
+        let mut rows = Vec::new();
+        let mut more = false;
+        for row in res.data {
+            let row = row.map_err(|e| e.to_string())?;
+            if rows.len() == limit {
+                more = true;
+                break;
+            }
+            rows.push(row.into_values());
+        }
+        Ok((header, rows, more))
+    }
+
+    /// The whole graph as a change set that rebuilds it.
+    fn read_all(&self) -> Result<ChangeSet, StoreError> {
+        let err = |e: String| server_err(&self.location, e);
+        let schema = Schema::embedded();
+        let mut cs = ChangeSet::default();
+        let (_, nodes, _) = self
+            .rows(
+                false,
+                "MATCH (n) RETURN labels(n)[0], properties(n)",
+                None,
+                usize::MAX,
+            )
+            .map_err(err)?;
+        for r in nodes {
+            let label = r.first().and_then(FalkorValue::as_string).cloned();
+            let Value::Object(mut props) = r.get(1).map(to_json).unwrap_or(Value::Null) else {
+                continue;
+            };
+            let id = props
+                .remove("id")
+                .and_then(|v| v.as_str().and_then(id_from_hex));
+            props.remove("_loose");
+            if let (Some(label), Some(id)) = (label, id) {
+                cs.nodes.push(Node { id, label, props });
+            }
+        }
+        let (_, edges, _) = self
+            .rows(
+                false,
+                "MATCH (a)-[r]->(b) RETURN a.id, type(r), b.id, properties(r)",
+                None,
+                usize::MAX,
+            )
+            .map_err(err)?;
+        // Attempts come back one relationship each; the model keeps them as
+        // one edge with a list, in the order they were written.
+        let mut grouped: HashMap<([u8; 16], String, [u8; 16]), usize> = HashMap::new();
+        for r in edges {
+            let s = |i: usize| r.get(i).and_then(FalkorValue::as_string).cloned();
+            let (Some(a), Some(t), Some(b)) = (s(0), s(1), s(2)) else {
+                continue;
+            };
+            let (Some(from), Some(to)) = (id_from_hex(&a), id_from_hex(&b)) else {
+                continue;
+            };
+            let Value::Object(mut props) = r.get(3).map(to_json).unwrap_or(Value::Null) else {
+                continue;
+            };
+            for (k, v) in props.iter_mut() {
+                if schema.relation_property(&t, k) == Some(PropType::Map) {
+                    if let Some(parsed) = v.as_str().and_then(|s| serde_json::from_str(s).ok()) {
+                        *v = parsed;
+                    }
+                }
+            }
+            let per_session = schema.relation(&t).is_some_and(|d| d.per_session);
+            if per_session {
+                for k in ["first_seen", "last_seen", "valid"] {
+                    props.remove(k);
+                }
+                let key = (from, t.clone(), to);
+                let i = *grouped.entry(key).or_insert_with(|| {
+                    cs.edges.push(StoredEdge {
+                        from,
+                        to,
+                        rel_type: t.clone(),
+                        props: Props::from_iter([("attempts".to_string(), json!([]))]),
+                    });
+                    cs.edges.len() - 1
+                });
+                if let Some(Value::Array(a)) = cs.edges[i].props.get_mut("attempts") {
+                    a.push(Value::Object(props));
+                }
+            } else {
+                cs.edges.push(StoredEdge {
+                    from,
+                    to,
+                    rel_type: t,
+                    props,
+                });
+            }
+        }
+        for &i in grouped.values() {
+            if let Some(Value::Array(a)) = cs.edges[i].props.get_mut("attempts") {
+                a.sort_by_key(|x| x.get("_seq").and_then(Value::as_i64).unwrap_or(0));
+                for x in a.iter_mut() {
+                    if let Some(o) = x.as_object_mut() {
+                        o.remove("_seq");
+                    }
+                }
+            }
+        }
+        Ok(cs)
+    }
+
+    fn label_of(&self, cs: &ChangeSet, id: &[u8; 16]) -> Option<String> {
+        cs.nodes
+            .iter()
+            .find(|n| &n.id == id)
+            .map(|n| n.label.clone())
+            .or_else(|| {
+                let g = self.mirror.graph();
+                g.index_of(id).map(|i| g.nodes[i].label.clone())
+            })
+    }
+
+    /// One Cypher statement writing `cs` into one of the two graphs; `now`
+    /// drops the facts a session ended.
+    fn write_query(&self, cs: &ChangeSet, now: bool) -> Result<String, StoreError> {
+        let schema = Schema::embedded();
+        let mut q = String::new();
+        let mut step = 0usize;
+        let mut section = |q: &mut String, body: String| {
+            if step > 0 {
+                q.push(' ');
+            }
+            q.push_str(&body);
+            let _ = write!(q, " WITH count(*) AS _{step}");
+            step += 1;
+        };
+        let node_pat = |var: &str, label: Option<&str>, id: &str| match label {
+            Some(l) => format!("({var}:{} {{id: {id}}})", quote_ident(l)),
+            None => format!("({var} {{id: {id}}})"),
+        };
+        // Nodes, by label: a node's name and key only when it is created.
+        let mut by_label: BTreeMap<&str, Vec<Value>> = BTreeMap::new();
+        for n in &cs.nodes {
+            check_ident(&n.label)?;
+            let mut create = Props::new();
+            let mut set = Props::new();
+            for (k, v) in &n.props {
+                if k == "name" || k == "key" {
+                    create.insert(k.clone(), v.clone());
+                } else {
+                    set.insert(k.clone(), v.clone());
+                }
+            }
+            if let Some(name) = create.get("name").and_then(Value::as_str) {
+                create.insert("_loose".into(), json!(cypher::eval::loose(name)));
+            }
+            by_label.entry(&n.label).or_default().push(json!({
+                "id": hex_id(&n.id), "c": storable(&create), "s": storable(&set),
+            }));
+        }
+        for (label, rows) in by_label {
+            section(
+                &mut q,
+                format!(
+                    "UNWIND {} AS n MERGE (x:{} {{id: n.id}}) ON CREATE SET x += n.c SET x += n.s",
+                    lit(&Value::Array(rows)),
+                    quote_ident(label)
+                ),
+            );
+        }
+        // Edges, by their end labels and type.
+        type Group = (Option<String>, String, Option<String>);
+        let mut merges: BTreeMap<Group, Vec<Value>> = BTreeMap::new();
+        let mut attempts: BTreeMap<Group, (Vec<Value>, Vec<Value>)> = BTreeMap::new();
+        let mut deletes: BTreeMap<Group, Vec<Value>> = BTreeMap::new();
+        for e in &cs.edges {
+            check_ident(&e.rel_type)?;
+            let g = (
+                self.label_of(cs, &e.from),
+                e.rel_type.clone(),
+                self.label_of(cs, &e.to),
+            );
+            if g.0.is_none() || g.2.is_none() {
+                return Err(StoreError::Indradb(format!(
+                    "edge {} between missing nodes",
+                    e.rel_type
+                )));
+            }
+            let ends = json!({"a": hex_id(&e.from), "b": hex_id(&e.to)});
+            let per_session = schema.relation(&e.rel_type).is_some_and(|d| d.per_session)
+                || e.props.contains_key("attempts");
+            if per_session {
+                let entry = attempts.entry(g).or_default();
+                entry.0.push(ends.clone());
+                for (i, a) in e.props["attempts"]
+                    .as_array()
+                    .into_iter()
+                    .flatten()
+                    .enumerate()
+                {
+                    let mut p = a.as_object().cloned().unwrap_or_default();
+                    if let Some(s) = p.get("session").cloned() {
+                        p.insert("first_seen".into(), s.clone());
+                        p.insert("last_seen".into(), s);
+                    }
+                    p.insert("valid".into(), json!(true));
+                    p.insert("_seq".into(), json!(i));
+                    entry
+                        .1
+                        .push(json!({"a": ends["a"], "b": ends["b"], "p": storable(&p)}));
+                }
+            } else if now && e.props.get("valid") == Some(&json!(false)) {
+                deletes.entry(g).or_default().push(ends);
+            } else {
+                merges
+                    .entry(g)
+                    .or_default()
+                    .push(json!({"a": ends["a"], "b": ends["b"], "p": storable(&e.props)}));
+            }
+        }
+        for ((fl, t, tl), rows) in merges {
+            section(
+                &mut q,
+                format!(
+                    "UNWIND {} AS e MATCH {} MATCH {} MERGE (a)-[r:{}]->(b) SET r += e.p",
+                    lit(&Value::Array(rows)),
+                    node_pat("a", fl.as_deref(), "e.a"),
+                    node_pat("b", tl.as_deref(), "e.b"),
+                    quote_ident(&t)
+                ),
+            );
+        }
+        for ((fl, t, tl), (pairs, rows)) in attempts {
+            section(
+                &mut q,
+                format!(
+                    "UNWIND {} AS e MATCH {}-[r:{}]->{} DELETE r",
+                    lit(&Value::Array(pairs)),
+                    node_pat("a", fl.as_deref(), "e.a"),
+                    quote_ident(&t),
+                    node_pat("b", tl.as_deref(), "e.b"),
+                ),
+            );
+            if !rows.is_empty() {
+                section(
+                    &mut q,
+                    format!(
+                        "UNWIND {} AS e MATCH {} MATCH {} CREATE (a)-[r:{}]->(b) SET r += e.p",
+                        lit(&Value::Array(rows)),
+                        node_pat("a", fl.as_deref(), "e.a"),
+                        node_pat("b", tl.as_deref(), "e.b"),
+                        quote_ident(&t)
+                    ),
+                );
+            }
+        }
+        for (a, t, b) in &cs.delete_edges {
+            check_ident(t)?;
+            let g = (self.label_of(cs, a), t.clone(), self.label_of(cs, b));
+            deletes
+                .entry(g)
+                .or_default()
+                .push(json!({"a": hex_id(a), "b": hex_id(b)}));
+        }
+        for ((fl, t, tl), rows) in deletes {
+            section(
+                &mut q,
+                format!(
+                    "UNWIND {} AS e MATCH {}-[r:{}]->{} DELETE r",
+                    lit(&Value::Array(rows)),
+                    node_pat("a", fl.as_deref(), "e.a"),
+                    quote_ident(&t),
+                    node_pat("b", tl.as_deref(), "e.b"),
+                ),
+            );
+        }
+        // A person or a session goes with whatever is still linked to it (a
+        // forgotten person must be gone); a concept only when nobody is
+        // linked to it any more, so a robot that links someone to it at the
+        // same moment keeps it.
+        let mut gone: BTreeMap<(Option<String>, bool), Vec<Value>> = BTreeMap::new();
+        for id in &cs.delete_nodes {
+            let label = self.label_of(cs, id);
+            let whole = matches!(label.as_deref(), Some("Person" | "Session"));
+            gone.entry((label, whole)).or_default().push(hex_id(id));
+        }
+        for ((label, whole), ids) in gone {
+            let pat = node_pat("n", label.as_deref(), "i");
+            section(
+                &mut q,
+                if whole {
+                    format!(
+                        "UNWIND {} AS i MATCH {pat} DETACH DELETE n",
+                        lit(&Value::Array(ids))
+                    )
+                } else {
+                    format!(
+                        "UNWIND {} AS i MATCH {pat} WHERE NOT (n)--() DELETE n",
+                        lit(&Value::Array(ids))
+                    )
+                },
+            );
+        }
+        // A statement may not end on WITH.
+        q.push_str(" RETURN 0");
+        Ok(q)
+    }
+
+    /// An index on `id` for every label a change set writes, on both graphs.
+    fn ensure_indexes(&mut self, cs: &ChangeSet) -> Result<(), StoreError> {
+        let labels: BTreeSet<String> = cs
+            .nodes
+            .iter()
+            .map(|n| n.label.clone())
+            .filter(|l| !self.indexed.contains(l))
+            .collect();
+        if labels.is_empty() {
+            return Ok(());
+        }
+        let mut w = self.writer.lock().unwrap_or_else(|e| e.into_inner());
+        for l in &labels {
+            check_ident(l)?;
+            for g in [self.name.clone(), self.now_name()] {
+                let r: redis::RedisResult<redis::Value> = redis::cmd("GRAPH.QUERY")
+                    .arg(&g)
+                    .arg(format!("CREATE INDEX FOR (n:{}) ON (n.id)", quote_ident(l)))
+                    .query(&mut *w);
+                match r {
+                    Ok(_) => {}
+                    Err(e) if e.to_string().contains("already indexed") => {}
+                    Err(e) => return Err(server_err(&self.location, e)),
+                }
+            }
+        }
+        drop(w);
+        self.indexed.extend(labels);
+        Ok(())
+    }
+
+    /// Names of nodes by the server's internal ids, for relationships in
+    /// a query's answer.
+    fn names(&self, now: bool, ids: &BTreeSet<i64>) -> HashMap<i64, String> {
+        if ids.is_empty() {
+            return HashMap::new();
+        }
+        let list = ids.iter().map(i64::to_string).collect::<Vec<_>>().join(",");
+        let q = format!("MATCH (n) WHERE id(n) IN [{list}] RETURN id(n), n.name");
+        match self.rows(now, &q, None, usize::MAX) {
+            Ok((_, rows, _)) => rows
+                .into_iter()
+                .filter_map(|r| Some((r.first()?.to_i64()?, r.get(1)?.as_string()?.clone())))
+                .collect(),
+            Err(_) => HashMap::new(),
+        }
+    }
+
+    /// A value of a query's answer, shaped as the embedded executor
+    /// returns it (a node without its key, with `_label`; a relationship
+    /// with `_type`, `_from` and `_to`; floats to six decimals).
+    fn answer(v: &FalkorValue, names: &HashMap<i64, String>) -> Value {
+        let schema = Schema::embedded();
+        match v {
+            FalkorValue::Node(n) => {
+                let mut o: Props = n
+                    .properties
+                    .iter()
+                    .filter(|(k, _)| {
+                        k.as_str() != "id" && k.as_str() != "key" && !k.starts_with('_')
+                    })
+                    .map(|(k, v)| (k.clone(), Self::answer(v, names)))
+                    .collect();
+                o.insert(
+                    "_label".into(),
+                    json!(n.labels.first().cloned().unwrap_or_default()),
+                );
+                Value::Object(o)
+            }
+            FalkorValue::Edge(e) => {
+                let mut o: Props = e
+                    .properties
+                    .iter()
+                    .filter(|(k, _)| !k.starts_with('_'))
+                    .map(|(k, v)| {
+                        let mut j = Self::answer(v, names);
+                        if schema.relation_property(&e.relationship_type, k) == Some(PropType::Map)
+                        {
+                            if let Some(p) = j.as_str().and_then(|s| serde_json::from_str(s).ok()) {
+                                j = p;
+                            }
+                        }
+                        (k.clone(), j)
+                    })
+                    .collect();
+                o.insert("_type".into(), json!(e.relationship_type));
+                let name = |i: i64| json!(names.get(&i).cloned().unwrap_or_default());
+                o.insert("_from".into(), name(e.src_node_id));
+                o.insert("_to".into(), name(e.dst_node_id));
+                Value::Object(o)
+            }
+            FalkorValue::F64(f) if f.is_finite() => json!((f * 1e6).round() / 1e6),
+            // A map property is kept as its JSON text (FalkorDB stores no
+            // maps); read as a property it is the map again.
+            FalkorValue::String(t) if t.starts_with('{') && t.ends_with('}') => {
+                match serde_json::from_str::<Value>(t) {
+                    Ok(m @ Value::Object(_)) => m,
+                    _ => json!(t),
+                }
+            }
+            FalkorValue::Array(a) => {
+                Value::Array(a.iter().map(|x| Self::answer(x, names)).collect())
+            }
+            FalkorValue::Map(m) => Value::Object(
+                m.iter()
+                    .map(|(k, x)| (k.clone(), Self::answer(x, names)))
+                    .collect::<BTreeMap<_, _>>()
+                    .into_iter()
+                    .collect(),
+            ),
+            FalkorValue::Path(p) => Value::Array(
+                p.nodes
+                    .iter()
+                    .cloned()
+                    .map(FalkorValue::Node)
+                    .map(|n| Self::answer(&n, names))
+                    .collect(),
+            ),
+            other => to_json(other),
+        }
+    }
+}
+
+fn edge_ends(v: &FalkorValue, out: &mut BTreeSet<i64>) {
+    match v {
+        FalkorValue::Edge(e) => {
+            out.insert(e.src_node_id);
+            out.insert(e.dst_node_id);
+        }
+        FalkorValue::Array(a) => a.iter().for_each(|x| edge_ends(x, out)),
+        FalkorValue::Map(m) => m.values().for_each(|x| edge_ends(x, out)),
+        FalkorValue::Path(p) => p.relationships.iter().for_each(|e| {
+            out.insert(e.src_node_id);
+            out.insert(e.dst_node_id);
+        }),
+        _ => {}
+    }
+}
+
+impl GraphBackend for FalkorStore {
+    fn location(&self) -> String {
+        self.location.clone()
+    }
+
+    fn graph(&self) -> &Graph {
+        self.mirror.graph()
+    }
+
+    fn refresh(&mut self) -> Result<(), StoreError> {
+        let cs = self.read_all()?;
+        let mut m = GraphStore::in_memory();
+        m.apply(&cs)?;
+        self.mirror = m;
+        Ok(())
+    }
+
+    fn apply(&mut self, cs: &ChangeSet) -> Result<(), StoreError> {
+        if cs.is_empty() {
+            return Ok(());
+        }
+        self.ensure_indexes(cs)?;
+        let all = self.write_query(cs, false)?;
+        let now = self.write_query(cs, true)?;
+        {
+            let mut w = self.writer.lock().unwrap_or_else(|e| e.into_inner());
+            let r: redis::RedisResult<Vec<redis::Value>> = redis::pipe()
+                .atomic()
+                .cmd("GRAPH.QUERY")
+                .arg(&self.name)
+                .arg(&all)
+                .cmd("GRAPH.QUERY")
+                .arg(self.now_name())
+                .arg(&now)
+                .query(&mut *w);
+            r.map_err(|e| server_err(&self.location, e))?;
+        }
+        if self.mirror.apply(cs).is_err() {
+            // The server took it; the mirror is read again rather than guessed.
+            self.refresh()?;
+        }
+        Ok(())
+    }
+
+    fn query(&self, src: &str, opts: &QueryOpts) -> Result<QueryResult, CypherError> {
+        // The engine's checks first: read-only, the schema's names, the
+        // size and depth limits; then the server runs it.
+        let plan = cypher::prepare(self.graph(), src)?;
+        let now = !(opts.history || plan.history);
+        let ms = opts.time_limit.as_millis().max(1) as i64;
+        let native = rewrite::names_for_server(src);
+        let (columns, rows, truncated) = self
+            .rows(now, &native, Some(ms), opts.row_limit)
+            .map_err(|e| {
+                if e.to_lowercase().contains("timed out") || e.to_lowercase().contains("timeout") {
+                    CypherError::Timeout(ms as u64)
+                } else {
+                    CypherError::Runtime(format!("{} says: {e}", self.location))
+                }
+            })?;
+        let mut ends = BTreeSet::new();
+        rows.iter().flatten().for_each(|v| edge_ends(v, &mut ends));
+        let names = self.names(now, &ends);
+        Ok(QueryResult {
+            columns,
+            rows: rows
+                .iter()
+                .map(|r| r.iter().map(|v| Self::answer(v, &names)).collect())
+                .collect(),
+            truncated,
+        })
+    }
+}
+
+impl FalkorStore {
+    /// Every graph this server holds (for a lab's operator: which memories
+    /// are there).
+    pub fn graphs(&self) -> Result<Vec<String>, StoreError> {
+        self.client
+            .list_graphs()
+            .map_err(|e| server_err(&self.location, e))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn literals_escape_what_would_end_a_string() {
+        let v = json!({"name": "O'Brien \\ \"x\"\n\ttab", "n": 3, "f": 0.5, "l": [1, null, true]});
+        assert_eq!(
+            lit(&v),
+            r#"{`f`:0.5,`l`:[1,null,true],`n`:3,`name`:'O\'Brien \\ "x"\n\ttab'}"#
+        );
+        assert_eq!(quote_ident("a`b"), "`a``b`");
+        assert!(check_ident("Person").is_ok());
+        assert!(check_ident("a b").is_err());
+        let p = Props::from_iter([
+            ("m".to_string(), json!({"knee": 3.5})),
+            ("l".to_string(), json!([{"a": 1}])),
+            ("s".to_string(), json!(["x", "y"])),
+        ]);
+        assert_eq!(
+            storable(&p),
+            json!({"m": "{\"knee\":3.5}", "l": "[{\"a\":1}]", "s": ["x", "y"]})
+        );
+    }
+}
