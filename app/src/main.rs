@@ -104,6 +104,15 @@ fn main() -> std::process::ExitCode {
             return std::process::ExitCode::FAILURE;
         }
     };
+    if matches!(cli.command, Command::Eval { .. }) {
+        // An evaluation's synthetic people live in its own homes; they never
+        // go into a lab's shared memory.
+        if cli.graph.is_some() {
+            eprintln!("error: --graph: evaluations run on homes of their own, each with an embedded graph; leave --graph out");
+            return std::process::ExitCode::from(2);
+        }
+        std::env::remove_var(tutor_engine::memory::graph::backend::GRAPH_ENV);
+    }
     if let Some(g) = &cli.graph {
         // Checked once here; set for this process and every process it
         // starts (a study's sessions, the speech child), before any thread.

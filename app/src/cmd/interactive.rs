@@ -28,7 +28,7 @@ pub fn show(ev: &SessionEvent) {
         SessionEvent::NotHeard { .. } => eprintln!("(I heard nothing I could understand)"),
         SessionEvent::HearError { error, .. } => failed("hear_error", error),
         SessionEvent::SummaryError { error, .. } => failed("summary_error", error),
-        SessionEvent::IngestError { error } => failed("ingest_error", error),
+        SessionEvent::IngestError { error, .. } => failed("ingest_error", error),
         SessionEvent::Thinking { .. } => eprintln!("(thinking…)"),
         _ => {}
     }

@@ -495,7 +495,7 @@ impl View {
                 ),
             },
             SessionEvent::SummaryError { error, .. } => self.failed("summary_error", error),
-            SessionEvent::IngestError { error } => self.failed("ingest_error", error),
+            SessionEvent::IngestError { error, .. } => self.failed("ingest_error", error),
             SessionEvent::HearError { error, .. } => self.failed("hear_error", error),
             SessionEvent::Vision { .. }
             | SessionEvent::SpeechStart { .. }

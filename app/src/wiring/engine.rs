@@ -9,8 +9,8 @@ use tutor_engine::agent::prompts::Prompts;
 use tutor_engine::agent::{Manager, ManagerConfig};
 use tutor_engine::lang::Lang;
 use tutor_engine::llm::LanguageModel;
+use tutor_engine::memory::graph::backend::GraphTarget;
 use tutor_engine::memory::graph::recall::GraphRecall;
-use tutor_engine::memory::graph_path;
 use tutor_engine::memory::recall::{FirstOf, SummaryRecall};
 use tutor_engine::session::{
     seed_memories, IngestTarget, Observer, Runner, SessionConfig, SessionReport,
@@ -184,10 +184,17 @@ pub fn build_manager(
     };
     // The graph knows what was ingested; summaries on disk cover sessions
     // that were not (seeded memories, an ingest that failed).
-    let recall = Box::new(FirstOf(vec![
-        Box::new(GraphRecall::new(graph_path(root))),
-        Box::new(SummaryRecall::new(&root.join("memories"))),
-    ]));
+    // On a lab's server the graph is the memory of every robot: a summary
+    // on this robot's disk is not recalled beside it (a person forgotten on
+    // another robot would come back from it).
+    let target = GraphTarget::for_home(root)?;
+    let mut sources: Vec<Box<dyn tutor_engine::memory::recall::MemoryRecall>> = Vec::new();
+    let embedded = target.is_embedded();
+    sources.push(Box::new(GraphRecall::new(target)));
+    if embedded {
+        sources.push(Box::new(SummaryRecall::new(&root.join("memories"))));
+    }
+    let recall = Box::new(FirstOf(sources));
     Ok(Manager::new(llm, prompts, poses, recall, cfg))
 }
 

@@ -124,6 +124,11 @@ pub enum SessionEvent {
     },
     IngestError {
         error: String,
+        /// The graph server was away: the session waits in the home's queue
+        /// (`graph/pending-ingest.txt`) and the next ingest adds it, so
+        /// nothing is lost and the session does not count as failed.
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        queued: bool,
     },
     Force {
         tool: Tool,

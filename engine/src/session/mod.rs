@@ -133,7 +133,8 @@ impl SessionReport {
                 }
                 _ => None,
             }),
-            Some(SessionEvent::IngestError { error }) => {
+            Some(SessionEvent::IngestError { queued: true, .. }) => None,
+            Some(SessionEvent::IngestError { error, .. }) => {
                 Some(format!(
                     "the session was not ingested into memory: {error} (`tutor memory ingest` takes it in once the cause is fixed)"
                 ))
@@ -367,7 +368,12 @@ impl<'a> Runner<'a> {
                 ms: started.elapsed().as_secs_f64() * 1000.0,
             },
             Err(e) => SessionEvent::IngestError {
-                error: e.to_string(),
+                queued: e.is_unreachable(),
+                error: if e.is_unreachable() {
+                    format!("{e}; queued: the next ingest on this home adds it")
+                } else {
+                    e.to_string()
+                },
             },
         };
         self.out(ev.clone())?;

@@ -96,7 +96,7 @@ fn failures(
     match &report.ingest {
         None if report.summary_written => f.push("ingest: not run".into()),
         // The error as a JSON string (quoted), as the study always wrote it.
-        Some(SessionEvent::IngestError { error }) => {
+        Some(SessionEvent::IngestError { error, .. }) => {
             f.push(format!("ingest: {}", Value::from(error.as_str())))
         }
         Some(SessionEvent::Ingest { outcomes, .. }) => {

@@ -3,6 +3,7 @@
 
 use super::backend::GraphTarget;
 use super::render;
+use super::store::StoreError;
 use crate::memory::recall::{MemoryRecall, RecallError, Recollection};
 
 pub struct GraphRecall {
@@ -24,10 +25,16 @@ impl MemoryRecall for GraphRecall {
     fn recall(&self, user: &str) -> Result<Option<Recollection>, RecallError> {
         // Opened per call: a recall happens once a session, and the store may
         // have changed since (another session ended, an operator forgot someone).
-        let store = self
-            .target
-            .open()
-            .map_err(|e| RecallError::Graph(e.to_string()))?;
+        let store = match self.target.open() {
+            Ok(s) => s,
+            // A lab's server that is away leaves the session to go on as
+            // with someone not met yet, rather than end it.
+            Err(e @ StoreError::Unreachable { .. }) => {
+                tracing::warn!("no recall for {user}: {e}");
+                return Ok(None);
+            }
+            Err(e) => return Err(RecallError::Graph(e.to_string())),
+        };
         let g = store.graph();
         let Some(p) = g.person(user) else {
             return Ok(None);
