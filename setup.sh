@@ -47,10 +47,9 @@ if [ -z "${TUTOR_SKIP_YARP:-}" ]; then
 fi
 
 # A real FalkorDB (redis-server and its module) from PyPI for the shared-graph
-# tests (`--graph falkordb://…`), cached like YARP (seconds once).
-if [ -z "${TUTOR_SKIP_FALKORDB:-}" ]; then
-  ./setup-falkordb.sh
-fi
+# tests and a lab's shared memory (`--graph falkordb://…`), cached like YARP
+# (seconds once).
+./setup-falkordb.sh
 
 echo "setup: building the workspace" >&2
 cargo build --workspace --all-targets --quiet

@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{events, repo, run, scratch, stderr, tutor_bin, Scratch};
+use common::{events, last_json, repo, run, scratch, stderr, tutor_bin, Scratch};
 use serde_json::{json, Value};
 use std::process::{Command, Output};
 use tutor_engine::testing::falkor::FalkorServer;
@@ -141,6 +141,32 @@ fn two_robots_share_one_memory_on_a_falkordb_server() {
     let after = session(&b, &url, &bruno, false).output().unwrap();
     ok(&after);
     assert!(recalled(&after).is_none(), "Bruno is still recalled");
+    // Bruno comes back to robot B and is remembered again from then on: B's
+    // copy of his forgotten session is removed at its next ingest, never
+    // put back; what he said since goes in.
+    let first = std::path::PathBuf::from(last_json(&ob)["session_dir"].as_str().unwrap());
+    assert!(first.exists());
+    let judo_facts = last_line(&bruno.1);
+    let back = person(&b, "Bruno", "sailing");
+    // The scripted model extracts the session B ran after the forgetting
+    // (judo) first, then this one.
+    insert_before_last(&back.1, judo_facts);
+    let o = session(&b, &url, &back, true).output().unwrap();
+    ok(&o);
+    assert!(!first.exists(), "the forgotten session is still on robot B");
+    assert_eq!(
+        rows(
+            &b,
+            &url,
+            "MATCH (p:Person {name: 'Bruno'})-[:ATTENDED]->(s:Session) RETURN count(s) AS n"
+        ),
+        json!([{"n": 2}]),
+        "the two sessions since the forgetting"
+    );
+    assert_eq!(
+        rows(&a, &url, "MATCH (p:Person {name: 'Bruno'})-[:PRACTISES]->(s:Sport) RETURN s.name AS sport ORDER BY sport"),
+        json!([{"sport": "judo"}, {"sport": "sailing"}])
+    );
     drop(server);
 }
 
@@ -173,25 +199,34 @@ fn a_session_goes_on_when_the_graph_server_is_away_and_its_ingest_waits() {
     let url = server.url("away");
     let dario = person(&home, "Dario", "golf");
     // The scripted model extracts Carla's waiting session first (older).
-    let mut lines: Vec<String> = std::fs::read_to_string(&dario.1)
-        .unwrap()
-        .lines()
-        .map(String::from)
-        .collect();
-    let carla_facts = std::fs::read_to_string(&carla.1)
-        .unwrap()
-        .lines()
-        .last()
-        .unwrap()
-        .to_string();
-    lines.insert(lines.len() - 1, carla_facts);
-    std::fs::write(&dario.1, lines.join("\n") + "\n").unwrap();
+    insert_before_last(&dario.1, last_line(&carla.1));
     ok(&session(&home, &url, &dario, true).output().unwrap());
     assert_eq!(
         rows(&home, &url, "MATCH (p:Person)-[:PRACTISES]->(s:Sport) RETURN p.name AS who, s.name AS sport ORDER BY who"),
         json!([{"who": "Carla", "sport": "tennis"}, {"who": "Dario", "sport": "golf"}])
     );
     assert!(!home.join("graph/pending-ingest.txt").exists());
+}
+
+fn last_line(path: &str) -> String {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .last()
+        .unwrap()
+        .to_string()
+}
+
+/// Another reply for the scripted model, before its last (the extraction
+/// of the session it scripts).
+fn insert_before_last(path: &str, line: String) {
+    let mut lines: Vec<String> = std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect();
+    lines.insert(lines.len() - 1, line);
+    std::fs::write(path, lines.join("\n") + "\n").unwrap();
 }
 
 trait Async {

@@ -200,7 +200,7 @@ fn session(rng: &mut Rng, poses: &PoseLibrary, u: usize, s: usize) -> (SessionDo
     (doc, facts)
 }
 
-fn timed<T>(n: usize, mut f: impl FnMut(usize) -> T) -> Percentiles {
+pub(super) fn timed<T>(n: usize, mut f: impl FnMut(usize) -> T) -> Percentiles {
     let mut v = Vec::with_capacity(n);
     for i in 0..n {
         let t = Instant::now();
@@ -215,6 +215,7 @@ pub fn run(
     seed: u64,
     custom_query: Option<&str>,
     minilm: Option<Box<dyn Embedder>>,
+    server: Option<tutor_engine::memory::graph::backend::GraphTarget>,
 ) -> Result<()> {
     let poses = PoseLibrary::embedded();
     let resolver = Resolver::new(&poses);
@@ -322,13 +323,30 @@ pub fn run(
         let cs = plan(persisted.graph(), schema, &resolver, doc, facts);
         persisted.apply(&cs).expect("applies")
     });
+    let beside = match &server {
+        Some(target) => {
+            let w = super::memory_server::Workload {
+                users,
+                store: &store,
+                persisted: &tmp.join("graph.kg"),
+                two_hop: two_hop_q,
+                count: count_q,
+                sessions: &new,
+                resolver: &resolver,
+            };
+            Some(super::memory_server::compare(&w, target))
+        }
+        None => None,
+    };
     let _ = std::fs::remove_dir_all(&tmp);
+    let beside = beside.transpose()?;
     let report = json!({
         "users": users, "nodes": store.graph().nodes.len(), "relationships": store.graph().rels.len(), "rag_chunks": n_chunks,
         "build_s": build_s, "snapshot_s": snapshot_s,
         "identity_subgraph_ms": identity, "two_hop_aggregation_ms": two_hop, "two_hop_cold_ms": cold_ms, "two_hop_query": two_hop_q, "count_query_ms": count,
         "rag_query_ms": rag_q, "minilm_query_embedding_ms": embed_q,
         "ingest_one_session_ms": ingest, "two_hop_rows": rows.objects(),
+        "falkordb": beside,
     });
     eprintln!(
         "identity subgraph retrieval   median {:.3} ms  p95 {:.3} ms  (target <= 5)",

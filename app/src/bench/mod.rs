@@ -4,6 +4,7 @@
 pub mod agent;
 pub mod fuzz;
 pub mod memory;
+pub mod memory_server;
 pub mod perception;
 pub mod robot;
 pub mod tui;
@@ -78,7 +79,9 @@ pub enum BenchCommand {
         voice: crate::wiring::body::VoiceArgs,
     },
     /// Long-term memory on a generated population: identity retrieval, a
-    /// two-hop Cypher aggregation, a RAG query, ingesting one session
+    /// two-hop Cypher aggregation, a RAG query, ingesting one session; with
+    /// `--graph falkordb://…` the same on that server beside the embedded
+    /// store (an empty graph: it is deleted after)
     Memory {
         /// Users to generate
         #[arg(long, default_value_t = 10_000)]
@@ -170,7 +173,10 @@ pub fn run(home: &Home, cmd: BenchCommand) -> Result<()> {
                 .map(|m| Box::new(m) as Box<dyn tutor_engine::memory::embed::Embedder>)
                 .map_err(|e| eprintln!("note: no MiniLM query embedding timing: {e}"))
                 .ok();
-            memory::run(users, seed, query.as_deref(), minilm)
+            // `--graph falkordb://…`: the same workload on the server too.
+            let target = tutor_engine::memory::graph::backend::GraphTarget::for_home(&home.root)?;
+            let server = (!target.is_embedded()).then_some(target);
+            memory::run(users, seed, query.as_deref(), minilm, server)
         }
         BenchCommand::Robot { yarp_bin, n } => {
             let dir = yarp_bin.unwrap_or_else(|| {

@@ -141,6 +141,9 @@ pub fn run(home: &Home, cmd: MemoryCommand) -> Result<()> {
                     session,
                     error,
                 } => println!("FAILED   {user} {session}: {error}"),
+                Outcome::Forgotten { user, session, at } => println!(
+                    "removed  {user} {session}: forgotten at {at} on a robot sharing this graph"
+                ),
             }
         }
     };

@@ -8,7 +8,7 @@ use crate::memory::graph::backend::{BadTarget, GraphBackend, GraphTarget};
 use crate::memory::graph::forget::{self, Forgotten};
 use crate::memory::graph::ingest::{self, Extractor, IngestError, Outcome};
 use crate::memory::graph::resolve::Resolver;
-use crate::memory::graph::sources::{self, SourceError};
+use crate::memory::graph::sources::{self, SessionDoc, SourceError};
 use crate::memory::graph::store::StoreError;
 use crate::memory::rag::{RagError, RagIndex};
 use crate::trainer::PoseLibrary;
@@ -236,6 +236,17 @@ impl Memory {
             ..Default::default()
         };
         for doc in &docs {
+            if let Some(at) = self.forgotten_before(doc)? {
+                let outcome = Outcome::Forgotten {
+                    user: doc.user.clone(),
+                    session: doc.session.clone(),
+                    at,
+                };
+                self.log(&outcome);
+                progress(&outcome);
+                report.outcomes.push(outcome);
+                continue;
+            }
             let outcome = ingest::ingest(self.graph.as_mut(), &self.resolver, extractor, doc)?;
             if !matches!(outcome, Outcome::Failed { .. }) {
                 if let (Some(rag), Some(e)) = (self.rag.as_mut(), embedder.as_deref_mut()) {
@@ -247,6 +258,44 @@ impl Memory {
             report.outcomes.push(outcome);
         }
         Ok(report)
+    }
+
+    /// When `doc`'s person was forgotten on a process sharing the graph
+    /// after `doc`'s session (an id that is no time counts as older): the
+    /// session's folder here and its index entries are removed.
+    fn forgotten_before(&mut self, doc: &SessionDoc) -> Result<Option<String>, MemoryError> {
+        let Some(at) = self.graph.forgotten_at(&doc.user)? else {
+            return Ok(None);
+        };
+        let stamp = doc.session.get(..15).filter(|s| {
+            s.bytes().enumerate().all(|(i, b)| {
+                if i == 8 {
+                    b == b'-'
+                } else {
+                    b.is_ascii_digit()
+                }
+            })
+        });
+        if stamp.is_some_and(|s| s >= at.as_str()) {
+            return Ok(None);
+        }
+        if let Some(rag) = self.rag.as_mut() {
+            rag.remove_session(&doc.user, &doc.session)?;
+        }
+        let dir = if doc.source.is_dir() {
+            Some(doc.source.clone())
+        } else {
+            doc.source.parent().map(Path::to_path_buf)
+        };
+        if let Some(d) = dir.filter(|d| d.starts_with(self.home.join("memories"))) {
+            match std::fs::remove_dir_all(&d) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                    return Err(MemoryError::Io { path: d, source: e })
+                }
+                _ => {}
+            }
+        }
+        Ok(Some(at))
     }
 
     /// Every ingest outcome, failures with their error, goes to
@@ -277,6 +326,8 @@ impl Memory {
             self.graph.apply(&cs)?;
             r.graph = f;
         }
+        let now = crate::session::new_session_id();
+        self.graph.mark_forgotten(user, &now[..15])?;
         if let Some(rag) = self.rag.as_mut() {
             r.chunks = rag.remove_user(user)?;
         }

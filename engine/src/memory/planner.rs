@@ -230,11 +230,7 @@ pub fn people_named(g: &Graph, question: &str) -> Vec<Who> {
         // One part alone, when no one else has it.
         for (name, parts) in &people {
             for part in parts {
-                let others = people
-                    .iter()
-                    .filter(|(n, ps)| n != name && ps.iter().any(|x| close(part, x)))
-                    .count();
-                if others > 0 || part.chars().count() < 3 {
+                if part.chars().count() < 3 {
                     continue;
                 }
                 // Alone, a part must be said as it is, or with one letter
@@ -255,7 +251,15 @@ pub fn people_named(g: &Graph, question: &str) -> Vec<Who> {
                                 .get(i)
                                 .is_some_and(|r| r.chars().next().is_some_and(char::is_uppercase)))
                 });
-                if let Some(i) = hit {
+                // Whether anyone else has the part is asked only of a part
+                // the question says: asked of every part of every person it
+                // is quadratic (30 s a question at 10,000 people).
+                let shared = || {
+                    people
+                        .iter()
+                        .any(|(n, ps)| n != name && ps.iter().any(|x| close(part, x)))
+                };
+                if let Some(i) = hit.filter(|_| !shared()) {
                     // A first name that is also a common word needs a capital.
                     if !found.iter().any(|f| f.2 == *name) {
                         found.push((i, 1, name.clone()));

@@ -29,6 +29,19 @@ pub trait GraphBackend: Send {
     /// Apply `cs` as one unit: all of it or, on an error, none of it.
     fn apply(&mut self, cs: &ChangeSet) -> Result<(), StoreError>;
 
+    /// Record that `person` was forgotten now (`at`, a session-id-shaped UTC
+    /// time), for the other processes sharing this graph: their copies of
+    /// the person's older sessions go when they next ingest. The embedded
+    /// store is one home's, whose forget removes everything at once.
+    fn mark_forgotten(&mut self, _person: &str, _at: &str) -> Result<(), StoreError> {
+        Ok(())
+    }
+
+    /// When `person` was last forgotten by a process sharing this graph.
+    fn forgotten_at(&self, _person: &str) -> Result<Option<String>, StoreError> {
+        Ok(None)
+    }
+
     /// A read-only openCypher query. The default runs the engine's executor
     /// on [`GraphBackend::graph`]; a server runs it itself.
     fn query(&self, src: &str, opts: &QueryOpts) -> Result<QueryResult, CypherError> {

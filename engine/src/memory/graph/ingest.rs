@@ -66,6 +66,13 @@ pub enum Outcome {
         session: String,
         error: String,
     },
+    /// The person was forgotten (on another robot sharing the graph) after
+    /// this session: it is not ingested, and its folder here is removed.
+    Forgotten {
+        user: String,
+        session: String,
+        at: String,
+    },
 }
 
 #[derive(Debug, thiserror::Error)]

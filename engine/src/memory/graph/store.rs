@@ -401,6 +401,17 @@ impl GraphStore {
         Ok((nodes, edges))
     }
 
+    /// Everything in the store as one change set that writes it (one edge
+    /// per relation, attempts as their list): to copy a store elsewhere.
+    pub fn as_change_set(&self) -> Result<ChangeSet, StoreError> {
+        let (nodes, edges) = self.dump()?;
+        Ok(ChangeSet {
+            nodes,
+            edges,
+            ..Default::default()
+        })
+    }
+
     /// Apply `cs` as one unit: if any write fails, or the file cannot be
     /// written, the store is reloaded from disk and nothing of `cs` remains.
     pub fn apply(&mut self, cs: &ChangeSet) -> Result<(), StoreError> {

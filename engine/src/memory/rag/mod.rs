@@ -340,14 +340,19 @@ impl RagIndex {
     /// Remove every chunk of `user`. Returns how many went.
     pub fn remove_user(&mut self, user: &str) -> Result<usize, RagError> {
         let key = normalise(user);
-        let keep: Vec<bool> = self
-            .meta
-            .chunks
-            .iter()
-            .map(|c| normalise(&c.user) != key)
-            .collect();
-        let gone = keep.iter().filter(|k| !**k).count();
-        if gone == 0 {
+        self.remove_where(|c| normalise(&c.user) == key)
+    }
+
+    /// Remove the chunks of one session of `user`. Returns how many went.
+    pub fn remove_session(&mut self, user: &str, session: &str) -> Result<usize, RagError> {
+        let key = normalise(user);
+        self.remove_where(|c| normalise(&c.user) == key && c.session == session)
+    }
+
+    fn remove_where(&mut self, gone: impl Fn(&Chunk) -> bool) -> Result<usize, RagError> {
+        let keep: Vec<bool> = self.meta.chunks.iter().map(|c| !gone(c)).collect();
+        let n_gone = keep.iter().filter(|k| !**k).count();
+        if n_gone == 0 {
             return Ok(0);
         }
         let mut meta = self.meta.clone();
@@ -359,9 +364,9 @@ impl RagIndex {
             i += 1;
             k
         });
-        meta.chunks.retain(|c| normalise(&c.user) != key);
+        meta.chunks.retain(|c| !gone(c));
         self.commit(meta, vectors)?;
-        Ok(gone)
+        Ok(n_gone)
     }
 
     fn commit(&mut self, mut meta: Meta, vectors: Vec<f32>) -> Result<(), RagError> {

@@ -29,6 +29,7 @@ use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::fmt::Write as _;
 use std::sync::Mutex;
 
+mod around;
 mod rewrite;
 
 /// Labels and types are written into queries as identifiers; anything else
@@ -179,6 +180,14 @@ fn to_json(v: &FalkorValue) -> Value {
     }
 }
 
+fn forgotten_field(person: &str) -> String {
+    use sha2::{Digest, Sha256};
+    let key = crate::memory::graph::resolve::normalise(person);
+    crate::util::hex(&Sha256::digest(
+        format!("tutor-forgotten\u{0}{key}").as_bytes(),
+    ))
+}
+
 /// A server error as the store's error: the connection's, named as such.
 fn server_err(location: &str, e: impl std::fmt::Display) -> StoreError {
     let what = e.to_string();
@@ -206,6 +215,9 @@ fn server_err(location: &str, e: impl std::fmt::Display) -> StoreError {
     }
 }
 
+/// A read's column names, rows, and whether more rows were cut off.
+type Rows = (Vec<String>, Vec<Vec<FalkorValue>>, bool);
+
 pub struct FalkorStore {
     location: String,
     name: String,
@@ -221,6 +233,14 @@ pub struct FalkorStore {
 
 impl FalkorStore {
     pub fn connect(host: &str, port: u16, name: &str) -> Result<Self, StoreError> {
+        let mut s = Self::connect_lazy(host, port, name)?;
+        s.refresh()?;
+        Ok(s)
+    }
+
+    /// Connected, with nothing read yet: [`FalkorStore::around`] reads one
+    /// person's part of the graph, which is all a recall needs.
+    pub fn connect_lazy(host: &str, port: u16, name: &str) -> Result<Self, StoreError> {
         check_ident(name)?;
         let location = format!("falkordb://{host}:{port}/{name}");
         let info: FalkorConnectionInfo = format!("falkor://{host}:{port}")
@@ -236,7 +256,13 @@ impl FalkorStore {
             .map_err(|e| server_err(&location, e))?;
         let reader = client.select_graph(name);
         let reader_now = client.select_graph(format!("{name}:now"));
-        let mut s = FalkorStore {
+        // The writer answers PING now: a server that is away is named here,
+        // not at the first read.
+        let mut writer = writer;
+        redis::cmd("PING")
+            .query::<String>(&mut writer)
+            .map_err(|e| server_err(&location, e))?;
+        Ok(FalkorStore {
             location,
             name: name.to_string(),
             client,
@@ -245,9 +271,14 @@ impl FalkorStore {
             reader_now: Mutex::new(reader_now),
             indexed: BTreeSet::new(),
             mirror: GraphStore::in_memory(),
-        };
-        s.refresh()?;
-        Ok(s)
+        })
+    }
+
+    /// A Redis hash beside the graphs: who was forgotten when. Its fields
+    /// are hashes of the names, so the record of a forgetting does not
+    /// keep the name.
+    fn forgotten_key(&self) -> String {
+        format!("{}:forgotten", self.name)
     }
 
     fn now_name(&self) -> String {
@@ -262,7 +293,7 @@ impl FalkorStore {
         q: &str,
         timeout_ms: Option<i64>,
         limit: usize,
-    ) -> Result<(Vec<String>, Vec<Vec<FalkorValue>>, bool), String> {
+    ) -> Result<Rows, String> {
         let g = if now { &self.reader_now } else { &self.reader };
         let mut g = g.lock().unwrap_or_else(|e| e.into_inner());
         let b = g.ro_query(q);
@@ -411,6 +442,15 @@ impl FalkorStore {
             let _ = write!(q, " WITH count(*) AS _{step}");
             step += 1;
         };
+        // Lists go as parameters: FalkorDB plans a query with the same text
+        // once, and reads a parameter several times faster than a literal
+        // in the query.
+        let mut params: Vec<String> = Vec::new();
+        fn param(params: &mut Vec<String>, v: Value) -> String {
+            let name = format!("p{}", params.len());
+            params.push(format!("{name}={}", lit(&v)));
+            format!("${name}")
+        }
         let node_pat = |var: &str, label: Option<&str>, id: &str| match label {
             Some(l) => format!("({var}:{} {{id: {id}}})", quote_ident(l)),
             None => format!("({var} {{id: {id}}})"),
@@ -440,7 +480,7 @@ impl FalkorStore {
                 &mut q,
                 format!(
                     "UNWIND {} AS n MERGE (x:{} {{id: n.id}}) ON CREATE SET x += n.c SET x += n.s",
-                    lit(&Value::Array(rows)),
+                    param(&mut params, Value::Array(rows)),
                     quote_ident(label)
                 ),
             );
@@ -500,7 +540,7 @@ impl FalkorStore {
                 &mut q,
                 format!(
                     "UNWIND {} AS e MATCH {} MATCH {} MERGE (a)-[r:{}]->(b) SET r += e.p",
-                    lit(&Value::Array(rows)),
+                    param(&mut params, Value::Array(rows)),
                     node_pat("a", fl.as_deref(), "e.a"),
                     node_pat("b", tl.as_deref(), "e.b"),
                     quote_ident(&t)
@@ -512,7 +552,7 @@ impl FalkorStore {
                 &mut q,
                 format!(
                     "UNWIND {} AS e MATCH {}-[r:{}]->{} DELETE r",
-                    lit(&Value::Array(pairs)),
+                    param(&mut params, Value::Array(pairs)),
                     node_pat("a", fl.as_deref(), "e.a"),
                     quote_ident(&t),
                     node_pat("b", tl.as_deref(), "e.b"),
@@ -523,7 +563,7 @@ impl FalkorStore {
                     &mut q,
                     format!(
                         "UNWIND {} AS e MATCH {} MATCH {} CREATE (a)-[r:{}]->(b) SET r += e.p",
-                        lit(&Value::Array(rows)),
+                        param(&mut params, Value::Array(rows)),
                         node_pat("a", fl.as_deref(), "e.a"),
                         node_pat("b", tl.as_deref(), "e.b"),
                         quote_ident(&t)
@@ -544,7 +584,7 @@ impl FalkorStore {
                 &mut q,
                 format!(
                     "UNWIND {} AS e MATCH {}-[r:{}]->{} DELETE r",
-                    lit(&Value::Array(rows)),
+                    param(&mut params, Value::Array(rows)),
                     node_pat("a", fl.as_deref(), "e.a"),
                     quote_ident(&t),
                     node_pat("b", tl.as_deref(), "e.b"),
@@ -568,19 +608,19 @@ impl FalkorStore {
                 if whole {
                     format!(
                         "UNWIND {} AS i MATCH {pat} DETACH DELETE n",
-                        lit(&Value::Array(ids))
+                        param(&mut params, Value::Array(ids))
                     )
                 } else {
                     format!(
                         "UNWIND {} AS i MATCH {pat} WHERE NOT (n)--() DELETE n",
-                        lit(&Value::Array(ids))
+                        param(&mut params, Value::Array(ids))
                     )
                 },
             );
         }
         // A statement may not end on WITH.
         q.push_str(" RETURN 0");
-        Ok(q)
+        Ok(format!("CYPHER {} {q}", params.join(" ")))
     }
 
     /// An index on `id` for every label a change set writes, on both graphs.
@@ -766,6 +806,26 @@ impl GraphBackend for FalkorStore {
         Ok(())
     }
 
+    fn mark_forgotten(&mut self, person: &str, at: &str) -> Result<(), StoreError> {
+        let mut w = self.writer.lock().unwrap_or_else(|e| e.into_inner());
+        redis::cmd("HSET")
+            .arg(self.forgotten_key())
+            .arg(forgotten_field(person))
+            .arg(at)
+            .query::<i64>(&mut *w)
+            .map(|_| ())
+            .map_err(|e| server_err(&self.location, e))
+    }
+
+    fn forgotten_at(&self, person: &str) -> Result<Option<String>, StoreError> {
+        let mut w = self.writer.lock().unwrap_or_else(|e| e.into_inner());
+        redis::cmd("HGET")
+            .arg(self.forgotten_key())
+            .arg(forgotten_field(person))
+            .query::<Option<String>>(&mut *w)
+            .map_err(|e| server_err(&self.location, e))
+    }
+
     fn query(&self, src: &str, opts: &QueryOpts) -> Result<QueryResult, CypherError> {
         // The engine's checks first: read-only, the schema's names, the
         // size and depth limits; then the server runs it.
@@ -797,6 +857,31 @@ impl GraphBackend for FalkorStore {
 }
 
 impl FalkorStore {
+    /// Delete both of this store's graphs from the server (a benchmark's
+    /// generated people, when it is done with them).
+    pub fn delete_graphs(&mut self) -> Result<(), StoreError> {
+        let mut w = self.writer.lock().unwrap_or_else(|e| e.into_inner());
+        redis::cmd("DEL")
+            .arg(self.forgotten_key())
+            .query::<i64>(&mut *w)
+            .map_err(|e| server_err(&self.location, e))?;
+        for g in [self.name.clone(), self.now_name()] {
+            let r: redis::RedisResult<redis::Value> =
+                redis::cmd("GRAPH.DELETE").arg(&g).query(&mut *w);
+            match r {
+                Ok(_) => {}
+                Err(e)
+                    if e.to_string().contains("empty key")
+                        || e.to_string().contains("not exist") => {}
+                Err(e) => return Err(server_err(&self.location, e)),
+            }
+        }
+        drop(w);
+        self.indexed.clear();
+        self.mirror = GraphStore::in_memory();
+        Ok(())
+    }
+
     /// Every graph this server holds (for a lab's operator: which memories
     /// are there).
     pub fn graphs(&self) -> Result<Vec<String>, StoreError> {
