@@ -267,16 +267,15 @@ impl Memory {
         let Some(at) = self.graph.forgotten_at(&doc.user)? else {
             return Ok(None);
         };
-        let stamp = doc.session.get(..15).filter(|s| {
-            s.bytes().enumerate().all(|(i, b)| {
-                if i == 8 {
-                    b == b'-'
-                } else {
-                    b.is_ascii_digit()
-                }
-            })
-        });
-        if stamp.is_some_and(|s| s >= at.as_str()) {
+        // Same shape as the mark (a time to the millisecond) and not before
+        // it: a session since the forgetting.
+        let timed = |s: &str| {
+            s.len() == at.len()
+                && s.bytes()
+                    .zip(at.bytes())
+                    .all(|(a, b)| a == b || (a.is_ascii_digit() && b.is_ascii_digit()))
+        };
+        if timed(&doc.session) && doc.session.as_str() >= at.as_str() {
             return Ok(None);
         }
         if let Some(rag) = self.rag.as_mut() {
@@ -326,8 +325,10 @@ impl Memory {
             self.graph.apply(&cs)?;
             r.graph = f;
         }
-        let now = crate::session::new_session_id();
-        self.graph.mark_forgotten(user, &now[..15])?;
+        // A session id's shape: its start in UTC to the millisecond, so ids
+        // compare as times.
+        self.graph
+            .mark_forgotten(user, &crate::session::new_session_id())?;
         if let Some(rag) = self.rag.as_mut() {
             r.chunks = rag.remove_user(user)?;
         }

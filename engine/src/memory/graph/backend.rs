@@ -29,7 +29,7 @@ pub trait GraphBackend: Send {
     /// Apply `cs` as one unit: all of it or, on an error, none of it.
     fn apply(&mut self, cs: &ChangeSet) -> Result<(), StoreError>;
 
-    /// Record that `person` was forgotten now (`at`, a session-id-shaped UTC
+    /// Record that `person` was forgotten now (`at`: a session id made now, UTC
     /// time), for the other processes sharing this graph: their copies of
     /// the person's older sessions go when they next ingest. The embedded
     /// store is one home's, whose forget removes everything at once.
