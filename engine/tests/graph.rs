@@ -850,3 +850,23 @@ fn a_lost_graph_server_is_named_and_the_memory_dataset_stays() {
     );
     assert!(dir.join("memories/giulia").exists());
 }
+
+/// A lab's graph nobody has written yet answers as an empty one: counts are
+/// 0, not missing rows.
+#[test]
+fn an_empty_graph_counts_zero_on_both_backends() {
+    for b in [Backend::Embedded, Backend::Falkor] {
+        let h = home("empty", b);
+        let m = open(&h, None);
+        assert_eq!(
+            q(&m, "MATCH (p:Person) RETURN count(p) AS n"),
+            vec![json!({"n": 0})],
+            "{b:?}"
+        );
+        assert_eq!(
+            q(&m, "MATCH (p:Person)-[:PRACTISES]->(s:Sport) WITH s, count(p) AS n RETURN max(n) AS most, count(s) AS sports"),
+            vec![json!({"most": null, "sports": 0})],
+            "{b:?}"
+        );
+    }
+}

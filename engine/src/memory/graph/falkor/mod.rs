@@ -263,6 +263,27 @@ impl FalkorStore {
         redis::cmd("PING")
             .query::<String>(&mut writer)
             .map_err(|e| server_err(&location, e))?;
+        // A graph nobody has written yet does not exist on the server, and a
+        // question to it would have no rows at all (not even a count of 0):
+        // the first process to connect makes both, empty, by indexing Person.
+        for g in [name.to_string(), format!("{name}:now")] {
+            let exists: i64 = redis::cmd("EXISTS")
+                .arg(&g)
+                .query(&mut writer)
+                .map_err(|e| server_err(&location, e))?;
+            if exists == 0 {
+                let r: redis::RedisResult<redis::Value> = redis::cmd("GRAPH.QUERY")
+                    .arg(&g)
+                    .arg("CREATE INDEX FOR (n:Person) ON (n.id)")
+                    .query(&mut writer);
+                match r {
+                    Err(e) if !e.to_string().contains("already indexed") => {
+                        return Err(server_err(&location, e))
+                    }
+                    _ => {}
+                }
+            }
+        }
         Ok(FalkorStore {
             location,
             name: name.to_string(),
