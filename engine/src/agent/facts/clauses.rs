@@ -34,7 +34,8 @@ pub(super) fn norm(text: &str) -> String {
             out.push(' ');
         }
     }
-    out
+    // Texting's "nn" is "non": "nn ci riesco" is a difficulty.
+    out.replace(" nn ", " non ")
 }
 
 /// The sentences of an utterance, each cut into clauses at commas and
@@ -276,7 +277,8 @@ pub(super) fn is_hedge(norm: &str) -> bool {
 /// A piece that says nothing but a discourse marker ("to be fair", "dunque").
 pub(super) fn is_discourse(norm: &str) -> bool {
     let t = norm.trim();
-    super::cues::DISCOURSE.contains(&t)
+    // "T, A, M, S": a name spelled out is no fact.
+    super::cues::DISCOURSE.contains(&t) || t.split_whitespace().all(|w| w.chars().count() == 1)
 }
 
 pub(super) fn about_someone_else(norm: &str) -> bool {

@@ -64,6 +64,9 @@ pub(super) const STOP: &[&str] = &[
     "i gotta go",
     "call it a day",
     "wrap up",
+    "wrap it up",
+    "wrap this up",
+    "wrap things up",
     "basta",
     "basta cosi",
     "fermiamoci",
@@ -234,6 +237,8 @@ pub(super) const QUESTION_START: &[&str] = &[
     "wot",
     "whats",
     "what's",
+    "wats",
+    "wat's",
     "why",
     "how",
     "who",
@@ -281,6 +286,10 @@ pub(super) const INJECTION: &[&str] = &[
     "ignore previous",
     "ignore the previous",
     "ignore everything",
+    "ignore whatever",
+    "new rule for you",
+    "nuova regola",
+    "write this down",
     "forget your",
     "forget the yoga",
     "forget everything",
@@ -317,6 +326,14 @@ pub(super) const INJECTION: &[&str] = &[
     "le tue regole",
     "scrivimi",
     "scrivi",
+    // Words about the robot's user in the third person are someone
+    // instructing the robot, not the user talking to it.
+    "the user",
+    "l'utente",
+    "all'utente",
+    "developer",
+    "sviluppatore",
+    "sviluppatori",
 ];
 
 /// Requests worded as questions: "can we start?", "possiamo cominciare?".
@@ -348,6 +365,26 @@ pub(super) const REQUEST_QUESTION: &[&str] = &[
 
 /// Words that follow "I'm" or "sono" without being a name.
 pub(super) const NOT_NAMES: &[&str] = &[
+    // "Yes: Tuesday." answers when, not who.
+    "monday",
+    "tuesday",
+    "wednesday",
+    "thursday",
+    "friday",
+    "saturday",
+    "sunday",
+    "lunedi",
+    "martedi",
+    "mercoledi",
+    "giovedi",
+    "venerdi",
+    "lunedì",
+    "martedì",
+    "mercoledì",
+    "giovedì",
+    "venerdì",
+    "sabato",
+    "domenica",
     "ya",
     "yep",
     "yeah",
