@@ -1,7 +1,8 @@
 //! Questions over the paper-layout fixtures (`data/fixtures/paper/`), truth
 //! computed from their `truth.json`, answered by graph-query with no model
 //! where the code understands the question, and scored exactly: the count
-//! and the names. `dev/` prints what went wrong; `held/` is for measuring.
+//! and the names. `dev/` prints what went wrong; `held/` and `fresh/` are
+//! for measuring.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -92,7 +93,8 @@ fn dev_memory() -> (tempfile::TempDir, Memory) {
 fn counting_listing_and_named_person_questions_are_answered_exactly() {
     let (dp, du, np, nu) = run("dev", true);
     let (hp, hu, hnp, hnu) = run("held", false);
-    println!("graph-query exact: dev population {dp:.3} ({np} questions), user {du:.3} ({nu}); held population {hp:.3} ({hnp}), user {hu:.3} ({hnu})");
+    let (fp, fu, fnp, fnu) = run("fresh", false);
+    println!("graph-query exact: dev population {dp:.3} ({np} questions), user {du:.3} ({nu}); held population {hp:.3} ({hnp}), user {hu:.3} ({hnu}); fresh population {fp:.3} ({fnp}), user {fu:.3} ({fnu})");
     assert!(np >= 40, "at least 40 population questions on dev: {np}");
     assert!(
         dp >= 0.9 && du >= 0.9,

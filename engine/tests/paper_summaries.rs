@@ -1,8 +1,9 @@
 //! The original system's summaries (`data/fixtures/paper/`, invented people
 //! in the paper's two layouts, written apart from the reader) read by code,
 //! scored field by field against the fixtures' `truth.json`. `dev/` prints
-//! what was missed or invented; `held/` is for measuring only and prints
-//! totals.
+//! what was missed or invented; `held/` and `fresh/` (written later, by a
+//! helper who had read neither the reader nor `held/`) are for measuring
+//! only and print totals.
 
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -359,10 +360,12 @@ fn totals(t: &BTreeMap<&'static str, Tally>) -> (f64, f64) {
 fn paper_summaries_are_read_faithfully() {
     let dev = run("dev", true);
     let held = run("held", false);
+    let fresh = run("fresh", false);
     let (dr, dp) = totals(&dev);
     let (hr, hp) = totals(&held);
+    let (fr, fp) = totals(&fresh);
     println!(
-        "\nall fields: dev recall {dr:.3} precision {dp:.3}; held recall {hr:.3} precision {hp:.3}"
+        "\nall fields: dev recall {dr:.3} precision {dp:.3}; held recall {hr:.3} precision {hp:.3}; fresh recall {fr:.3} precision {fp:.3}"
     );
     for (field, x) in &dev {
         if ["name", "language", "level", "poses"].contains(field) {
@@ -372,12 +375,14 @@ fn paper_summaries_are_read_faithfully() {
             );
         }
     }
-    for (field, x) in &held {
-        if ["name", "language", "level", "poses"].contains(field) {
-            assert_eq!(
-                x.fn_, 0,
-                "held {field}: the code-written facts are read exactly"
-            );
+    for (part, tally) in [("held", &held), ("fresh", &fresh)] {
+        for (field, x) in tally {
+            if ["name", "language", "level", "poses"].contains(field) {
+                assert_eq!(
+                    x.fn_, 0,
+                    "{part} {field}: the code-written facts are read exactly"
+                );
+            }
         }
     }
     assert!(

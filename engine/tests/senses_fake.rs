@@ -303,3 +303,72 @@ fn an_unknown_face_is_enrolled_at_the_end_and_known_next_time() {
         report.session_dir
     );
 }
+
+/// A stream watched for faces: the first person who stays is the user
+/// (one odd frame changes nothing), someone who steps in later and stays
+/// is reported, and only the user's own frames are enrolled.
+#[test]
+fn a_face_stream_settles_on_the_user_and_reports_whoever_steps_in() {
+    let d = dir("face-stream");
+    let faces_dir = d.join("faces");
+    let a = || vec![face(1.0, 150.0)];
+    let b = || vec![face(-1.0, 150.0)];
+    let looks = vec![vec![], a(), a(), a(), b(), a(), a(), b(), b(), b()];
+    let senses = Senses {
+        faces: Some(Box::new(FakeFaces::new(looks))),
+        frames: Some(Box::new(FakeFrames {
+            count: 10,
+            fps: 5.0,
+        })),
+        face_db: Some(FaceDb::open(&faces_dir, "fake").unwrap()),
+        ..Default::default()
+    };
+    let (_, events) = run(
+        &d,
+        "{\"face\": {\"video\": \"corridor.mp4\"}}\n{\"say\": \"I am Marco\"}\n",
+        vec![
+            json!({"tool": "identify", "name": "Marco", "say": "Hi Marco"}),
+            summary(),
+        ],
+        senses,
+    );
+    let seen: Vec<String> = events
+        .iter()
+        .filter_map(|e| match e {
+            SessionEvent::Seen { who, votes, .. } => {
+                Some(format!("{} {votes}", who.as_ref().unwrap()))
+            }
+            _ => None,
+        })
+        .collect();
+    assert_eq!(seen, ["stranger 1 3", "stranger 2 3"], "{events:?}");
+    assert!(
+        events
+            .iter()
+            .any(|e| matches!(e, SessionEvent::FaceChanged { from, .. } if from == "stranger 1")),
+        "{events:?}"
+    );
+    let Some(SessionEvent::FaceStream {
+        frames,
+        looks,
+        seen,
+        ..
+    }) = events
+        .iter()
+        .find(|e| matches!(e, SessionEvent::FaceStream { .. }))
+    else {
+        panic!("{events:?}");
+    };
+    assert_eq!((*frames, *looks), (10, 10));
+    assert_eq!(seen.as_deref(), Some("stranger 2"));
+    let Some(SessionEvent::FaceEnrolled {
+        name, candidates, ..
+    }) = events
+        .iter()
+        .find(|e| matches!(e, SessionEvent::FaceEnrolled { .. }))
+    else {
+        panic!("{events:?}");
+    };
+    // The five looks at the user, none of the newcomer's four.
+    assert_eq!((name.as_str(), *candidates), ("Marco", 5));
+}

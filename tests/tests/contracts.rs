@@ -16,7 +16,7 @@ use tutor_engine::perception::stt_child::{SttChild, SttCommand};
 use tutor_engine::robot::supervisor::{Backoff, Supervised};
 use tutor_engine::robot::{Action, Expression, SimRobot};
 use tutor_engine::testing::contract;
-use tutor_models::llama::{LlamaConfig, LlamaLm};
+use tutor_models::llama::{LlamaConfig, LlamaLm, PromptCache};
 use tutor_models::minilm::MiniLm;
 use tutor_models::robot::yarp::{YarpConfig, YarpTransport};
 use tutor_models::tts::espeak::Espeak;
@@ -32,6 +32,95 @@ fn llama_keeps_the_language_model_contract() {
     };
     let mut llm = LlamaLm::load(&model("smollm2-135m-instruct-q4_1.gguf"), cfg).unwrap();
     contract::language_model(&mut llm);
+}
+
+/// A second process's `tutor ask` loads the evaluated system prompt from the
+/// home's prompt cache and says what it would have said without it; a file
+/// that does not load is evaluated again and replaced.
+#[test]
+fn llama_loads_a_cached_system_prompt_and_answers_the_same() {
+    use tutor_engine::llm::{Grammar, LanguageModel, Message, Role, SampleOpts};
+    let _one = real_model_lock();
+    let scratch_dir = scratch("prompt-cache");
+    let dir = scratch_dir.join("cache");
+    let cfg = |cache: PromptCache| LlamaConfig {
+        context: 2048,
+        prompt_cache: cache,
+        ..Default::default()
+    };
+    let system: String = (1..=60)
+        .map(|i| format!("Rule {i}: a person who practises sport number {i} is noted."))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let messages = [
+        Message::new(Role::System, system),
+        Message::new(Role::User, "Which rule comes after rule 7?"),
+    ];
+    let path = model("smollm2-135m-instruct-q4_1.gguf");
+    let answer = |llm: &mut LlamaLm| {
+        let stats = llm.start(&messages).unwrap();
+        let text = llm
+            .sample(
+                &Grammar::text(80, "\""),
+                &SampleOpts::greedy(24),
+                &mut |_| {},
+            )
+            .unwrap();
+        (stats, text)
+    };
+    let (plain, reference) = answer(&mut LlamaLm::load(&path, cfg(PromptCache::Apart)).unwrap());
+    assert_eq!(plain.evaluated, plain.total);
+    let files = || -> Vec<std::path::PathBuf> {
+        let mut f: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        f.sort();
+        f
+    };
+    // Seen once: marked, not saved (a prompt with one question's context
+    // never comes back).
+    let (once, said) =
+        answer(&mut LlamaLm::load(&path, cfg(PromptCache::Dir(dir.clone()))).unwrap());
+    assert_eq!(said, reference, "marking changes nothing");
+    assert_eq!(once.evaluated, once.total);
+    let marks = files();
+    assert!(
+        marks.len() == 1 && marks[0].extension().unwrap() == "seen",
+        "{marks:?}"
+    );
+    let (first, said) =
+        answer(&mut LlamaLm::load(&path, cfg(PromptCache::Dir(dir.clone()))).unwrap());
+    assert_eq!(said, reference, "saving changes nothing");
+    assert_eq!(first.evaluated, first.total);
+    let files = files();
+    assert!(
+        files.len() == 1 && files[0].extension().unwrap() == "kv",
+        "one state file and no mark: {files:?}"
+    );
+    let (second, said) =
+        answer(&mut LlamaLm::load(&path, cfg(PromptCache::Dir(dir.clone()))).unwrap());
+    assert_eq!(
+        said, reference,
+        "a loaded prompt answers as an evaluated one"
+    );
+    assert!(
+        second.evaluated < 40 && second.total == first.total,
+        "only the question is evaluated: {second:?} of {first:?}"
+    );
+    // A truncated file (a full disk, a killed writer) is a miss, not an error.
+    let len = std::fs::metadata(&files[0]).unwrap().len();
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(&files[0])
+        .unwrap()
+        .set_len(len / 3)
+        .unwrap();
+    let (third, said) =
+        answer(&mut LlamaLm::load(&path, cfg(PromptCache::Dir(dir.clone()))).unwrap());
+    assert_eq!(said, reference);
+    assert_eq!(third.evaluated, third.total);
+    assert_eq!(std::fs::metadata(&files[0]).unwrap().len(), len, "replaced");
 }
 
 #[test]

@@ -140,6 +140,8 @@ fn corpus(dir: &Path) -> (Vec<String>, Vec<PathBuf>, Vec<PathBuf>) {
 
 #[test]
 fn whisper_tiny_en_transcribes_tutor_speech() {
+    // Its latency is asserted: not beside the other heavy speech test.
+    let _one = real_model_lock();
     let dir = scratch("speech");
     let (refs, clean, noisy_set) = corpus(&dir);
     let mut reqs = vec![];
@@ -394,4 +396,161 @@ fn an_interactive_session_takes_typed_turns() {
     let report = last_json(&o);
     assert_eq!(report["turns"], 2);
     assert_eq!(report["user"], "Ada");
+}
+
+/// The tutor's Piper voice through a room (sox reverb) into the microphone,
+/// `delay_s` after it left the loudspeaker, `gain_db` against the user's
+/// speech (both peak-normalised first), mixed with the user's words, which
+/// start 0.5 s into the recording. The voice leaves the loudspeaker at 0.3 s.
+fn over_voice(user: &Path, voice: &Path, delay_s: f64, gain_db: f64, out: &Path) {
+    let u = out.with_extension("user.wav");
+    let e = out.with_extension("echo.wav");
+    tool(
+        Command::new("sox")
+            .arg(user)
+            .arg(&u)
+            .args(["gain", "-n", "-3", "pad", "0.5", "0.5"]),
+        "sox pad",
+    );
+    tool(
+        Command::new("sox")
+            .arg(voice)
+            .arg(&e)
+            .args(["gain", "-n", "-3", "reverb", "30", "50", "40", "pad"])
+            .arg(format!("{}", 0.3 + delay_s))
+            .arg("0")
+            .args(["vol", &format!("{gain_db}dB")]),
+        "sox room",
+    );
+    tool(
+        Command::new("sox")
+            // Half each, so the sum does not clip.
+            .args(["-m", "-v", "0.5"])
+            .arg(&u)
+            .args(["-v", "0.5"])
+            .arg(&e)
+            .arg(out),
+        "sox mix",
+    );
+}
+
+/// Self-voice rejection: the user talks while the tutor's voice plays (0 dB
+/// and −10 dB, 40 and 150 ms of room delay). With the voice taken out, the
+/// transcripts hold the user's words (WER within 10 points of the clean
+/// recordings) and none of the tutor's; the same mixes heard as they are
+/// are the reference, and at 0 dB they let the tutor's words in.
+#[test]
+fn the_tutors_voice_is_taken_out_and_the_user_talking_over_it_is_heard() {
+    let _one = real_model_lock();
+    let dir = scratch("self-voice");
+    let home = scratch("self-voice-home");
+    link_models(&home);
+    let tutor = "Lift both arms above your head, relax your shoulders and keep breathing slowly.";
+    let tutor_words = [
+        "lift",
+        "arms",
+        "head",
+        "shoulders",
+        "relax",
+        "breathing",
+        "slowly",
+    ];
+    let voice = dir.join("voice.wav");
+    piper(tutor, &voice, &home);
+    let refs: Vec<String> = sentences().into_iter().take(4).collect();
+    for r in &refs {
+        for w in tutor_words {
+            assert!(!r.to_lowercase().contains(w), "{r:?} has the tutor's {w:?}");
+        }
+    }
+    let mut reqs = vec![];
+    let mut users = vec![];
+    for (i, text) in refs.iter().enumerate() {
+        let c = dir.join(format!("u{i}.wav"));
+        speak(text, &c);
+        let padded = dir.join(format!("u{i}.padded.wav"));
+        tool(
+            Command::new("sox")
+                .arg(&c)
+                .arg(&padded)
+                .args(["gain", "-n", "-3", "pad", "0.5", "0.5"]),
+            "sox pad",
+        );
+        reqs.push(json!({"op": "transcribe", "id": i, "wav": padded, "stream": true}));
+        users.push(c);
+    }
+    let conditions = [(0.0, 0.04), (0.0, 0.15), (-10.0, 0.04), (-10.0, 0.15)];
+    for (k, (gain, delay)) in conditions.iter().enumerate() {
+        for (i, u) in users.iter().enumerate() {
+            let mix = dir.join(format!("mix{k}-{i}.wav"));
+            over_voice(u, &voice, *delay, *gain, &mix);
+            let id = 100 * (k + 1) + i;
+            reqs.push(
+                json!({"op": "transcribe", "id": id, "wav": mix, "stream": true,
+                             "echo": {"wav": voice, "at_s": 0.3}}),
+            );
+            if k == 0 {
+                // Heard as it is: the reference.
+                reqs.push(json!({"op": "transcribe", "id": 1000 + i, "wav": mix, "stream": true}));
+            }
+        }
+    }
+    let finals = transcribe_all(&reqs);
+    let text = |id: usize| -> String {
+        finals
+            .iter()
+            .find(|v| v["id"] == id)
+            .and_then(|v| v["text"].as_str())
+            .unwrap_or_else(|| panic!("no final for {id}"))
+            .to_string()
+    };
+    let score = |ids: &[usize]| {
+        let hyp: Vec<String> = ids.iter().map(|&i| text(i)).collect();
+        let w = wer(refs
+            .iter()
+            .map(|s| s.as_str())
+            .zip(hyp.iter().map(|s| s.as_str())));
+        (w, hyp)
+    };
+    let leaked = |hyp: &[String]| -> Vec<String> {
+        hyp.iter()
+            .flat_map(|h| {
+                h.to_lowercase()
+                    .split(|c: char| !c.is_alphanumeric())
+                    .filter(|w| tutor_words.iter().any(|t| w.starts_with(t)))
+                    .map(String::from)
+                    .collect::<Vec<_>>()
+            })
+            .collect()
+    };
+    let (clean, clean_hyp) = score(&[0, 1, 2, 3]);
+    eprintln!("clean WER {:.1} %: {clean_hyp:?}", clean * 100.0);
+    let (raw, raw_hyp) = score(&[1000, 1001, 1002, 1003]);
+    eprintln!(
+        "0 dB, 40 ms, heard as it is: WER {:.1} %, tutor's words {:?}: {raw_hyp:?}",
+        raw * 100.0,
+        leaked(&raw_hyp)
+    );
+    assert!(
+        !leaked(&raw_hyp).is_empty() || raw > clean + 0.10,
+        "the mix does not trouble the ear as it is: the test shows nothing"
+    );
+    for (k, (gain, delay)) in conditions.iter().enumerate() {
+        let ids: Vec<usize> = (0..4).map(|i| 100 * (k + 1) + i).collect();
+        let (w, hyp) = score(&ids);
+        let l = leaked(&hyp);
+        eprintln!(
+            "{gain} dB, {} ms, voice taken out: WER {:.1} %, tutor's words {l:?}: {hyp:?}",
+            delay * 1000.0,
+            w * 100.0
+        );
+        assert!(
+            l.is_empty(),
+            "{gain} dB, {delay} s: the tutor's words got in: {hyp:?}"
+        );
+        assert!(
+            w <= clean + 0.10,
+            "{gain} dB, {delay} s: WER {w:.3} against {clean:.3} clean: {hyp:?}"
+        );
+    }
 }

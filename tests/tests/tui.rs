@@ -503,3 +503,70 @@ fn a_panic_gives_the_terminal_back() {
     let chat = std::fs::read_to_string(session_dir(&home, "ada").join("Raw_Chat.txt")).unwrap();
     assert!(chat.contains("Let us try the tree pose."), "{chat}");
 }
+
+/// The operator asks long-term memory while a session runs, by the same
+/// path as `tutor ask`: a question the code understands is answered with
+/// the count and the names from the lab's ingested summaries, with no model
+/// loaded; one it does not understand, on the FAKE model, says why there is
+/// no answer. The session goes on meanwhile.
+#[test]
+fn the_operator_asks_memory_during_a_session() {
+    let home = scratch("tui-ask");
+    let dir = "data/fixtures/paper/dev";
+    let o = run(&["memory", "ingest", dir, "--fake-embedder"], &home);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let truth: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(repo().join(dir).join("truth.json")).unwrap(),
+    )
+    .unwrap();
+    // Everyone whose latest level is 3 (advanced).
+    let want: Vec<String> = truth["people"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|p| p["sessions"].as_array().unwrap().last().unwrap()["level"] == 3)
+        .map(|p| p["name"].as_str().unwrap().to_string())
+        .collect();
+    assert!(!want.is_empty());
+    let t = Tmux::start(
+        "ask",
+        &console(
+            &home,
+            "--script data/fixtures/tui/session.jsonl --stages model --fake-llm data/fixtures/tui/replies.jsonl \
+             --robot sim --no-ingest --gap 0.3",
+        ),
+        140,
+        40,
+    );
+    t.shows("Pose: tree", 30);
+    t.keys(&["k"]);
+    t.shows("ask memory ▸", 5);
+    t.text("How many people are at the advanced level? List them.");
+    t.keys(&["Enter"]);
+    let s = t.shows("memory (graph-query", 30);
+    // The transcript wraps: read it as one line.
+    let flat = s.split_whitespace().collect::<Vec<_>>().join(" ");
+    let answer = flat
+        .split("List them. → ")
+        .nth(1)
+        .unwrap_or_else(|| panic!("the answer after the question: {s}"));
+    assert!(
+        answer.starts_with(&want.len().to_string()),
+        "the count {} first: {answer}",
+        want.len()
+    );
+    for name in &want {
+        let first = name.split_whitespace().next().unwrap();
+        assert!(answer.contains(first), "{first} named: {answer}");
+    }
+    t.keys(&["k"]);
+    t.text("Whose dog is the loudest?");
+    t.keys(&["Enter"]);
+    t.shows("no answer", 30);
+    assert!(
+        t.screen().contains("Pose: tree") || t.screen().contains("tutor"),
+        "the session is still on screen"
+    );
+    t.keys(&["C-c"]);
+    t.shows("exit=0", 30);
+}

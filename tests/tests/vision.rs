@@ -201,3 +201,172 @@ fn a_session_sees_video_frames_and_remembers_a_face() {
     assert_eq!(name, "Barack");
     assert!(*distance < 0.6);
 }
+
+/// A clip made offline from the test portraits: each `(photo, seconds)` in
+/// turn on one 960×720 canvas at 5 frames a second; `""` is an empty grey
+/// picture (not coffee.png: BlazeFace finds a face in its cup, 158 px).
+fn portrait_clip(dir: &std::path::Path, name: &str, parts: &[(&str, f64)]) -> std::path::PathBuf {
+    let clip = dir.join(name);
+    let mut c = std::process::Command::new("ffmpeg");
+    c.args(["-v", "error", "-y"]);
+    let mut graph = String::new();
+    for (i, (photo, seconds)) in parts.iter().enumerate() {
+        if photo.is_empty() {
+            c.args(["-f", "lavfi", "-t", &seconds.to_string(), "-i"])
+                .arg("color=c=gray:s=960x720:r=5");
+        } else {
+            c.args(["-loop", "1", "-t", &seconds.to_string(), "-i"])
+                .arg(model(photo));
+        }
+        graph += &format!(
+            "[{i}]scale=960:720:force_original_aspect_ratio=decrease,pad=960:720:(ow-iw)/2:(oh-ih)/2,setsar=1,fps=5[v{i}];"
+        );
+    }
+    for i in 0..parts.len() {
+        graph += &format!("[v{i}]");
+    }
+    graph += &format!("concat=n={}:v=1:a=0,format=yuv420p[out]", parts.len());
+    let o = c
+        .args(["-filter_complex", &graph, "-map", "[out]"])
+        .arg(&clip)
+        .output()
+        .expect("ffmpeg (./setup.sh installs it)");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    clip
+}
+
+/// Faces from a stream, on the real face models: a stranger who walks in
+/// before the first word is enrolled from the stream's frames under the
+/// name they give; next time the same man (other photos) is recognised
+/// before he speaks and greeted by name with his recollection; one frame
+/// of someone else changes nothing; a second person who stays is reported
+/// and not enrolled; `tutor forget` removes the stream-enrolled face.
+#[test]
+fn a_face_stream_recognises_before_the_first_word_and_reports_a_newcomer() {
+    let dir = scratch("face-stream");
+    let home = scratch("face-stream-home");
+    link_models(&home);
+    let session = |script: &str, name: &str| {
+        let path = dir.join(name);
+        std::fs::write(&path, script).unwrap();
+        let fake = dir.join("replies.jsonl");
+        std::fs::write(&fake, "{\"current_sports\": [], \"past_sports\": [], \"hobbies\": [], \"interests\": [], \"job\": [], \"feedback\": [], \"emotions\": [], \"difficulties\": [], \"other\": []}\n").unwrap();
+        let o = run(
+            &[
+                "session",
+                "--script",
+                path.to_str().unwrap(),
+                "--stages",
+                "code",
+                "--fake-embedder",
+                "--fake-llm",
+                fake.to_str().unwrap(),
+            ],
+            &home,
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        events(&o)
+    };
+    let seen = |events: &[SessionEvent]| -> Vec<Option<String>> {
+        events
+            .iter()
+            .filter_map(|e| match e {
+                SessionEvent::Seen { who, .. } => Some(who.as_ref().map(|w| w.to_string())),
+                _ => None,
+            })
+            .collect()
+    };
+    // First visit: an empty corridor, then a man nobody knows.
+    portrait_clip(&dir, "arrive.mp4", &[("", 1.0), ("photo-obama.jpg", 3.0)]);
+    let first = session(
+        "{\"face\": {\"video\": \"arrive.mp4\"}}\n{\"say\": \"Hello, I am Barack\"}\n{\"say\": \"bye, thank you\"}\n",
+        "first.jsonl",
+    );
+    assert_eq!(
+        seen(&first),
+        vec![Some("stranger 1".to_string())],
+        "{first:?}"
+    );
+    let Some(SessionEvent::FaceEnrolled {
+        name, embeddings, ..
+    }) = first
+        .iter()
+        .find(|e| matches!(e, SessionEvent::FaceEnrolled { .. }))
+    else {
+        panic!("not enrolled from the stream: {first:?}");
+    };
+    assert_eq!(name, "Barack");
+    assert!(*embeddings >= 1);
+    assert!(home.join("faces/barack.json").is_file());
+
+    // Second visit, other photos of him: known before he speaks; one frame
+    // of another man; then that man steps in and stays.
+    portrait_clip(
+        &dir,
+        "corridor.mp4",
+        &[
+            ("", 1.0),
+            ("photo-obama2.jpg", 2.0),
+            ("photo-biden.jpg", 0.2),
+            ("photo-obama3.jpg", 2.0),
+            ("photo-biden.jpg", 2.0),
+        ],
+    );
+    let second = session(
+        "{\"face\": {\"video\": \"corridor.mp4\"}}\n{\"say\": \"Hello!\"}\n{\"say\": \"bye, thank you\"}\n",
+        "second.jsonl",
+    );
+    let at = |f: &dyn Fn(&SessionEvent) -> bool| second.iter().position(f);
+    let face = at(&|e| {
+        matches!(e, SessionEvent::Face { seen: FaceSeen::Known { name, known: true, recalled: Some(_), .. }, .. } if name == "Barack")
+    })
+    .unwrap_or_else(|| panic!("Barack not recognised from the stream: {second:?}"));
+    let turn = at(&|e| matches!(e, SessionEvent::Turn { .. })).unwrap();
+    assert!(
+        face < turn,
+        "recognised only after the first word: {second:?}"
+    );
+    let SessionEvent::Turn { utterance, .. } = &second[turn] else {
+        unreachable!()
+    };
+    assert!(
+        utterance.contains("Barack"),
+        "not greeted by name: {utterance}"
+    );
+    // The single frame of Biden switched nothing; his staying did.
+    assert_eq!(
+        seen(&second),
+        vec![Some("Barack".to_string()), Some("stranger 1".to_string())],
+        "{second:?}"
+    );
+    assert!(
+        second
+            .iter()
+            .any(|e| matches!(e, SessionEvent::FaceChanged { from, .. } if from == "Barack")),
+        "{second:?}"
+    );
+    let Some(SessionEvent::FaceStream {
+        frames,
+        looks,
+        face_ms_median,
+        ..
+    }) = second
+        .iter()
+        .find(|e| matches!(e, SessionEvent::FaceStream { .. }))
+    else {
+        panic!("{second:?}");
+    };
+    // A file is not a live camera: every frame is looked at (5 a second).
+    assert_eq!(frames, looks, "{second:?}");
+    assert!(face_ms_median.is_some());
+    assert!(
+        !second
+            .iter()
+            .any(|e| matches!(e, SessionEvent::FaceEnrolled { .. })),
+        "the newcomer was enrolled: {second:?}"
+    );
+    // `tutor forget` removes the face enrolled from the stream.
+    let o = run(&["forget", "Barack"], &home);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!home.join("faces/barack.json").exists());
+}

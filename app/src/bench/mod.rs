@@ -2,6 +2,7 @@
 //! measured in the same run. One file per bench.
 
 pub mod agent;
+pub mod ask;
 pub mod fuzz;
 pub mod memory;
 pub mod memory_server;
@@ -77,6 +78,20 @@ pub enum BenchCommand {
         senses: crate::wiring::senses::SenseArgs,
         #[command(flatten)]
         voice: crate::wiring::body::VoiceArgs,
+    },
+    /// `tutor ask` as new processes on a temporary home with DIR ingested:
+    /// per method, a question the model helps with, with the home's prompt
+    /// cache and without it (the reference) in the same run, and one the code
+    /// answers; wall time per process, median and p95
+    Ask {
+        /// Summaries to ingest [default: the paper fixtures' dev part]
+        #[arg(long, default_value = "data/fixtures/paper/dev")]
+        memory: PathBuf,
+        /// Runs per method and setting (each run asks another question; at most 5)
+        #[arg(long, default_value_t = 5)]
+        runs: usize,
+        #[command(flatten)]
+        engine: EngineArgs,
     },
     /// Long-term memory on a generated population: identity retrieval, a
     /// two-hop Cypher aggregation, a RAG query, ingesting one session; with
@@ -168,6 +183,11 @@ pub fn run(home: &Home, cmd: BenchCommand) -> Result<()> {
             };
             turn::run(home, &scripts, !no_reference, &engine, &senses, &voice)
         }
+        BenchCommand::Ask {
+            memory,
+            runs,
+            engine,
+        } => ask::run(home, &memory, runs, &engine),
         BenchCommand::Memory { users, seed, query } => {
             let minilm = tutor_models::minilm::MiniLm::load(&home.models())
                 .map(|m| Box::new(m) as Box<dyn tutor_engine::memory::embed::Embedder>)

@@ -170,5 +170,57 @@ fn bench_vision(home: &Home, args: &SenseArgs, frames: usize, tmp: &Path) -> Res
         probe.height,
         last
     );
+    pose_and_faces(home, args, frames, &photo, &probe, &mut enc)
+}
+
+/// A live camera during a pose: every frame through the pose model and, as
+/// the session does it, a look for faces when one is due (every
+/// `LOOK_EVERY_POSE_S` of stream time, never more often than five times a
+/// look's cost). The pose alone is measured in the same run as the
+/// reference; a look's latency is the identification latency.
+fn pose_and_faces(
+    home: &Home,
+    args: &SenseArgs,
+    frames: usize,
+    body: &tutor_engine::perception::Image,
+    face: &tutor_engine::perception::Image,
+    enc: &mut dyn tutor_engine::perception::FaceEncoder,
+) -> Result<()> {
+    use tutor_engine::perception::watch::{LOOK_COST_SHARE, LOOK_EVERY_POSE_S, LOOK_EVERY_S};
+    let mut m = pose_model(home, args)?;
+    let fps = 15.0;
+    let n = frames.max(15);
+    for every in [None, Some(LOOK_EVERY_POSE_S), Some(LOOK_EVERY_S)] {
+        let mut next = 0.0;
+        let mut looks = vec![];
+        let t0 = Instant::now();
+        for i in 0..n {
+            m.estimate(body).map_err(|e| anyhow!("{e}"))?;
+            let t = i as f64 / fps;
+            if let Some(every) = every.filter(|_| t >= next) {
+                let l0 = Instant::now();
+                enc.observe(face).map_err(|e| anyhow!("{e}"))?;
+                let ms = l0.elapsed().as_secs_f64() * 1000.0;
+                looks.push(ms);
+                next = t + every.max(LOOK_COST_SHARE * ms / 1000.0) - 1e-6;
+            }
+        }
+        let s = t0.elapsed().as_secs_f64();
+        looks.sort_by(f64::total_cmp);
+        let q = |p: f64| looks[((looks.len() - 1) as f64 * p).round() as usize];
+        match every {
+            None => println!(
+                "pose+faces  pose alone (reference)      {:.1} frames/s ({n} frames)",
+                n as f64 / s
+            ),
+            Some(e) => println!(
+                "pose+faces  a look every {e:.1} s of stream {:.1} frames/s ({n} frames); {} looks, identification median {:.1} ms, p95 {:.1} ms",
+                n as f64 / s,
+                looks.len(),
+                q(0.5),
+                q(0.95)
+            ),
+        }
+    }
     Ok(())
 }

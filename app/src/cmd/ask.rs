@@ -1,11 +1,12 @@
 //! `tutor ask`: answer a question from long-term memory with one method.
 
 use crate::wiring::embed::{load_embedder, EmbedArgs};
-use crate::wiring::engine::{load_llm, EngineArgs};
+use crate::wiring::engine::{load_llm_for_questions, EngineArgs};
 use crate::wiring::home::Home;
-use anyhow::Result;
+use anyhow::{bail, Result};
 use clap::Args;
-use tutor_engine::memory::qa::{answer_by_code, ask, AskOpts, Method};
+use tutor_engine::memory::embed::Embedder;
+use tutor_engine::memory::qa::{answer_by_code, ask_by_model, Answer, AskOpts, Method};
 use tutor_engine::memory::Memory;
 use tutor_engine::trainer::PoseLibrary;
 
@@ -31,6 +32,10 @@ pub struct AskArgs {
     /// Print one JSON object: answer, method, context, query, rows, timings_ms
     #[arg(long)]
     pub json: bool,
+    /// Evaluate the model's system prompts afresh instead of loading them
+    /// from the home's prompt cache (`cache/prompts`), and save none
+    #[arg(long)]
+    pub no_prompt_cache: bool,
     #[command(flatten)]
     pub embed: EmbedArgs,
     #[command(flatten)]
@@ -38,41 +43,20 @@ pub struct AskArgs {
 }
 
 pub fn run(home: &Home, args: AskArgs) -> Result<()> {
-    let needs_rag = matches!(args.method, Method::Rag | Method::Hybrid);
-    let mut embedder = if needs_rag {
-        Some(load_embedder(home, &args.embed)?)
-    } else {
-        None
-    };
-    let mem = Memory::open_read(&home.root, embedder.as_deref(), &PoseLibrary::embedded())?;
-    if mem.graph.graph().nodes.is_empty() {
-        eprintln!("note: long-term memory is empty; run a session or `tutor memory ingest DIR`");
-    }
     let opts = AskOpts {
         method: args.method,
         user: args.user.clone(),
         k: args.k,
         history: args.with_history,
     };
-    // A question the code answers needs no model: no load, no prompt.
-    let by_code = answer_by_code(
-        &mem,
-        embedder
-            .as_mut()
-            .map(|e| e.as_mut() as &mut dyn tutor_engine::memory::embed::Embedder),
+    let a = answer(
+        home,
         &args.question,
         &opts,
-    );
-    let a = match by_code {
-        Some(a) => a?,
-        None => {
-            let mut llm = load_llm(home, &args.engine)?;
-            let emb = embedder
-                .as_mut()
-                .map(|e| e.as_mut() as &mut dyn tutor_engine::memory::embed::Embedder);
-            ask(llm.as_mut(), &mem, emb, &args.question, &opts)?
-        }
-    };
+        &args.embed,
+        Some(&args.engine),
+        !args.no_prompt_cache,
+    )?;
     if args.json {
         println!("{}", serde_json::to_string(&a)?);
         return Ok(());
@@ -92,4 +76,46 @@ pub fn run(home: &Home, args: AskArgs) -> Result<()> {
     }
     println!("{}", a.answer);
     Ok(())
+}
+
+/// One memory question, the same way for `tutor ask` and the console: the
+/// code's answer first, with no model loaded; else the model (`engine`),
+/// with the home's prompt cache unless `prompt_cache` is false. Without
+/// `engine` a question the code does not understand is an error that says so.
+pub fn answer(
+    home: &Home,
+    question: &str,
+    opts: &AskOpts,
+    embed: &EmbedArgs,
+    engine: Option<&EngineArgs>,
+    prompt_cache: bool,
+) -> Result<Answer> {
+    let needs_rag = matches!(opts.method, Method::Rag | Method::Hybrid);
+    let mut embedder = if needs_rag {
+        Some(load_embedder(home, embed)?)
+    } else {
+        None
+    };
+    let mem = Memory::open_read(&home.root, embedder.as_deref(), &PoseLibrary::embedded())?;
+    if mem.graph.graph().nodes.is_empty() {
+        eprintln!("note: long-term memory is empty; run a session or `tutor memory ingest DIR`");
+    }
+    let by_code = answer_by_code(
+        &mem,
+        embedder.as_mut().map(|e| e.as_mut() as &mut dyn Embedder),
+        question,
+        opts,
+    );
+    if let Some(a) = by_code {
+        return Ok(a?);
+    }
+    let Some(engine) = engine else {
+        bail!(
+            "the code does not understand this question and no real model is loaded here to \
+             write the query; ask it with `tutor ask` (or rephrase: how many / who / which …)"
+        );
+    };
+    let mut llm = load_llm_for_questions(home, engine, prompt_cache)?;
+    let emb = embedder.as_mut().map(|e| e.as_mut() as &mut dyn Embedder);
+    Ok(ask_by_model(llm.as_mut(), &mem, emb, question, opts)?)
 }

@@ -24,6 +24,13 @@ pub struct ListenArgs {
     /// end-of-speech to transcript latency
     #[arg(long)]
     pub stream: bool,
+    /// The tutor's voice (a WAV file) as it played into the recording: taken
+    /// out before anything is heard (echo cancellation)
+    #[arg(long, requires = "wav", value_name = "VOICE_WAV")]
+    pub echo: Option<PathBuf>,
+    /// Seconds into the recording at which --echo started playing, >= 0
+    #[arg(long, requires = "echo", default_value_t = 0.0)]
+    pub echo_at: f64,
     /// Language (en, it); Italian needs the multilingual whisper-base
     #[arg(long)]
     pub lang: Option<Lang>,
@@ -66,7 +73,10 @@ pub fn run(home: &Home, args: ListenArgs) -> Result<()> {
     let lang = args.lang.map(|l| l.code());
     let mut on = progress(args.json);
     let result = match &args.wav {
-        Some(w) => ear.transcribe(w, lang, args.stream, &mut on),
+        Some(w) => match &args.echo {
+            Some(v) => ear.transcribe_over_voice(w, v, args.echo_at, lang, args.stream, &mut on),
+            None => ear.transcribe(w, lang, args.stream, &mut on),
+        },
         None => ear.listen(args.device.as_deref(), lang, 30.0, &mut on),
     };
     let (t, typed): (Transcript, bool) = match result {

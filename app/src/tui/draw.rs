@@ -131,6 +131,14 @@ fn footer(view: &View, keys: &Keymap, area: Rect, buf: &mut Buffer) {
                 Style::default().fg(Color::DarkGray),
             ),
         ]),
+        Some(Input::Ask(t)) => Line::from(vec![
+            Span::styled("ask memory ▸ ", key),
+            Span::raw(format!("{t}▌")),
+            Span::styled(
+                "  Enter asks · Esc cancels",
+                Style::default().fg(Color::DarkGray),
+            ),
+        ]),
         Some(Input::ConfirmQuit) => Line::styled(
             "End the session (summary and ingest) and quit? y / n",
             Style::default()

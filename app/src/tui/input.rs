@@ -11,6 +11,8 @@ use tutor_engine::Tool;
 #[derive(Debug, Clone, PartialEq)]
 pub enum Out {
     Send(Command),
+    /// A question for long-term memory (answered beside the session).
+    Ask(String),
     ApproveMode(bool),
     ApproveNext,
     RejectNext,
@@ -40,6 +42,7 @@ pub fn on_key(view: &mut View, keys: &Keymap, e: KeyEvent) -> Vec<Out> {
         Some(Input::Mark(t)) => {
             return line(view, e, t, Input::Mark, |t| Out::Send(Command::Mark(t)))
         }
+        Some(Input::Ask(t)) => return line(view, e, t, Input::Ask, Out::Ask),
         Some(Input::Force) => {
             if let KeyCode::Char(c @ '1'..='7') = e.code {
                 let tool = Tool::ALL[c as usize - '1' as usize];
@@ -72,6 +75,9 @@ pub fn on_key(view: &mut View, keys: &Keymap, e: KeyEvent) -> Vec<Out> {
         Action::Quit => view.input = Some(Input::ConfirmQuit),
         Action::ScrollUp => view.scroll += 5,
         Action::ScrollDown => view.scroll = view.scroll.saturating_sub(5),
+        // Memory is asked before, during and after a session (after the
+        // ingest, about the user who just left).
+        Action::Ask => view.input = Some(Input::Ask(String::new())),
         _ if !live => view.note("the session has ended; q quits"),
         Action::Pause => {
             view.paused = !view.paused;
@@ -123,7 +129,7 @@ fn line(
         KeyCode::Enter => {
             let t = t.trim().to_string();
             return match (&mode(String::new()), t.is_empty()) {
-                (Input::Say(_), true) => vec![],
+                (Input::Say(_) | Input::Ask(_), true) => vec![],
                 _ => vec![send(t)],
             };
         }
@@ -223,6 +229,31 @@ mod tests {
         assert!(on_key(&mut v, &k, key('q')).is_empty());
         assert_eq!(v.input, Some(Input::ConfirmQuit));
         assert_eq!(on_key(&mut v, &k, key('y')), vec![Out::EndThenQuit]);
+    }
+
+    /// Memory is asked while the session runs and after it ended; an empty
+    /// question asks nothing.
+    #[test]
+    fn asking_memory_during_and_after_a_session() {
+        let (mut v, k) = (running(), Keymap::default());
+        on_key(&mut v, &k, key('k'));
+        for c in "who is at level 2?".chars() {
+            on_key(&mut v, &k, key(c));
+        }
+        assert_eq!(v.input, Some(Input::Ask("who is at level 2?".into())));
+        assert_eq!(
+            on_key(&mut v, &k, code(KeyCode::Enter)),
+            vec![Out::Ask("who is at level 2?".into())]
+        );
+        v.phase = Phase::Ended;
+        on_key(&mut v, &k, key('k'));
+        assert!(on_key(&mut v, &k, code(KeyCode::Enter)).is_empty());
+        on_key(&mut v, &k, key('k'));
+        on_key(&mut v, &k, key('x'));
+        assert_eq!(
+            on_key(&mut v, &k, code(KeyCode::Enter)),
+            vec![Out::Ask("x".into())]
+        );
     }
 
     #[test]

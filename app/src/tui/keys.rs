@@ -22,6 +22,7 @@ pub enum Action {
     ApproveNext,
     RejectNext,
     Mark,
+    Ask,
     End,
     Help,
     Quit,
@@ -30,7 +31,7 @@ pub enum Action {
 }
 
 impl Action {
-    pub const ALL: [Action; 14] = [
+    pub const ALL: [Action; 15] = [
         Action::Pause,
         Action::Say,
         Action::SkipPose,
@@ -40,6 +41,7 @@ impl Action {
         Action::ApproveNext,
         Action::RejectNext,
         Action::Mark,
+        Action::Ask,
         Action::End,
         Action::Help,
         Action::Quit,
@@ -59,6 +61,7 @@ impl Action {
             Action::ApproveNext => "approve_next",
             Action::RejectNext => "reject_next",
             Action::Mark => "mark",
+            Action::Ask => "ask_memory",
             Action::End => "end",
             Action::Help => "help",
             Action::Quit => "quit",
@@ -78,6 +81,7 @@ impl Action {
             Action::ApproveNext => "approve the next robot action",
             Action::RejectNext => "reject the next robot action",
             Action::Mark => "mark this moment in the log",
+            Action::Ask => "ask long-term memory (as `tutor ask`)",
             Action::End => "end the session (summary + ingest)",
             Action::Help => "this help",
             Action::Quit => "quit (ends the session first)",
@@ -97,6 +101,7 @@ impl Action {
             Action::ApproveNext => "y",
             Action::RejectNext => "n",
             Action::Mark => "m",
+            Action::Ask => "k",
             Action::End => "e",
             Action::Help => "?",
             Action::Quit => "q",

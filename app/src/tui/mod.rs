@@ -3,6 +3,7 @@
 //! messages; this loop merges both with a tick, updates the [`view::View`]
 //! and redraws it. Nothing here waits on the LLM.
 
+pub mod asker;
 pub mod demo;
 pub mod draw;
 pub mod input;
@@ -214,9 +215,15 @@ pub fn run(home: &Home, args: TuiArgs) -> Result<()> {
             crossterm::cursor::Hide
         )?;
         let mut terminal = Terminal::new(CrosstermBackend::new(std::io::stdout()))?;
+        let asker = asker::spawn(
+            home.clone(),
+            args.embed.clone(),
+            args.engine.clone(),
+            worker::Ui(tx.clone()),
+        );
         let _worker = worker::spawn(setup, worker::Ui(tx.clone()), cmd_rx, cmd_tx.clone());
         spawn_reader(tx);
-        run_loop(&mut terminal, rx, cmd_tx, &keys, limits)?
+        run_loop(&mut terminal, rx, cmd_tx, Some(asker), &keys, limits)?
     };
     drop(stderr);
     let _ = std::panic::take_hook();
@@ -251,6 +258,7 @@ pub fn run_loop<B: ratatui::backend::Backend>(
     terminal: &mut Terminal<B>,
     rx: mpsc::Receiver<Msg>,
     cmd: Sender<Command>,
+    ask: Option<Sender<String>>,
     keys: &keys::Keymap,
     limits: view::Limits,
 ) -> Result<Option<serde_json::Value>> {
@@ -299,6 +307,14 @@ pub fn run_loop<B: ratatui::backend::Backend>(
                         match out {
                             Out::Send(c) => {
                                 let _ = cmd.send(c);
+                            }
+                            Out::Ask(q) => {
+                                let sent = ask.as_ref().is_some_and(|a| a.send(q).is_ok());
+                                view.note(if sent {
+                                    "asking long-term memory…"
+                                } else {
+                                    "no memory to ask here"
+                                });
                             }
                             Out::ApproveMode(on) => {
                                 if let Some(g) = &gate {
@@ -387,7 +403,15 @@ mod loop_tests {
             hold_s: 10.0,
             time_limit_s: 60.0,
         };
-        let report = run_loop(&mut term, rx, cmd_tx, &keys::Keymap::default(), limits).unwrap();
+        let report = run_loop(
+            &mut term,
+            rx,
+            cmd_tx,
+            None,
+            &keys::Keymap::default(),
+            limits,
+        )
+        .unwrap();
         assert!(report.is_none());
         let (cmd, took) = busy.join().unwrap();
         assert_eq!(cmd, Command::Pause);

@@ -97,3 +97,83 @@ fn overlays_100x30() {
         "{text}"
     );
 }
+
+/// A memory question being typed, then its answer and a failed one: both in
+/// the transcript, marked as the memory's, and on the timeline.
+#[test]
+fn a_memory_answer_shows_in_the_transcript() {
+    use super::asker::Answered;
+    let mut v = view_at(20);
+    v.input = Some(Input::Ask("who is advanced?".into()));
+    let text = format!("{}", screen(&v, 100, 30));
+    assert!(text.contains("ask memory ▸ who is advanced?▌"), "{text}");
+    v.input = None;
+    v.apply(
+        ToUi::Answered(Answered {
+            question: "who is advanced?".into(),
+            answer: Ok("2 people: Ada, Bo.".into()),
+            method: "graph-query",
+            ms: 120.0,
+        }),
+        6.0,
+    );
+    v.apply(
+        ToUi::Answered(Answered {
+            question: "whose dog?".into(),
+            answer: Err("the code does not understand".into()),
+            method: "graph-query",
+            ms: 3.0,
+        }),
+        7.0,
+    );
+    let text = format!("{}", screen(&v, 100, 30));
+    assert!(
+        text.contains("memory (graph-query, 0.1 s): who is advanced?"),
+        "{text}"
+    );
+    // The pane wraps the answer after "→ 2".
+    assert!(
+        text.contains("who is advanced? → 2") && text.contains("people: Ada, Bo."),
+        "{text}"
+    );
+    assert!(text.contains("whose dog? → no answer"), "{text}");
+    assert!(
+        text.contains("asked: who is advanced?"),
+        "the timeline: {text}"
+    );
+}
+
+/// Who the camera sees, and how sure, in the status pane; someone else who
+/// steps in is a note and a moment on the timeline.
+#[test]
+fn the_status_pane_shows_who_the_camera_sees() {
+    use tutor_engine::perception::watch::Who;
+    use tutor_engine::SessionEvent;
+    let mut v = view_at(20);
+    v.apply(
+        ToUi::Event(SessionEvent::Seen {
+            t: 4.0,
+            who: Some(Who::Known("Ada".into())),
+            votes: 4,
+            of: 5,
+            distance: Some(0.412),
+            ms: 61.0,
+        }),
+        4.0,
+    );
+    let text = format!("{}", screen(&v, 100, 30));
+    assert!(text.contains("sees Ada 0.41 4/5"), "{text}");
+    v.apply(
+        ToUi::Event(SessionEvent::FaceChanged {
+            t: 5.0,
+            from: "Ada".into(),
+            to: Who::Stranger(1),
+        }),
+        5.0,
+    );
+    let text = format!("{}", screen(&v, 140, 40));
+    assert!(
+        text.contains("someone else in front of the robot: stranger 1"),
+        "{text}"
+    );
+}

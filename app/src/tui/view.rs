@@ -88,6 +88,8 @@ pub enum Phase {
 pub enum Input {
     Say(String),
     Mark(String),
+    /// A question to long-term memory (as `tutor ask`).
+    Ask(String),
     /// Picking a stage to force.
     Force,
     /// "End the session and quit?"
@@ -164,6 +166,8 @@ pub struct View {
     frame_times: VecDeque<f64>,
     pub fps: f64,
     pub face: Option<(String, bool)>,
+    /// Who the camera sees now and how sure (distance, agreeing looks).
+    pub seen: Option<String>,
     pub robot: Option<String>,
     pub link: Option<String>,
     pub robot_done: usize,
@@ -210,6 +214,7 @@ impl View {
             frame_times: VecDeque::new(),
             fps: 0.0,
             face: None,
+            seen: None,
             robot: None,
             link: None,
             robot_done: 0,
@@ -254,6 +259,22 @@ impl View {
         }
     }
 
+    /// The answer goes in the transcript, marked as the memory's (the user
+    /// never heard it), and on the timeline.
+    fn answered(&mut self, a: super::asker::Answered) {
+        let secs = a.ms / 1e3;
+        let text = match &a.answer {
+            Ok(t) => format!("memory ({}, {secs:.1} s): {} → {t}", a.method, a.question),
+            Err(e) => format!("memory: {} → no answer: {e}", a.question),
+        };
+        self.say(Who::Note, text);
+        self.moment(Kind::Memory, format!("asked: {}", a.question));
+        self.note(match a.answer {
+            Ok(_) => "memory answered (in the transcript)".to_string(),
+            Err(e) => format!("memory: {e}"),
+        });
+    }
+
     fn moment(&mut self, kind: Kind, text: impl Into<String>) {
         self.timeline.push(Moment {
             clock: self.clock,
@@ -283,6 +304,7 @@ impl View {
             }
             ToUi::CameraOff(why) => self.camera_off(&why),
             ToUi::Held => self.note("paused: runs on resume"),
+            ToUi::Answered(a) => self.answered(a),
             ToUi::ScriptDone => {
                 self.phase = Phase::ScriptDone;
                 self.note("the script is done: type to go on (t), or end (e)");
@@ -378,6 +400,24 @@ impl View {
                 FaceSeen::Stranger { .. } => self.face = Some(("a stranger".into(), false)),
                 FaceSeen::Named { name: None, .. } | FaceSeen::NotFound { .. } => {}
             },
+            SessionEvent::Seen {
+                who,
+                votes,
+                of,
+                distance,
+                ..
+            } => {
+                self.seen = Some(match (who, distance) {
+                    (None, _) => "nobody".into(),
+                    (Some(w), Some(d)) => format!("{w} {d:.2} {votes}/{of}"),
+                    (Some(w), None) => format!("{w} {votes}/{of}"),
+                });
+            }
+            SessionEvent::FaceChanged { from, to, .. } => {
+                let what = format!("someone else in front of the robot: {to} (the user is {from})");
+                self.note(what.clone());
+                self.moment(Kind::Sense, what);
+            }
             SessionEvent::FaceEnrolled { name, .. } => {
                 self.face = Some((name.clone(), false));
                 self.moment(Kind::Memory, format!("face of {name} enrolled"));
@@ -498,6 +538,7 @@ impl View {
             SessionEvent::IngestError { error, .. } => self.failed("ingest_error", error),
             SessionEvent::HearError { error, .. } => self.failed("hear_error", error),
             SessionEvent::Vision { .. }
+            | SessionEvent::FaceStream { .. }
             | SessionEvent::SpeechStart { .. }
             | SessionEvent::SttRestarted { .. }
             | SessionEvent::FaceNotEnrolled { .. } => {}

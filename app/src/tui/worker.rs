@@ -60,6 +60,8 @@ pub enum ToUi {
     /// A command waits for resume (the session is paused).
     Held,
     ScriptDone,
+    /// A memory question's answer (the asker thread's, not the session's).
+    Answered(super::asker::Answered),
     Report(Value),
     Failed(String),
 }
@@ -199,7 +201,13 @@ fn run(setup: Setup, tx: &Ui, rx: Receiver<Command>, cmds: Sender<Command>) -> R
         (Some(s), _) => {
             crate::wiring::senses::for_script(&setup.home, &setup.senses, s, setup.engine.lang)?
         }
-        (None, Some(_)) => crate::wiring::senses::for_camera(&setup.home, &setup.senses)?,
+        (None, Some(_)) => {
+            let (senses, no_faces) = crate::wiring::senses::for_camera(&setup.home, &setup.senses)?;
+            if let Some(why) = no_faces {
+                send(ToUi::Status(why));
+            }
+            senses
+        }
         (None, None) => Default::default(),
     };
     let (lang, seed) = match &script {
@@ -266,27 +274,29 @@ fn run(setup: Setup, tx: &Ui, rx: Receiver<Command>, cmds: Sender<Command>) -> R
         }
     }
     // Live, and after a script: typed utterances and commands until the
-    // operator ends the session or the tutor says goodbye.
-    let mut camera = setup.camera.clone();
+    // operator ends the session or the tutor says goodbye. A live camera
+    // stays open the whole session: faces between poses (who is there
+    // before the first word), poses and faces during them.
+    let mut camera = setup.camera.clone().filter(|_| script.is_none());
     while !ctl.ended && !runner.closed() {
-        ctl.wait(&mut runner, Instant::now() + Duration::from_millis(100))?;
-        // A pose in progress is watched through the camera until it ends.
-        if let (Some(device), Some(_)) = (&camera, runner.active_pose()) {
-            let src = VisualSource::Camera {
-                device: device.clone(),
-                seconds: setup.engine.time_limit + 5.0,
-                fps: setup.camera_fps,
-            };
-            let r = runner
-                .open_visual(&src)
-                .map_err(|e| e.to_string())
-                .and_then(|frames| ctl.pace_pixels(&mut runner, frames));
-            if let Err(e) = r {
-                send(ToUi::CameraOff(format!(
-                    "the camera stopped: type on ({e})"
-                )));
-                camera = None;
-            }
+        let Some(device) = &camera else {
+            ctl.wait(&mut runner, Instant::now() + Duration::from_millis(100))?;
+            continue;
+        };
+        let src = VisualSource::Camera {
+            device: device.clone(),
+            seconds: tutor_engine::trainer::synth::MAX_SYNTH_SECONDS,
+            fps: setup.camera_fps,
+        };
+        let r = runner
+            .open_visual(&src)
+            .map_err(|e| e.to_string())
+            .and_then(|frames| ctl.pace_camera(&mut runner, frames));
+        if let Err(e) = r {
+            send(ToUi::CameraOff(format!(
+                "the camera stopped: type on ({e})"
+            )));
+            camera = None;
         }
     }
     send(ToUi::Status(
@@ -393,9 +403,49 @@ impl Control {
         Ok(())
     }
 
+    /// The live camera's frames at its own pace, commands taken between
+    /// them, until the session ends (a pose that ends does not stop it).
+    fn pace_camera(
+        &mut self,
+        runner: &mut Runner<'_>,
+        frames: tutor_engine::perception::Frames,
+    ) -> std::result::Result<(), String> {
+        let base = runner.clock();
+        let start = Instant::now();
+        let paused_before = self.paused_total;
+        for (n, fr) in frames.enumerate() {
+            let fr = fr.map_err(|e| e.to_string())?;
+            let due = start
+                + (self.paused_total - paused_before)
+                + Duration::from_secs_f64(fr.t.max(0.0));
+            match self.until_with(runner, due, false) {
+                Ok(Flow::Go) => {}
+                Ok(Flow::Stop) => return Ok(()),
+                Err(e) => return Err(format!("{e:#}")),
+            }
+            if self.ended || runner.closed() {
+                return Ok(());
+            }
+            if let Err(e) = runner.camera_frame(&fr.image, base + fr.t, n) {
+                return Err(e.to_string());
+            }
+        }
+        Ok(())
+    }
+
     /// Take commands and report the body until `due` (and while paused).
     /// Stop when a command ended the pose or the session.
-    fn until(&mut self, runner: &mut Runner<'_>, mut due: Instant) -> Result<Flow> {
+    fn until(&mut self, runner: &mut Runner<'_>, due: Instant) -> Result<Flow> {
+        self.until_with(runner, due, true)
+    }
+
+    /// As [`Self::until`]; `pose_stops`: whether a pose that ends stops.
+    fn until_with(
+        &mut self,
+        runner: &mut Runner<'_>,
+        mut due: Instant,
+        pose_stops: bool,
+    ) -> Result<Flow> {
         loop {
             if self.ended {
                 return Ok(Flow::Stop);
@@ -418,7 +468,7 @@ impl Control {
                 due += d;
             }
             let pose_after = runner.active_pose().map(|p| p.name.clone());
-            if pose_before.is_some() && pose_after.is_none() {
+            if pose_stops && pose_before.is_some() && pose_after.is_none() {
                 return Ok(Flow::Stop);
             }
         }

@@ -19,7 +19,7 @@ use tutor_engine::testing::FakeLlm;
 use tutor_engine::trainer::{PoseLibrary, TrainerConfig};
 use tutor_engine::Script;
 use tutor_models::fetch::manifest::Manifest;
-use tutor_models::llama::{LlamaConfig, LlamaLm};
+use tutor_models::llama::{LlamaConfig, LlamaLm, PromptCache};
 
 #[derive(Args, Clone)]
 pub struct EngineArgs {
@@ -132,6 +132,33 @@ pub fn model_path(home: &Home, args: &EngineArgs) -> Result<PathBuf> {
 }
 
 pub fn load_llm(home: &Home, args: &EngineArgs) -> Result<Box<dyn LanguageModel>> {
+    load_llm_with(home, args, PromptCache::Off)
+}
+
+/// The LLM for answering questions from memory: its long system prompts (the
+/// graph schema) are kept evaluated in the home's prompt cache, so a new
+/// `tutor ask` process loads them instead of evaluating them again.
+/// With `cache` false, the same model without the files: the reference the
+/// cache is measured against (`tutor ask --no-prompt-cache`), which evaluates
+/// the same batches and so gives the same answers.
+pub fn load_llm_for_questions(
+    home: &Home,
+    args: &EngineArgs,
+    cache: bool,
+) -> Result<Box<dyn LanguageModel>> {
+    let mode = if cache {
+        PromptCache::Dir(home.prompt_cache())
+    } else {
+        PromptCache::Apart
+    };
+    load_llm_with(home, args, mode)
+}
+
+fn load_llm_with(
+    home: &Home,
+    args: &EngineArgs,
+    prompt_cache: PromptCache,
+) -> Result<Box<dyn LanguageModel>> {
     if let Some(f) = &args.fake_llm {
         let text = std::fs::read_to_string(f)
             .with_context(|| format!("reading fake replies {}", f.display()))?;
@@ -151,6 +178,7 @@ pub fn load_llm(home: &Home, args: &EngineArgs) -> Result<Box<dyn LanguageModel>
     let cfg = LlamaConfig {
         threads: args.threads,
         context: args.ctx,
+        prompt_cache,
         ..Default::default()
     };
     Ok(Box::new(LlamaLm::load(&path, cfg)?))

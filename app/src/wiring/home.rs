@@ -14,6 +14,11 @@ impl Home {
     pub fn memories(&self) -> PathBuf {
         self.root.join("memories")
     }
+    /// Evaluated system prompts kept between processes (`tutor ask`): safe to
+    /// delete at any time.
+    pub fn prompt_cache(&self) -> PathBuf {
+        self.root.join("cache").join("prompts")
+    }
 }
 
 /// `--home`, else `TUTOR_HOME`, else `$XDG_DATA_HOME/tutor`, else

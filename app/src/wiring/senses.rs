@@ -173,13 +173,29 @@ pub fn face_db(home: &Home, args: &SenseArgs) -> Result<FaceDb> {
 }
 
 /// Only the senses a script uses, so a typed-text script needs no models.
-/// A live camera's senses: the frame reader and the pose model.
-pub fn for_camera(home: &Home, args: &SenseArgs) -> Result<Senses> {
-    Ok(Senses {
+/// A live camera's senses: the frame reader, the pose model, and the face
+/// models with the database, so whoever stands in front of the robot is
+/// known before they speak. Without the face models the camera still
+/// watches poses; the reason is logged and given back for the console.
+pub fn for_camera(home: &Home, args: &SenseArgs) -> Result<(Senses, Option<String>)> {
+    let mut s = Senses {
         frames: Some(Box::new(FrameFiles)),
         pose: Some(Box::new(pose_model(home, args)?)),
         ..Default::default()
-    })
+    };
+    let faces = face_model(home, args).and_then(|m| Ok((m, face_db(home, args)?)));
+    let off = match faces {
+        Ok((m, db)) => {
+            s.faces = Some(Box::new(m));
+            s.face_db = Some(db);
+            None
+        }
+        Err(e) => {
+            tracing::warn!("the camera will not look for faces: {e:#}");
+            Some(format!("no faces from the camera: {e:#}"))
+        }
+    };
+    Ok((s, off))
 }
 
 pub fn for_script(
@@ -195,7 +211,7 @@ pub fn for_script(
         match &l.event {
             Event::Hear { .. } => hears = true,
             Event::Frames(FrameSource::Visual(_)) => sees = true,
-            Event::FaceImage { .. } => faces = true,
+            Event::FaceImage { .. } | Event::FaceStream(_) => faces = true,
             _ => {}
         }
     }

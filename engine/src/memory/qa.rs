@@ -358,6 +358,19 @@ pub fn ask(
     if let Some(a) = by_code {
         return a;
     }
+    ask_by_model(llm, memory, embedder, question, opts)
+}
+
+/// Answer `question` with the model, without trying the code's answer first
+/// (for a caller that already tried it: `tutor ask` loads no model when the
+/// code answers).
+pub fn ask_by_model(
+    llm: &mut dyn LanguageModel,
+    memory: &Memory,
+    embedder: Option<&mut dyn Embedder>,
+    question: &str,
+    opts: &AskOpts,
+) -> Result<Answer, QaError> {
     let total = Instant::now();
     let g = memory.graph.graph();
     let mut a = Answer {

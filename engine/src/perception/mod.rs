@@ -7,6 +7,7 @@
 pub mod faces;
 pub mod stt_child;
 pub mod track;
+pub mod watch;
 pub mod wer;
 
 use crate::trainer::Keypoint;
@@ -248,6 +249,24 @@ pub trait SpeechToText {
         stream: bool,
         on: &mut dyn FnMut(&HearingEvent),
     ) -> Result<Transcript, PerceptionError>;
+    /// A WAV file recorded while the tutor's voice (`voice`, a WAV file)
+    /// played from `at_s` seconds into it: the voice is taken out of the
+    /// recording before anything is heard. An ear that cannot says so.
+    fn transcribe_over_voice(
+        &mut self,
+        wav: &Path,
+        voice: &Path,
+        at_s: f64,
+        lang: Option<&str>,
+        stream: bool,
+        on: &mut dyn FnMut(&HearingEvent),
+    ) -> Result<Transcript, PerceptionError> {
+        let _ = (wav, voice, at_s, lang, stream, on);
+        Err(PerceptionError::NoDevice(format!(
+            "{} cannot take the tutor's voice out of a recording",
+            self.name()
+        )))
+    }
     /// One utterance from a microphone.
     fn listen(
         &mut self,

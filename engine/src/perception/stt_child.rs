@@ -327,6 +327,52 @@ fn transcript(ev: Event) -> Result<Transcript, PerceptionError> {
     }
 }
 
+impl SttChild {
+    fn transcribe_file(
+        &mut self,
+        wav: &Path,
+        voice: Option<(&Path, f64)>,
+        lang: Option<&str>,
+        stream: bool,
+        on: &mut dyn FnMut(&HearingEvent),
+    ) -> Result<Transcript, PerceptionError> {
+        // The child resolves paths against its own directory: send absolute.
+        let wav = std::path::absolute(wav).map_err(|e| PerceptionError::bad(wav.display(), e))?;
+        if !wav.is_file() {
+            return Err(PerceptionError::bad(wav.display(), "no such WAV file"));
+        }
+        // Checked here too, so a bad file is named and refused without a
+        // round trip to the child.
+        tutor_stt_protocol::wav::read_header(&wav)
+            .map_err(|e| PerceptionError::bad(wav.display(), e))?;
+        let wav = wav.to_string_lossy().into_owned();
+        let echo = match voice {
+            None => None,
+            Some((v, at_s)) => {
+                let v = std::path::absolute(v).map_err(|e| PerceptionError::bad(v.display(), e))?;
+                tutor_stt_protocol::wav::read_header(&v)
+                    .map_err(|e| PerceptionError::bad(v.display(), e))?;
+                Some(tutor_stt_protocol::Echo {
+                    wav: v.to_string_lossy().into_owned(),
+                    at_s,
+                })
+            }
+        };
+        let lang = lang.map(String::from);
+        let ev = self.request(
+            &|id| Request::Transcribe {
+                id,
+                wav: wav.clone(),
+                lang: lang.clone(),
+                stream,
+                echo: echo.clone(),
+            },
+            on,
+        )?;
+        transcript(ev)
+    }
+}
+
 impl SpeechToText for SttChild {
     fn name(&self) -> String {
         if self.model.is_empty() {
@@ -343,27 +389,25 @@ impl SpeechToText for SttChild {
         stream: bool,
         on: &mut dyn FnMut(&HearingEvent),
     ) -> Result<Transcript, PerceptionError> {
-        // The child resolves paths against its own directory: send absolute.
-        let wav = std::path::absolute(wav).map_err(|e| PerceptionError::bad(wav.display(), e))?;
-        if !wav.is_file() {
-            return Err(PerceptionError::bad(wav.display(), "no such WAV file"));
+        self.transcribe_file(wav, None, lang, stream, on)
+    }
+
+    fn transcribe_over_voice(
+        &mut self,
+        wav: &Path,
+        voice: &Path,
+        at_s: f64,
+        lang: Option<&str>,
+        stream: bool,
+        on: &mut dyn FnMut(&HearingEvent),
+    ) -> Result<Transcript, PerceptionError> {
+        if !(at_s.is_finite() && at_s >= 0.0) {
+            return Err(PerceptionError::bad(
+                voice.display(),
+                format!("starts at {at_s} s: expected seconds >= 0"),
+            ));
         }
-        // Checked here too, so a bad file is named and refused without a
-        // round trip to the child.
-        tutor_stt_protocol::wav::read_header(&wav)
-            .map_err(|e| PerceptionError::bad(wav.display(), e))?;
-        let wav = wav.to_string_lossy().into_owned();
-        let lang = lang.map(String::from);
-        let ev = self.request(
-            &|id| Request::Transcribe {
-                id,
-                wav: wav.clone(),
-                lang: lang.clone(),
-                stream,
-            },
-            on,
-        )?;
-        transcript(ev)
+        self.transcribe_file(wav, Some((voice, at_s)), lang, stream, on)
     }
 
     fn listen(

@@ -12,6 +12,7 @@ use crate::agent::tools::{Tool, ToolCall};
 use crate::lang::Lang;
 use crate::memory::graph::ingest::Outcome;
 use crate::perception::faces::Match;
+use crate::perception::watch::Who;
 use crate::perception::{FaceQuality, Segment};
 use crate::robot::{LinkState, RobotReport};
 use crate::trainer::Joint;
@@ -198,6 +199,51 @@ pub enum SessionEvent {
         most_people: usize,
         fps: f64,
         model_ms_per_frame: f64,
+        /// Frames also looked at for faces (rate-limited, so the pose keeps
+        /// its frame rate), and those looks' latency (detect, align, embed,
+        /// identify): median and p95, ms. Absent in older records.
+        #[serde(default)]
+        face_looks: usize,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        face_ms_median: Option<f64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        face_ms_p95: Option<f64>,
+    },
+    /// A stream watched for faces only (a script's `face` video or camera).
+    FaceStream {
+        line: usize,
+        source: String,
+        frames: usize,
+        looks: usize,
+        fps: f64,
+        face_ms_median: Option<f64>,
+        face_ms_p95: Option<f64>,
+        /// Who was settled when the stream ended (`None`: nobody).
+        seen: Option<String>,
+    },
+    /// Who the face stream shows, each time that settles on someone else:
+    /// most of the last looks agree ([`crate::perception::watch`]).
+    Seen {
+        /// Stream time, seconds on the session clock.
+        t: f64,
+        /// `None`: nobody is in front of the robot any more.
+        who: Option<Who>,
+        votes: usize,
+        of: usize,
+        /// Median distance of the agreeing faces (to the database's match,
+        /// or to the stranger's first face).
+        distance: Option<f32>,
+        /// The look that settled it: detect, align, embed, identify.
+        ms: f64,
+    },
+    /// Someone other than the session's user settled in front of the robot.
+    /// Reported only: they are not greeted, and their face is not enrolled
+    /// under the user's name.
+    FaceChanged {
+        t: f64,
+        /// The session's user: the first face settled, or the name they gave.
+        from: String,
+        to: Who,
     },
     VisionError {
         error: String,

@@ -515,6 +515,7 @@ impl<'a> Runner<'a> {
                 stream,
             } => self.hear(sl.line, wav, *expect, *stream, path)?,
             Event::FaceImage { path: image } => self.face_image(sl.line, image, path)?,
+            Event::FaceStream(src) => self.face_stream(src, sl.line, path)?,
         }
         Ok(())
     }

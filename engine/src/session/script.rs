@@ -12,6 +12,8 @@
 //! {"frames": {"video": "clip.mp4", "fps": 10}}  // a video, through the pose model
 //! {"frames": {"camera": "/dev/video0", "seconds": 20}}
 //! {"face": {"image": "me.jpg"}}          // a face to identify (and enrol)
+//! {"face": {"video": "corridor.mp4"}}    // a stream watched for who is there
+//! {"face": {"camera": "/dev/video0", "seconds": 5}}
 //! {"wait": 5}
 //! ```
 
@@ -57,6 +59,9 @@ pub enum Event {
     FaceImage {
         path: PathBuf,
     },
+    /// Frames watched for who is there (images, a video or a camera), with
+    /// or without a pose in progress.
+    FaceStream(VisualSource),
     /// A WAV file to transcribe into a user turn.
     Hear {
         wav: PathBuf,
@@ -263,22 +268,44 @@ impl Script {
                         stream,
                     }
                 }
-                "face" => match val {
-                    Value::Null => Event::Face { name: None },
-                    Value::String(s) => Event::Face {
-                        name: Some(s.clone()),
-                    },
-                    Value::Object(o) => match (o.get("image").and_then(|v| v.as_str()), o.len()) {
-                        (Some(p), 1) => Event::FaceImage { path: base.join(p) },
-                        _ => return Err(err("face", "expected {\"image\": PATH}".into())),
-                    },
-                    _ => {
-                        return Err(err(
+                "face" => {
+                    match val {
+                        Value::Null => Event::Face { name: None },
+                        Value::String(s) => Event::Face {
+                            name: Some(s.clone()),
+                        },
+                        Value::Object(o) if o.contains_key("image") => {
+                            match (o.get("image").and_then(|v| v.as_str()), o.len()) {
+                                (Some(p), 1) => Event::FaceImage { path: base.join(p) },
+                                _ => return Err(err("face", "expected {\"image\": PATH}".into())),
+                            }
+                        }
+                        // The same sources as frames for the pose, by the same rules.
+                        Value::Object(_) => match parse_frames(val, base) {
+                            Ok(FrameSource::Visual(src)) => Event::FaceStream(src),
+                            Ok(_) => {
+                                return Err(err(
+                                    "face",
+                                    "expected {\"image\": PATH}, or images, video or camera".into(),
+                                ))
+                            }
+                            Err((f, m)) => {
+                                return Err(err(
+                                    &f.replacen("frames", "face", 1),
+                                    m.replace(
+                                        "synth, file, inline, images, video or camera",
+                                        "image, images, video or camera",
+                                    ),
+                                ))
+                            }
+                        },
+                        _ => return Err(err(
                             "face",
-                            "expected a name, null or {\"image\": PATH}".into(),
-                        ))
+                            "expected a name, null, {\"image\": PATH} or a video, images or camera"
+                                .into(),
+                        )),
                     }
-                },
+                }
                 "wait" => {
                     let s = val
                         .as_f64()
@@ -528,5 +555,30 @@ mod tests {
         assert!(e.contains("frames.fps"), "{e}");
         let e = parse("not json").unwrap_err().to_string();
         assert!(e.contains(":1: line: not JSON"), "{e}");
+    }
+
+    #[test]
+    fn a_face_stream_takes_the_sources_of_frames() {
+        let s = parse("{\"face\":{\"video\":\"corridor.mp4\",\"fps\":5}}\n{\"face\":{\"camera\":\"/dev/video0\",\"seconds\":3}}").unwrap();
+        assert!(matches!(
+            &s.events[0].event,
+            Event::FaceStream(VisualSource::Video { fps: Some(f), .. }) if *f == 5.0
+        ));
+        assert!(matches!(
+            &s.events[1].event,
+            Event::FaceStream(VisualSource::Camera { seconds, .. }) if *seconds == 3.0
+        ));
+        let e = parse("{\"face\":{\"video\":\"v.mp4\",\"fps\":1e9}}")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(":1: face.fps: ") && e.contains("(0, "), "{e}");
+        let e = parse("{\"face\":{\"synth\":{\"seconds\":3}}}")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("images, video or camera"), "{e}");
+        let e = parse("{\"face\":{\"clip\":\"v.mp4\"}}")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("image, images, video or camera"), "{e}");
     }
 }

@@ -6,21 +6,60 @@ use super::{Runner, SessionError, SessionEvent};
 use crate::agent::tools::Tool;
 use crate::perception::faces::{Identity, QualityGate};
 use crate::perception::track::Tracker;
+use crate::perception::watch::{
+    FaceWatch, Settled, Who, LOOK_COST_SHARE, LOOK_EVERY_POSE_S, LOOK_EVERY_S,
+};
 use crate::perception::{FaceObservation, HearingEvent, PerceptionError, Senses, VisualSource};
 use crate::trainer::{Frame, Keypoint};
 use std::path::Path;
 use std::time::Instant;
 
-/// Faces kept for enrolment, and how often frames are looked at for them.
+/// Faces kept for enrolment, a person.
 const MAX_CANDIDATES: usize = 24;
-const FACE_EVERY: usize = 5;
 
 #[derive(Default)]
 pub(super) struct Sight {
     tracker: Tracker,
-    candidates: Vec<FaceObservation>,
+    /// Faces kept for enrolment, with who each one was.
+    candidates: Vec<(Who, FaceObservation)>,
     /// Recognised by face: there is nobody to enrol.
     known: Option<String>,
+    watch: FaceWatch,
+    /// The session's user by face: the first person settled (or shown in a
+    /// photo). Someone else settling later is a change, not the user.
+    person: Option<Who>,
+    /// Stream time of the next look for faces.
+    next_look: f64,
+    /// The looks of the stream under way: ms each.
+    looks_ms: Vec<f64>,
+    /// Where the frames come from, for the events.
+    source: String,
+    /// The face models failed on this stream: no more looks.
+    faces_off: bool,
+    /// The stream is a camera's: frames do not wait for the models.
+    live: bool,
+}
+
+fn median_p95(ms: &[f64]) -> (Option<f64>, Option<f64>) {
+    if ms.is_empty() {
+        return (None, None);
+    }
+    let mut v = ms.to_vec();
+    v.sort_by(f64::total_cmp);
+    let at = |q: f64| {
+        let i = ((v.len() - 1) as f64 * q).round() as usize;
+        (v[i] * 10.0).round() / 10.0
+    };
+    (Some(at(0.5)), Some(at(0.95)))
+}
+
+fn source_label(src: &VisualSource) -> String {
+    match src {
+        VisualSource::Images { path, .. } | VisualSource::Video { path, .. } => {
+            path.display().to_string()
+        }
+        VisualSource::Camera { device, .. } => device.clone(),
+    }
 }
 
 /// A hearing event as the session's event.
@@ -183,6 +222,7 @@ impl<'a> Runner<'a> {
     ) -> Result<SessionEvent, SessionError> {
         let err = |e: PerceptionError| Self::event_err(path, line, e.to_string());
         let frames = reader.open(src).map_err(err)?;
+        self.stream_opened(src);
         let base = self.clock;
         let started = Instant::now();
         let (mut n, mut missing, mut most) = (0usize, 0usize, 0usize);
@@ -201,8 +241,12 @@ impl<'a> Runner<'a> {
             }
         }
         let wall = started.elapsed().as_secs_f64();
+        let (face_ms_median, face_ms_p95) = median_p95(&self.sight.looks_ms);
         Ok(SessionEvent::Vision {
             line,
+            face_looks: self.sight.looks_ms.len(),
+            face_ms_median,
+            face_ms_p95,
             model: model.name(),
             frames: n,
             trainee_missing: missing,
@@ -220,9 +264,9 @@ impl<'a> Runner<'a> {
         })
     }
 
-    /// One image through the pose model (and, every few frames, the face
-    /// encoder while a face is wanted), its trainee's keypoints scored.
-    /// Gives whether the pose goes on, and how many people were seen.
+    /// One image through the pose model (and, when one is due, a look for
+    /// faces), its trainee's keypoints scored. Gives whether the pose goes
+    /// on, and how many people were seen.
     #[allow(clippy::type_complexity)]
     fn see_one(
         &mut self,
@@ -243,10 +287,11 @@ impl<'a> Runner<'a> {
                 }; 17]
             }
         };
+        let _ = n;
         if let Some(f) = faces.as_mut() {
-            if self.gathering_faces() && n.is_multiple_of(FACE_EVERY) {
-                if let Some(o) = f.observe(image)?.into_iter().next() {
-                    self.sight.candidates.push(o);
+            if self.look_due(t) {
+                if let Err(e) = self.look(image, t, f.as_mut()) {
+                    return Ok((Err(e), people.len()));
                 }
             }
         }
@@ -259,13 +304,253 @@ impl<'a> Runner<'a> {
         &mut self,
         src: &VisualSource,
     ) -> Result<crate::perception::Frames, PerceptionError> {
-        match self.senses.frames.as_mut() {
+        let frames = match self.senses.frames.as_mut() {
             Some(r) => r.open(src),
             None => Err(PerceptionError::NoDevice(
                 "no frame reader: frames from pixels need the pose model (`tutor models fetch`)"
                     .into(),
             )),
+        }?;
+        self.stream_opened(src);
+        Ok(frames)
+    }
+
+    fn stream_opened(&mut self, src: &VisualSource) {
+        self.sight.source = source_label(src);
+        self.sight.looks_ms.clear();
+        self.sight.faces_off = false;
+        self.sight.live = matches!(src, VisualSource::Camera { .. });
+        self.sight.next_look = f64::NEG_INFINITY;
+    }
+
+    /// One frame from a camera that stays open all session: through the
+    /// pose model while a pose is in progress, and looked at for faces
+    /// (rate-limited) all the time, so the person in front of the robot is
+    /// known before they speak.
+    pub fn camera_frame(
+        &mut self,
+        image: &crate::perception::Image,
+        t: f64,
+        n: usize,
+    ) -> Result<(), SessionError> {
+        if self.pose.is_some() && self.senses.pose.is_some() {
+            self.see_frame(image, t, n)?;
+            return Ok(());
         }
+        if self.look_due(t) {
+            let mut faces = self.senses.faces.take();
+            let r = match faces.as_mut() {
+                Some(f) => self.look(image, t, f.as_mut()),
+                None => Ok(()),
+            };
+            self.senses.faces = faces;
+            r?;
+        }
+        self.body_events()
+    }
+
+    /// Whether a look for faces is due at stream time `t`.
+    fn look_due(&self, t: f64) -> bool {
+        self.senses.face_db.is_some()
+            && !self.sight.faces_off
+            && t >= self.sight.next_look
+            && self.manager.wm.status != crate::agent::working_memory::Status::Closed
+    }
+
+    /// Look for the largest face in `image` (stream time `t`), tell who it
+    /// is, and act on whoever settles.
+    fn look(
+        &mut self,
+        image: &crate::perception::Image,
+        t: f64,
+        enc: &mut dyn crate::perception::FaceEncoder,
+    ) -> Result<(), SessionError> {
+        let Some(db) = self.senses.face_db.as_ref() else {
+            return Ok(());
+        };
+        let t0 = Instant::now();
+        let found = match enc.observe(image) {
+            Ok(f) => f,
+            Err(e) => {
+                self.sight.faces_off = true;
+                return self.out(SessionEvent::VisionError {
+                    error: format!(
+                        "face models: {e}; no more looks for faces in {}",
+                        self.sight.source
+                    ),
+                });
+            }
+        };
+        let ms = t0.elapsed().as_secs_f64() * 1000.0;
+        let posing = self.pose.is_some();
+        let mut every = if posing {
+            LOOK_EVERY_POSE_S
+        } else {
+            LOOK_EVERY_S
+        };
+        if self.sight.live {
+            // A file waits for us; a camera does not.
+            every = every.max(LOOK_COST_SHARE * ms / 1000.0);
+        }
+        // Less a hair, so frames exactly `every` apart are all looked at.
+        self.sight.next_look = t + every - 1e-6;
+        self.sight.looks_ms.push(ms);
+        let obs = found.into_iter().next();
+        self.sight.watch.threshold = db.threshold;
+        let label = obs.as_ref().map(|o| {
+            let id = db.identify(&o.embedding);
+            self.sight.watch.label(&id, &o.embedding)
+        });
+        if let (Some(o), Some((who @ Who::Stranger(_), _))) = (obs, &label) {
+            self.keep_candidate(who.clone(), o);
+        }
+        match self.sight.watch.look(label) {
+            Some(settled) => self.settled(settled, t, ms),
+            None => Ok(()),
+        }
+    }
+
+    /// A stranger's face, kept for enrolment: at most [`MAX_CANDIDATES`] a
+    /// person, the worst-ranked one making room.
+    fn keep_candidate(&mut self, who: Who, o: FaceObservation) {
+        let c = &mut self.sight.candidates;
+        let theirs: Vec<usize> = (0..c.len()).filter(|&i| c[i].0 == who).collect();
+        if theirs.len() < MAX_CANDIDATES {
+            c.push((who, o));
+            return;
+        }
+        let worst = theirs.into_iter().min_by(|&a, &b| {
+            QualityGate::rank(&c[a].1.quality).total_cmp(&QualityGate::rank(&c[b].1.quality))
+        });
+        if let Some(w) = worst {
+            if QualityGate::rank(&o.quality) > QualityGate::rank(&c[w].1.quality) {
+                c[w] = (who, o);
+            }
+        }
+    }
+
+    /// Someone settled in front of the robot (or nobody did): say so; the
+    /// first person is the session's user (a known face greeted by name,
+    /// with their recollection), anyone after them a change.
+    fn settled(&mut self, s: Settled, t: f64, ms: f64) -> Result<(), SessionError> {
+        self.out(SessionEvent::Seen {
+            t,
+            who: s.who.clone(),
+            votes: s.votes,
+            of: s.of,
+            distance: s.distance,
+            ms: (ms * 10.0).round() / 10.0,
+        })?;
+        let Some(who) = s.who else {
+            return Ok(());
+        };
+        if let Some(p) = &self.sight.person {
+            if *p != who {
+                let from = p.to_string();
+                return self.out(SessionEvent::FaceChanged { t, from, to: who });
+            }
+            return Ok(());
+        }
+        // Nobody settled yet, but the user may have given a name: a known
+        // face under another name is someone else.
+        if let (Who::Known(n), Some(u)) = (&who, self.manager.wm.user_name.clone()) {
+            if !n.trim().eq_ignore_ascii_case(u.trim()) {
+                return self.out(SessionEvent::FaceChanged {
+                    t,
+                    from: u,
+                    to: who,
+                });
+            }
+        }
+        self.sight.person = Some(who.clone());
+        let Who::Known(name) = who else {
+            return Ok(());
+        };
+        let known = self.manager.face_seen(&name)?;
+        self.dataset.assign_user(&name)?;
+        self.sight.known = Some(name.clone());
+        let recalled = self.manager.recollection().map(|r| r.facts.clone());
+        self.out(SessionEvent::Face {
+            line: 0,
+            seen: FaceSeen::Known {
+                image: format!("{} at {t:.1} s", self.sight.source),
+                name: name.clone(),
+                distance: s.distance.unwrap_or(0.0),
+                known,
+                recalled,
+                ms: (ms * 10.0).round() / 10.0,
+            },
+        })?;
+        if known {
+            self.recalled_event(&name)?;
+        }
+        Ok(())
+    }
+
+    /// A script's `face` stream: every frame looked at for faces when one
+    /// is due, whether or not a pose is in progress (the pose is scored
+    /// only by `frames`).
+    pub(crate) fn face_stream(
+        &mut self,
+        src: &VisualSource,
+        line: usize,
+        path: &Path,
+    ) -> Result<(), SessionError> {
+        let err = |e: PerceptionError| Self::event_err(path, line, e.to_string());
+        let (Some(mut reader), Some(mut enc)) =
+            (self.senses.frames.take(), self.senses.faces.take())
+        else {
+            return Err(Self::event_err(
+                path,
+                line,
+                "a face stream needs the face models: fetch the models (`tutor models fetch`)"
+                    .into(),
+            ));
+        };
+        let r = self.face_stream_with(src, reader.as_mut(), enc.as_mut(), err);
+        self.senses.frames = Some(reader);
+        self.senses.faces = Some(enc);
+        let (frames, wall) = r?;
+        let (face_ms_median, face_ms_p95) = median_p95(&self.sight.looks_ms);
+        self.out(SessionEvent::FaceStream {
+            line,
+            source: self.sight.source.clone(),
+            frames,
+            looks: self.sight.looks_ms.len(),
+            fps: if wall > 0.0 {
+                (frames as f64 / wall * 10.0).round() / 10.0
+            } else {
+                0.0
+            },
+            face_ms_median,
+            face_ms_p95,
+            seen: self.sight.watch.settled().map(|w| w.to_string()),
+        })
+    }
+
+    fn face_stream_with(
+        &mut self,
+        src: &VisualSource,
+        reader: &mut dyn crate::perception::FrameReader,
+        enc: &mut dyn crate::perception::FaceEncoder,
+        err: impl Fn(PerceptionError) -> SessionError,
+    ) -> Result<(usize, f64), SessionError> {
+        let frames = reader.open(src).map_err(&err)?;
+        self.stream_opened(src);
+        let base = self.clock;
+        let started = Instant::now();
+        let mut n = 0;
+        for fr in frames {
+            let fr = fr.map_err(&err)?;
+            n += 1;
+            if self.look_due(base + fr.t) {
+                self.look(&fr.image, base + fr.t, enc)?;
+            }
+            if self.manager.wm.status == crate::agent::working_memory::Status::Closed {
+                break;
+            }
+        }
+        Ok((n, started.elapsed().as_secs_f64()))
     }
 
     /// One frame of pixels at session time `t`: pose model, trainee, score,
@@ -297,12 +582,6 @@ impl<'a> Runner<'a> {
         }
         self.body_events()?;
         Ok(going && self.pose.is_some())
-    }
-
-    fn gathering_faces(&self) -> bool {
-        self.senses.face_db.is_some()
-            && self.sight.known.is_none()
-            && self.sight.candidates.len() < MAX_CANDIDATES
     }
 
     /// A photo of whoever is in front of the robot: a known face is greeted
@@ -347,6 +626,17 @@ impl<'a> Runner<'a> {
             Some(db) => db.identify(&obs.embedding),
             None => Identity::Unknown { nearest: None },
         };
+        // A photo is shown on purpose: it settles who is there at once.
+        let (who, d) = self.sight.watch.label(&identity, &obs.embedding);
+        self.sight.watch.settle_now(who.clone(), d);
+        if let Some(p) = self.sight.person.clone().filter(|p| *p != who) {
+            return self.out(SessionEvent::FaceChanged {
+                t: self.clock,
+                from: p.to_string(),
+                to: who,
+            });
+        }
+        self.sight.person = Some(who.clone());
         match identity {
             Identity::Known(m) => {
                 let known = self.manager.face_seen(&m.name)?;
@@ -368,9 +658,7 @@ impl<'a> Runner<'a> {
             Identity::Unknown { nearest } => {
                 let gate = QualityGate::default().reject(&obs.quality);
                 let quality = obs.quality;
-                if self.sight.candidates.len() < MAX_CANDIDATES {
-                    self.sight.candidates.push(obs);
-                }
+                self.keep_candidate(who, obs);
                 self.out(SessionEvent::Face {
                     line,
                     seen: FaceSeen::Stranger {
@@ -394,7 +682,23 @@ impl<'a> Runner<'a> {
         let Some(db) = self.senses.face_db.as_mut() else {
             return Ok(());
         };
-        let candidates = std::mem::take(&mut self.sight.candidates);
+        // Only the user's own faces: the first stranger settled (or shown).
+        let all = std::mem::take(&mut self.sight.candidates);
+        let seen = all.len();
+        let candidates: Vec<FaceObservation> = all
+            .into_iter()
+            .filter(|(w, _)| Some(w) == self.sight.person.as_ref())
+            .map(|(_, o)| o)
+            .collect();
+        if candidates.is_empty() {
+            return self.out(SessionEvent::FaceNotEnrolled {
+                name: self.manager.wm.user_name.clone(),
+                reason: format!(
+                    "no face stayed in front of the robot long enough to be the user's ({seen} seen)"
+                ),
+                candidates: 0,
+            });
+        }
         let ev = match self.manager.wm.user_name.clone() {
             None => SessionEvent::FaceNotEnrolled {
                 name: None,

@@ -29,6 +29,10 @@ pub enum Request {
         lang: Option<String>,
         #[serde(default)]
         stream: bool,
+        /// The tutor's own voice as it was played into this recording:
+        /// taken out before anything is heard (echo cancellation).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        echo: Option<Echo>,
     },
     /// Listen on a microphone until one utterance has ended.
     Listen {
@@ -46,6 +50,15 @@ pub enum Request {
         id: u64,
     },
     Quit,
+}
+
+/// What the loudspeaker played: a WAV file (an absolute path), whose first
+/// sample left the loudspeaker `at_s` seconds into the recording.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Echo {
+    pub wav: String,
+    #[serde(default)]
+    pub at_s: f64,
 }
 
 fn default_wait() -> f64 {
@@ -186,11 +199,27 @@ mod tests {
             wav: "/abs/x.wav".into(),
             lang: Some("en".into()),
             stream: false,
+            echo: None,
         };
         assert_eq!(
             line(&t),
             r#"{"op":"transcribe","id":1,"wav":"/abs/x.wav","lang":"en","stream":false}"#
         );
+        let e = Request::Transcribe {
+            id: 4,
+            wav: "/abs/mix.wav".into(),
+            lang: None,
+            stream: true,
+            echo: Some(Echo {
+                wav: "/abs/voice.wav".into(),
+                at_s: 0.5,
+            }),
+        };
+        assert_eq!(
+            line(&e),
+            r#"{"op":"transcribe","id":4,"wav":"/abs/mix.wav","lang":null,"stream":true,"echo":{"wav":"/abs/voice.wav","at_s":0.5}}"#
+        );
+        assert_eq!(serde_json::from_str::<Request>(&line(&e)).unwrap(), e);
         let l = Request::Listen {
             id: 2,
             device: None,
@@ -231,7 +260,8 @@ mod tests {
                 id: 1,
                 wav: "a.wav".into(),
                 lang: None,
-                stream: false
+                stream: false,
+                echo: None
             }
         );
     }

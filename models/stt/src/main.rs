@@ -5,6 +5,7 @@
 //! Usage: tutor-stt --model GGML.bin [--vad silero_vad.onnx --ort libonnxruntime.so] [--threads N] [--full-window]
 
 mod audio;
+mod echo;
 mod mic;
 mod protocol;
 mod stream;
@@ -157,12 +158,16 @@ fn main() {
                 wav,
                 lang,
                 stream,
+                echo,
             } => {
                 if let Err((code, m)) = transcribe(
                     &mut whisper,
                     vad.as_mut(),
                     id,
-                    &wav,
+                    Recording {
+                        wav: &wav,
+                        echo: echo.as_ref(),
+                    },
                     lang.as_deref(),
                     stream,
                     Pacing {
@@ -213,18 +218,42 @@ struct Pacing {
     early: bool,
 }
 
+/// A WAV file to hear, and the tutor's voice to take out of it first.
+struct Recording<'a> {
+    wav: &'a str,
+    echo: Option<&'a tutor_stt_protocol::Echo>,
+}
+
 fn transcribe(
     whisper: &mut whisper::Whisper,
     vad: Option<&mut vad::Vad>,
     id: u64,
-    wav: &str,
+    rec: Recording<'_>,
     lang: Option<&str>,
     stream: bool,
     pacing: Pacing,
 ) -> Result<(), Fail> {
     let started = Instant::now();
-    let pcm = audio::read_wav(std::path::Path::new(wav))
+    let Recording { wav, echo } = rec;
+    let mut pcm = audio::read_wav(std::path::Path::new(wav))
         .map_err(|e| (ErrorCode::BadAudio, e.to_string()))?;
+    if let Some(e) = echo {
+        let voice = audio::read_wav(std::path::Path::new(&e.wav))
+            .map_err(|err| (ErrorCode::BadAudio, format!("echo: {err}")))?;
+        if !(e.at_s.is_finite() && e.at_s >= 0.0) {
+            return Err((
+                ErrorCode::BadRequest,
+                format!("echo.at_s is {}, not seconds >= 0", e.at_s),
+            ));
+        }
+        let at = (e.at_s * audio::RATE as f64) as usize;
+        // A file is a room of its own: a first pass learns it, the second
+        // (its taps learnt) is heard. Live, the taps carry over from one
+        // sentence to the next instead.
+        let mut ec = echo::EchoCanceller::default();
+        ec.cancel(&pcm, &voice, at);
+        pcm = ec.cancel(&pcm, &voice, at);
+    }
     let model = |e: String| (ErrorCode::Model, e);
     match (vad, stream) {
         (Some(vad), true) => {

@@ -167,6 +167,7 @@ fn script(text: &str) -> Outcome {
             Event::Say { .. } => "say",
             Event::Face { .. } => "face",
             Event::FaceImage { .. } => "face_image",
+            Event::FaceStream(_) => "face_stream",
             Event::Hear { .. } => "hear",
             Event::Frames(FrameSource::Inline(_)) => "inline_frames",
             Event::Frames(FrameSource::File(_)) => "frames_file",

@@ -3,7 +3,7 @@
 //! as `report.md`, `results.csv` and SVG charts.
 
 use crate::wiring::embed::{load_embedder, EmbedArgs};
-use crate::wiring::engine::{load_llm, model_path, EngineArgs};
+use crate::wiring::engine::{load_llm, load_llm_for_questions, model_path, EngineArgs};
 use crate::wiring::home::Home;
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
@@ -213,7 +213,7 @@ pub fn run(home: &Home, args: QaArgs) -> Result<()> {
     } else {
         Some(model_path(home, &args.engine)?)
     };
-    let answerer = Shared::new(load_llm(home, &args.engine)?);
+    let answerer = Shared::new(load_llm_for_questions(home, &args.engine, true)?);
     let judge: Option<Shared<dyn LanguageModel>> = if args.no_judge {
         None
     } else if args.engine.fake_llm.is_some() {

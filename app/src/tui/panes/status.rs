@@ -60,11 +60,14 @@ pub fn render(view: &View, area: Rect, buf: &mut Buffer) {
             )
         }
     };
-    let face = match &view.face {
+    let mut face = match &view.face {
         Some((n, true)) => format!("{n} (known)"),
         Some((n, false)) => format!("{n} (new)"),
         None => "-".into(),
     };
+    if let Some(seen) = &view.seen {
+        face = format!("{face} · sees {seen}");
+    }
     let voice = match (&view.voice, view.speaking) {
         (None, _) => Span::styled("off", key),
         (Some(_), true) => Span::styled("speaking", good.add_modifier(Modifier::BOLD)),

@@ -1,6 +1,9 @@
 //! The llama.cpp adapter (llama-cpp-2): loads a GGUF file, renders prompts with
 //! the model's own chat template, reuses the KV cache for the unchanged prefix,
-//! and samples every span under a GBNF grammar.
+//! keeps evaluated system prompts on disk when asked (`cache`), and samples
+//! every span under a GBNF grammar.
+
+mod cache;
 
 use llama_cpp_2::context::params::LlamaContextParams;
 use llama_cpp_2::context::LlamaContext;
@@ -11,6 +14,7 @@ use llama_cpp_2::model::{LlamaChatMessage, LlamaChatTemplate, LlamaModel};
 use llama_cpp_2::sampling::LlamaSampler;
 use llama_cpp_2::token::logit_bias::LlamaLogitBias;
 use llama_cpp_2::token::LlamaToken;
+use llama_cpp_2::LlamaStateSeqFlags;
 use std::io::Read;
 use std::num::NonZeroU32;
 use std::path::{Path, PathBuf};
@@ -25,6 +29,8 @@ pub struct LlamaConfig {
     pub context: u32,
     pub batch: u32,
     pub seed: u32,
+    /// What is done with system prompts of at least `cache::MIN_TOKENS`.
+    pub prompt_cache: PromptCache,
 }
 
 impl Default for LlamaConfig {
@@ -34,8 +40,25 @@ impl Default for LlamaConfig {
             context: 4096,
             batch: 512,
             seed: 42,
+            prompt_cache: PromptCache::Off,
         }
     }
+}
+
+/// Long system prompts kept evaluated between processes (`tutor ask`).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub enum PromptCache {
+    /// A prompt is evaluated as it comes, in batches across the system and
+    /// the user messages.
+    #[default]
+    Off,
+    /// A long system prompt is evaluated as a batch of its own, exactly as
+    /// with a cache, and kept nowhere: the reference a cache is measured
+    /// against gets the same numbers, so the same answers.
+    Apart,
+    /// As `Apart`, and the evaluated prompt is kept in this directory and
+    /// loaded from it by the next process.
+    Dir(PathBuf),
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -115,6 +138,8 @@ pub struct LlamaLm {
     /// token cost one decode call instead of one each.
     pending: Vec<LlamaToken>,
     rng_state: u32,
+    /// The model file's identity, for the prompt cache's keys.
+    identity: String,
 }
 
 impl LlamaLm {
@@ -165,6 +190,7 @@ impl LlamaLm {
             template,
             ctx,
             rng_state: cfg.seed,
+            identity: cache::model_identity(path),
             cfg,
             cached: Vec::new(),
             pending: Vec::new(),
@@ -215,6 +241,127 @@ impl LlamaLm {
     fn piece(&self, t: LlamaToken) -> Vec<u8> {
         self.model.vocab().token_to_piece(t, false, None)
     }
+
+    /// The tokens of the system message alone, when they open `tokens` and
+    /// are long enough to be worth a file.
+    fn system_prefix(
+        &self,
+        chat: &[LlamaChatMessage],
+        messages: &[Message],
+        tokens: &[LlamaToken],
+    ) -> Option<Vec<LlamaToken>> {
+        if messages.first()?.role != tutor_engine::llm::Role::System {
+            return None;
+        }
+        let text = self
+            .model
+            .apply_chat_template(&self.template, &chat[..1], false)
+            .ok()?;
+        let sys = self.tokenize(&text, true);
+        (sys.len() >= cache::MIN_TOKENS && sys.len() < tokens.len() && tokens.starts_with(&sys))
+            .then_some(sys)
+    }
+
+    /// Evaluate the system prompt `sys` as a batch of its own after the
+    /// `keep` tokens of it already cached.
+    fn eval_apart(&mut self, sys: &[LlamaToken], keep: usize) -> Result<usize, LlmError> {
+        self.ctx
+            .clear_kv_cache_seq(Some(0), Some(keep as u32), None)
+            .map_err(|e| LlmError::Backend(e.to_string()))?;
+        self.cached.truncate(keep);
+        self.eval(&sys[keep..])?;
+        Ok(sys.len())
+    }
+
+    /// Put `sys` in the KV cache from the prompt cache, or evaluate it (and
+    /// save it there the second time it is seen); `keep` tokens of it are in the KV cache already. Returns
+    /// how many tokens are cached now and whether they came from the file. A
+    /// file that does not load is a miss, and is replaced.
+    fn restore_or_save(
+        &mut self,
+        dir: &Path,
+        sys: &[LlamaToken],
+        keep: usize,
+    ) -> Result<(usize, bool), LlmError> {
+        let ids: Vec<i32> = sys.iter().map(|t| t.0).collect();
+        let path = cache::path_for(dir, &self.identity, &ids);
+        let mut keep = keep;
+        let seen = cache::seen_for(&path);
+        // A state file that did not load was seen before as surely as a mark.
+        let seen_before = path.is_file() || seen.is_file();
+        if let Some((loaded, payload)) = cache::read_state(&path) {
+            self.ctx
+                .clear_kv_cache_seq(Some(0), None, None)
+                .map_err(|e| LlmError::Backend(e.to_string()))?;
+            self.cached.clear();
+            keep = 0;
+            // SAFETY: the bytes are whole (their checksum agrees) and were
+            // written by `save_state` from llama.cpp's own serialisation for
+            // this model file and this build; llama.cpp checks their shape
+            // again and refuses (returns false) what does not fit.
+            let set = loaded == ids
+                && unsafe {
+                    self.ctx
+                        .state_seq_set_data_ext(&payload, 0, LlamaStateSeqFlags::empty())
+                };
+            if set {
+                self.cached = sys.to_vec();
+                cache::touch(&path);
+                tracing::debug!(path = %path.display(), tokens = sys.len(), "system prompt loaded");
+                return Ok((sys.len(), true));
+            }
+            tracing::warn!(path = %path.display(), "a cached prompt did not load; evaluating it again");
+            self.ctx
+                .clear_kv_cache_seq(Some(0), None, None)
+                .map_err(|e| LlmError::Backend(e.to_string()))?;
+        }
+        self.eval_apart(sys, keep)?;
+        let saved = if seen_before {
+            save_state(&self.ctx, dir, &path, &ids).map(|()| {
+                let _ = std::fs::remove_file(&seen);
+            })
+        } else {
+            mark_seen(dir, &seen)
+        };
+        if let Err(e) = saved {
+            tracing::warn!(path = %path.display(), "the system prompt was not cached: {e}");
+        }
+        Ok((sys.len(), false))
+    }
+}
+
+/// Note that a prompt was evaluated once, so that the next time it is saved.
+fn mark_seen(dir: &Path, seen: &Path) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(seen)
+        .map(|_| cache::evict(dir, cache::MAX_FILES))
+        .or_else(|e| match e.kind() {
+            std::io::ErrorKind::AlreadyExists => Ok(()),
+            _ => Err(format!("{}: {e}", seen.display())),
+        })
+}
+
+/// Write the state of sequence 0 for `tokens` to `path` (`cache::write_state`).
+fn save_state(
+    ctx: &LlamaContext<'_>,
+    dir: &Path,
+    path: &Path,
+    tokens: &[i32],
+) -> Result<(), String> {
+    let flags = LlamaStateSeqFlags::empty();
+    let size = ctx.state_seq_get_size_ext(0, flags);
+    let mut payload = vec![0u8; size];
+    // SAFETY: `payload` has the size llama.cpp just said the state needs.
+    let n = unsafe { ctx.state_seq_get_data_ext(payload.as_mut_ptr(), 0, flags) };
+    if n != size {
+        return Err(format!("llama.cpp wrote {n} bytes of a {size}-byte state"));
+    }
+    cache::write_state(dir, path, tokens, &payload)?;
+    cache::evict(dir, cache::MAX_FILES);
+    Ok(())
 }
 
 impl LanguageModel for LlamaLm {
@@ -243,14 +390,36 @@ impl LanguageModel for LlamaLm {
             .zip(&tokens)
             .take_while(|(a, b)| a == b)
             .count();
+        let (mut loaded, mut evaluated_now) = (0, 0);
+        let cache = self.cfg.prompt_cache.clone();
+        if cache != PromptCache::Off {
+            if let Some(sys) = self.system_prefix(&chat, messages, &tokens) {
+                if keep < sys.len() {
+                    let before = keep;
+                    let from_file;
+                    (keep, from_file) = match &cache {
+                        PromptCache::Dir(dir) => self.restore_or_save(dir, &sys, keep)?,
+                        _ => (self.eval_apart(&sys, keep)?, false),
+                    };
+                    if from_file {
+                        loaded = keep;
+                    } else {
+                        evaluated_now = keep - before;
+                    }
+                }
+            }
+        }
         // Logits are needed for the last prompt token, so it is always evaluated.
         keep = keep.min(tokens.len().saturating_sub(1));
         self.ctx
             .clear_kv_cache_seq(Some(0), Some(keep as u32), None)
             .map_err(|e| LlmError::Backend(e.to_string()))?;
         self.cached.truncate(keep);
-        let evaluated = tokens.len() - keep;
+        let evaluated = tokens.len() - keep + evaluated_now;
         self.pending = tokens[keep..].to_vec();
+        if loaded > 0 {
+            tracing::debug!(loaded, evaluated, "prompt started from the prompt cache");
+        }
         Ok(PromptStats {
             total: tokens.len(),
             evaluated,
