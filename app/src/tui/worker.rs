@@ -374,41 +374,32 @@ impl Control {
     }
 
     /// Frames of pixels at their own pace (a camera's, or a file's at real
-    /// speed), commands taken between them. A frame that cannot be read
-    /// ends the stream with its error.
+    /// speed), commands taken between them, through the pose in progress
+    /// until it ends. A frame that cannot be read ends the stream with its
+    /// error.
     fn pace_pixels(
         &mut self,
         runner: &mut Runner<'_>,
         frames: tutor_engine::perception::Frames,
     ) -> std::result::Result<(), String> {
-        let base = runner.clock();
-        let start = Instant::now();
-        let paused_before = self.paused_total;
-        for (n, fr) in frames.enumerate() {
-            let fr = fr.map_err(|e| e.to_string())?;
-            let due = start
-                + (self.paused_total - paused_before)
-                + Duration::from_secs_f64(fr.t.max(0.0));
-            match self.until(runner, due) {
-                Ok(Flow::Go) => {}
-                Ok(Flow::Stop) => break,
-                Err(e) => return Err(format!("{e:#}")),
-            }
-            match runner.see_frame(&fr.image, base + fr.t, n) {
-                Ok(true) => {}
-                Ok(false) => break,
-                Err(e) => return Err(e.to_string()),
-            }
-        }
-        Ok(())
+        self.pace(runner, frames, false)
     }
 
-    /// The live camera's frames at its own pace, commands taken between
-    /// them, until the session ends (a pose that ends does not stop it).
+    /// The live camera's frames, until the session ends: poses and faces
+    /// (a pose that ends does not stop it).
     fn pace_camera(
         &mut self,
         runner: &mut Runner<'_>,
         frames: tutor_engine::perception::Frames,
+    ) -> std::result::Result<(), String> {
+        self.pace(runner, frames, true)
+    }
+
+    fn pace(
+        &mut self,
+        runner: &mut Runner<'_>,
+        frames: tutor_engine::perception::Frames,
+        camera: bool,
     ) -> std::result::Result<(), String> {
         let base = runner.clock();
         let start = Instant::now();
@@ -418,16 +409,26 @@ impl Control {
             let due = start
                 + (self.paused_total - paused_before)
                 + Duration::from_secs_f64(fr.t.max(0.0));
-            match self.until_with(runner, due, false) {
+            match self.until_with(runner, due, !camera) {
                 Ok(Flow::Go) => {}
-                Ok(Flow::Stop) => return Ok(()),
+                Ok(Flow::Stop) => break,
                 Err(e) => return Err(format!("{e:#}")),
             }
-            if self.ended || runner.closed() {
-                return Ok(());
+            if camera && (self.ended || runner.closed()) {
+                break;
             }
-            if let Err(e) = runner.camera_frame(&fr.image, base + fr.t, n) {
-                return Err(e.to_string());
+            let going = if camera {
+                runner
+                    .camera_frame(&fr.image, base + fr.t, n)
+                    .map_err(|e| e.to_string())?;
+                !self.ended && !runner.closed()
+            } else {
+                runner
+                    .see_frame(&fr.image, base + fr.t, n)
+                    .map_err(|e| e.to_string())?
+            };
+            if !going {
+                break;
             }
         }
         Ok(())
