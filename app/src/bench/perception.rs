@@ -186,39 +186,41 @@ fn pose_and_faces(
     face: &tutor_engine::perception::Image,
     enc: &mut dyn tutor_engine::perception::FaceEncoder,
 ) -> Result<()> {
-    use tutor_engine::perception::watch::{LOOK_COST_SHARE, LOOK_EVERY_POSE_S, LOOK_EVERY_S};
+    use tutor_engine::perception::watch::{next_look, LOOK_EVERY_POSE_S, LOOK_EVERY_S};
     let mut m = pose_model(home, args)?;
     let fps = 15.0;
     let n = frames.max(15);
-    for every in [None, Some(LOOK_EVERY_POSE_S), Some(LOOK_EVERY_S)] {
+    // None: the pose alone; Some(posing): looks as the session takes them
+    // from a camera, during a pose or between poses.
+    for mode in [None, Some(true), Some(false)] {
         let mut next = 0.0;
         let mut looks = vec![];
         let t0 = Instant::now();
         for i in 0..n {
             m.estimate(body).map_err(|e| anyhow!("{e}"))?;
             let t = i as f64 / fps;
-            if let Some(every) = every.filter(|_| t >= next) {
+            if let Some(posing) = mode.filter(|_| t >= next) {
                 let l0 = Instant::now();
                 enc.observe(face).map_err(|e| anyhow!("{e}"))?;
                 let ms = l0.elapsed().as_secs_f64() * 1000.0;
                 looks.push(ms);
-                next = t + every.max(LOOK_COST_SHARE * ms / 1000.0) - 1e-6;
+                next = next_look(t, posing, true, ms);
             }
         }
         let s = t0.elapsed().as_secs_f64();
-        looks.sort_by(f64::total_cmp);
-        let q = |p: f64| looks[((looks.len() - 1) as f64 * p).round() as usize];
-        match every {
+        let p = Percentiles::of(&looks);
+        match mode {
             None => println!(
                 "pose+faces  pose alone (reference)      {:.1} frames/s ({n} frames)",
                 n as f64 / s
             ),
-            Some(e) => println!(
-                "pose+faces  a look every {e:.1} s of stream {:.1} frames/s ({n} frames); {} looks, identification median {:.1} ms, p95 {:.1} ms",
+            Some(posing) => println!(
+                "pose+faces  a look every {:.1} s of stream {:.1} frames/s ({n} frames); {} looks, identification median {:.1} ms, p95 {:.1} ms",
+                if posing { LOOK_EVERY_POSE_S } else { LOOK_EVERY_S },
                 n as f64 / s,
                 looks.len(),
-                q(0.5),
-                q(0.95)
+                p.median,
+                p.p95
             ),
         }
     }

@@ -404,7 +404,7 @@ impl Control {
         let base = runner.clock();
         let start = Instant::now();
         let paused_before = self.paused_total;
-        for (n, fr) in frames.enumerate() {
+        for fr in frames {
             let fr = fr.map_err(|e| e.to_string())?;
             let due = start
                 + (self.paused_total - paused_before)
@@ -419,12 +419,12 @@ impl Control {
             }
             let going = if camera {
                 runner
-                    .camera_frame(&fr.image, base + fr.t, n)
+                    .camera_frame(&fr.image, base + fr.t)
                     .map_err(|e| e.to_string())?;
                 !self.ended && !runner.closed()
             } else {
                 runner
-                    .see_frame(&fr.image, base + fr.t, n)
+                    .see_frame(&fr.image, base + fr.t)
                     .map_err(|e| e.to_string())?
             };
             if !going {

@@ -327,6 +327,19 @@ fn transcript(ev: Event) -> Result<Transcript, PerceptionError> {
     }
 }
 
+/// A WAV file's path as the child takes it: absolute (the child resolves
+/// paths against its own directory), and checked here too, so a bad file is
+/// named and refused without a round trip to the child.
+fn sendable_wav(wav: &Path) -> Result<String, PerceptionError> {
+    let wav = std::path::absolute(wav).map_err(|e| PerceptionError::bad(wav.display(), e))?;
+    if !wav.is_file() {
+        return Err(PerceptionError::bad(wav.display(), "no such WAV file"));
+    }
+    tutor_stt_protocol::wav::read_header(&wav)
+        .map_err(|e| PerceptionError::bad(wav.display(), e))?;
+    Ok(wav.to_string_lossy().into_owned())
+}
+
 impl SttChild {
     fn transcribe_file(
         &mut self,
@@ -336,27 +349,13 @@ impl SttChild {
         stream: bool,
         on: &mut dyn FnMut(&HearingEvent),
     ) -> Result<Transcript, PerceptionError> {
-        // The child resolves paths against its own directory: send absolute.
-        let wav = std::path::absolute(wav).map_err(|e| PerceptionError::bad(wav.display(), e))?;
-        if !wav.is_file() {
-            return Err(PerceptionError::bad(wav.display(), "no such WAV file"));
-        }
-        // Checked here too, so a bad file is named and refused without a
-        // round trip to the child.
-        tutor_stt_protocol::wav::read_header(&wav)
-            .map_err(|e| PerceptionError::bad(wav.display(), e))?;
-        let wav = wav.to_string_lossy().into_owned();
+        let wav = sendable_wav(wav)?;
         let echo = match voice {
             None => None,
-            Some((v, at_s)) => {
-                let v = std::path::absolute(v).map_err(|e| PerceptionError::bad(v.display(), e))?;
-                tutor_stt_protocol::wav::read_header(&v)
-                    .map_err(|e| PerceptionError::bad(v.display(), e))?;
-                Some(tutor_stt_protocol::Echo {
-                    wav: v.to_string_lossy().into_owned(),
-                    at_s,
-                })
-            }
+            Some((v, at_s)) => Some(tutor_stt_protocol::Echo {
+                wav: sendable_wav(v)?,
+                at_s,
+            }),
         };
         let lang = lang.map(String::from);
         let ev = self.request(

@@ -26,6 +26,22 @@ pub const LOOK_EVERY_POSE_S: f64 = 0.5;
 pub const LOOK_EVERY_S: f64 = 0.2;
 pub const LOOK_COST_SHARE: f64 = 5.0;
 
+/// Stream time of the next look after one at `t` that took `look_ms`:
+/// `posing` whether a pose is in progress, `live` whether the frames come
+/// from a camera (which does not wait for the models).
+pub fn next_look(t: f64, posing: bool, live: bool, look_ms: f64) -> f64 {
+    let mut every = if posing {
+        LOOK_EVERY_POSE_S
+    } else {
+        LOOK_EVERY_S
+    };
+    if live {
+        every = every.max(LOOK_COST_SHARE * look_ms / 1000.0);
+    }
+    // Less a hair, so frames exactly `every` apart are all looked at.
+    t + every - 1e-6
+}
+
 /// Someone the stream shows: a person the face database knows, or the
 /// n-th stranger of this session (1 for the first), told apart from the
 /// others by their faces' distance.

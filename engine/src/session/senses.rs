@@ -6,9 +6,7 @@ use super::{Runner, SessionError, SessionEvent};
 use crate::agent::tools::Tool;
 use crate::perception::faces::{Identity, QualityGate};
 use crate::perception::track::Tracker;
-use crate::perception::watch::{
-    FaceWatch, Settled, Who, LOOK_COST_SHARE, LOOK_EVERY_POSE_S, LOOK_EVERY_S,
-};
+use crate::perception::watch::{next_look, FaceWatch, Settled, Who};
 use crate::perception::{FaceObservation, HearingEvent, PerceptionError, Senses, VisualSource};
 use crate::trainer::{Frame, Keypoint};
 use std::path::Path;
@@ -40,17 +38,14 @@ pub(super) struct Sight {
     live: bool,
 }
 
+/// Median and p95 of the looks' latency, to 0.1 ms; none without looks.
 fn median_p95(ms: &[f64]) -> (Option<f64>, Option<f64>) {
     if ms.is_empty() {
         return (None, None);
     }
-    let mut v = ms.to_vec();
-    v.sort_by(f64::total_cmp);
-    let at = |q: f64| {
-        let i = ((v.len() - 1) as f64 * q).round() as usize;
-        (v[i] * 10.0).round() / 10.0
-    };
-    (Some(at(0.5)), Some(at(0.95)))
+    let p = super::Percentiles::of(ms);
+    let r = |v: f64| (v * 10.0).round() / 10.0;
+    (Some(r(p.median)), Some(r(p.p95)))
 }
 
 fn source_label(src: &VisualSource) -> String {
@@ -230,7 +225,7 @@ impl<'a> Runner<'a> {
         for fr in frames {
             let fr = fr.map_err(err)?;
             let t0 = Instant::now();
-            let step = self.see_one(&fr.image, base + fr.t, n, model, faces);
+            let step = self.see_one(&fr.image, base + fr.t, model, faces);
             model_s += t0.elapsed().as_secs_f64();
             let (going, people) = step.map_err(err)?;
             most = most.max(people);
@@ -272,7 +267,6 @@ impl<'a> Runner<'a> {
         &mut self,
         image: &crate::perception::Image,
         t: f64,
-        n: usize,
         model: &mut dyn crate::perception::PoseEstimator,
         faces: &mut Option<Box<dyn crate::perception::FaceEncoder>>,
     ) -> Result<(Result<bool, SessionError>, usize), PerceptionError> {
@@ -287,7 +281,6 @@ impl<'a> Runner<'a> {
                 }; 17]
             }
         };
-        let _ = n;
         if let Some(f) = faces.as_mut() {
             if self.look_due(t) {
                 if let Err(e) = self.look(image, t, f.as_mut()) {
@@ -331,10 +324,9 @@ impl<'a> Runner<'a> {
         &mut self,
         image: &crate::perception::Image,
         t: f64,
-        n: usize,
     ) -> Result<(), SessionError> {
         if self.pose.is_some() && self.senses.pose.is_some() {
-            self.see_frame(image, t, n)?;
+            self.see_frame(image, t)?;
             return Ok(());
         }
         if self.look_due(t) {
@@ -382,18 +374,7 @@ impl<'a> Runner<'a> {
             }
         };
         let ms = t0.elapsed().as_secs_f64() * 1000.0;
-        let posing = self.pose.is_some();
-        let mut every = if posing {
-            LOOK_EVERY_POSE_S
-        } else {
-            LOOK_EVERY_S
-        };
-        if self.sight.live {
-            // A file waits for us; a camera does not.
-            every = every.max(LOOK_COST_SHARE * ms / 1000.0);
-        }
-        // Less a hair, so frames exactly `every` apart are all looked at.
-        self.sight.next_look = t + every - 1e-6;
+        self.sight.next_look = next_look(t, self.pose.is_some(), self.sight.live, ms);
         self.sight.looks_ms.push(ms);
         let obs = found.into_iter().next();
         self.sight.watch.threshold = db.threshold;
@@ -559,13 +540,12 @@ impl<'a> Runner<'a> {
         &mut self,
         image: &crate::perception::Image,
         t: f64,
-        n: usize,
     ) -> Result<bool, SessionError> {
         let Some(mut model) = self.senses.pose.take() else {
             return Ok(false);
         };
         let mut faces = self.senses.faces.take();
-        let r = self.see_one(image, t, n, model.as_mut(), &mut faces);
+        let r = self.see_one(image, t, model.as_mut(), &mut faces);
         self.senses.pose = Some(model);
         self.senses.faces = faces;
         let going = match r {

@@ -43,27 +43,21 @@ pub fn estimate_delay(mic: &[f32], reference: &[f32], max_lag: usize) -> Option<
     let down =
         |x: &[f32]| -> Vec<f32> { x.chunks(4).map(|c| c.iter().sum::<f32>() / 4.0).collect() };
     let (m4, r4) = (down(mic), down(reference));
-    let coarse = best_lag(&m4, &r4, 0, max_lag / 4 + 1, 1)?;
+    let coarse = best_lag(&m4, &r4, 0, max_lag / 4 + 1)?;
     let lo = (coarse.0 * 4).saturating_sub(8);
-    let (lag, score) = best_lag(mic, reference, lo, lo + 17, 1)?;
+    let (lag, score) = best_lag(mic, reference, lo, lo + 17)?;
     (score > 0.1).then_some(lag)
 }
 
 /// The lag in `[from, to)` that best lines up `reference` inside `mic`,
 /// and its normalised correlation.
-fn best_lag(
-    mic: &[f32],
-    reference: &[f32],
-    from: usize,
-    to: usize,
-    step: usize,
-) -> Option<(usize, f32)> {
+fn best_lag(mic: &[f32], reference: &[f32], from: usize, to: usize) -> Option<(usize, f32)> {
     let r_energy: f32 = reference.iter().map(|x| x * x).sum();
     if r_energy <= 1e-9 {
         return None;
     }
     let mut best: Option<(usize, f32)> = None;
-    for lag in (from..to).step_by(step) {
+    for lag in from..to {
         if lag >= mic.len() {
             break;
         }
