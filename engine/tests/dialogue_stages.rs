@@ -150,3 +150,39 @@ fn held_out_dialogues_measured() {
         r.summaries.field_precision()
     );
 }
+
+/// No cascade from a plan given a turn early: a profile answer after the
+/// plan and before the first pose ("stretching" read as the yoga answer,
+/// then "never done yoga") gives the plan again with it, and the next
+/// go-ahead starts the first pose.
+/// Without the rule the answer started the pose and every turn after it
+/// ran one stage ahead (five misses in one dev dialogue).
+#[test]
+fn a_late_profile_answer_gives_the_plan_again_not_a_pose() {
+    let dir = tutor_engine::testing::Scratch::new("late-answer");
+    let path = dir.join("late.jsonl");
+    std::fs::write(
+        &path,
+        r#"{"meta": {"title": "late yoga answer", "lang": "en", "facts": {"name": "Rosa", "current_sports": ["tennis twice a week"], "yoga_experience": ["never"]}}}
+{"face": null}
+{"say": "Hi, I'm Rosa.", "expect": "identify"}
+{"say": "I play tennis twice a week.", "expect": "profile"}
+{"say": "I do some stretching after tennis", "expect": "plan"}
+{"say": "But no, I have never done yoga.", "expect": "plan"}
+{"say": "Alright, let's go.", "expect": "show_pose"}
+"#,
+    )
+    .unwrap();
+    let r = replay_one(&path, None).unwrap();
+    for m in &r.misses {
+        eprintln!("{m}");
+    }
+    assert!(r.misses.is_empty(), "{:?}", r.misses);
+    assert!(
+        r.written
+            .get("yoga_experience")
+            .is_some_and(|v| v.to_lowercase().contains("never")),
+        "{:?}",
+        r.written
+    );
+}

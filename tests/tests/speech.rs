@@ -361,11 +361,11 @@ fn a_session_hears_wav_turns_and_survives_the_ear_dying() {
     assert!(chat.to_lowercase().contains("football"), "{chat}");
 }
 
-/// Typed interactive sessions (what `--mic` falls back to with no sound
-/// card): the tutor answers each line and the session is written.
-#[test]
-fn an_interactive_session_takes_typed_turns() {
-    let dir = scratch("interactive");
+/// Ada's typed session (`tutor session --interactive` with `extra`
+/// arguments) on a scripted FAKE model: the tutor answers each line, the
+/// session is written, and its output comes back.
+fn ada_types(name: &str, extra: &[&str]) -> std::process::Output {
+    let dir = scratch(name);
     let fake = dir.join("replies.jsonl");
     std::fs::write(
         &fake,
@@ -373,20 +373,18 @@ fn an_interactive_session_takes_typed_turns() {
             + common::SUMMARY_REPLY,
     )
     .unwrap();
-    let home = scratch("interactive-home");
-    let o = run_with_stdin(
-        &[
-            "session",
-            "--interactive",
-            "--no-ingest",
-            "--stages",
-            "model",
-            "--fake-llm",
-            fake.to_str().unwrap(),
-        ],
-        &home,
-        b"I am Ada\nI swim\n",
-    );
+    let home = scratch(&format!("{name}-home"));
+    link_models(&home);
+    let mut args = vec!["session", "--interactive"];
+    args.extend(extra);
+    args.extend([
+        "--no-ingest",
+        "--stages",
+        "model",
+        "--fake-llm",
+        fake.to_str().unwrap(),
+    ]);
+    let o = run_with_stdin(&args, &home, b"I am Ada\nI swim\n");
     assert!(o.status.success(), "{}", stderr(&o));
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(
@@ -396,6 +394,42 @@ fn an_interactive_session_takes_typed_turns() {
     let report = last_json(&o);
     assert_eq!(report["turns"], 2);
     assert_eq!(report["user"], "Ada");
+    o
+}
+
+/// Typed interactive sessions (what `--mic` falls back to with no sound
+/// card): the tutor answers each line and the session is written.
+#[test]
+fn an_interactive_session_takes_typed_turns() {
+    ada_types("interactive", &[]);
+}
+
+/// `--interactive --camera`: the console's engine without its screen. A
+/// camera that is not there is said once and the typed session goes on to
+/// its report; a frame rate out of range is refused.
+#[test]
+fn an_interactive_session_with_a_missing_camera_goes_on_typed() {
+    let o = ada_types("interactive-camera", &["--camera", "/dev/video-none"]);
+    let err = stderr(&o);
+    assert!(err.contains("the camera stopped: type on"), "{err}");
+    let home = scratch("interactive-camera-bad");
+    let bad = run(
+        &[
+            "session",
+            "--interactive",
+            "--camera",
+            "/dev/video0",
+            "--camera-fps",
+            "0",
+        ],
+        &home,
+    );
+    assert!(!bad.status.success());
+    assert!(
+        stderr(&bad).contains("expected frames a second in (0, 120]"),
+        "{}",
+        stderr(&bad)
+    );
 }
 
 /// The tutor's Piper voice through a room (sox reverb) into the microphone,
@@ -434,6 +468,30 @@ fn over_voice(user: &Path, voice: &Path, delay_s: f64, gain_db: f64, out: &Path)
     );
 }
 
+/// The words of the tutor's sentences in the self-voice tests (none is in
+/// the user's).
+const TUTOR_WORDS: [&str; 10] = [
+    "lift",
+    "arms",
+    "head",
+    "shoulders",
+    "relax",
+    "breathing",
+    "slowly",
+    "stretch",
+    "fingers",
+    "ceiling",
+];
+
+/// The tutor's words that got into a transcript.
+fn tutor_words_in(h: &str) -> Vec<String> {
+    h.to_lowercase()
+        .split(|c: char| !c.is_alphanumeric())
+        .filter(|w| TUTOR_WORDS.iter().any(|t| w.starts_with(t)))
+        .map(String::from)
+        .collect()
+}
+
 /// Self-voice rejection: the user talks while the tutor's voice plays (0 dB
 /// and −10 dB, 40 and 150 ms of room delay). With the voice taken out, the
 /// transcripts hold the user's words (WER within 10 points of the clean
@@ -446,20 +504,11 @@ fn the_tutors_voice_is_taken_out_and_the_user_talking_over_it_is_heard() {
     let home = scratch("self-voice-home");
     link_models(&home);
     let tutor = "Lift both arms above your head, relax your shoulders and keep breathing slowly.";
-    let tutor_words = [
-        "lift",
-        "arms",
-        "head",
-        "shoulders",
-        "relax",
-        "breathing",
-        "slowly",
-    ];
     let voice = dir.join("voice.wav");
     piper(tutor, &voice, &home);
     let refs: Vec<String> = sentences().into_iter().take(4).collect();
     for r in &refs {
-        for w in tutor_words {
+        for w in TUTOR_WORDS {
             assert!(!r.to_lowercase().contains(w), "{r:?} has the tutor's {w:?}");
         }
     }
@@ -512,17 +561,8 @@ fn the_tutors_voice_is_taken_out_and_the_user_talking_over_it_is_heard() {
             .zip(hyp.iter().map(|s| s.as_str())));
         (w, hyp)
     };
-    let leaked = |hyp: &[String]| -> Vec<String> {
-        hyp.iter()
-            .flat_map(|h| {
-                h.to_lowercase()
-                    .split(|c: char| !c.is_alphanumeric())
-                    .filter(|w| tutor_words.iter().any(|t| w.starts_with(t)))
-                    .map(String::from)
-                    .collect::<Vec<_>>()
-            })
-            .collect()
-    };
+    let leaked =
+        |hyp: &[String]| -> Vec<String> { hyp.iter().flat_map(|h| tutor_words_in(h)).collect() };
     let (clean, clean_hyp) = score(&[0, 1, 2, 3]);
     eprintln!("clean WER {:.1} %: {clean_hyp:?}", clean * 100.0);
     let (raw, raw_hyp) = score(&[1000, 1001, 1002, 1003]);
@@ -553,4 +593,299 @@ fn the_tutors_voice_is_taken_out_and_the_user_talking_over_it_is_heard() {
             "{gain} dB, {delay} s: WER {w:.3} against {clean:.3} clean: {hyp:?}"
         );
     }
+}
+
+/// FAKE voice for the live self-voice test: each sentence is a recording
+/// the Piper voice made of it beforehand (so the speaker plays real speech
+/// sentence by sentence without synthesising on two busy cores).
+struct RecordedVoice {
+    rate: u32,
+    clips: Vec<(String, Vec<f32>)>,
+}
+
+impl tutor_engine::voice::Synthesizer for RecordedVoice {
+    fn name(&self) -> String {
+        "recorded Piper voice (FAKE)".into()
+    }
+    fn sample_rate(&self) -> u32 {
+        self.rate
+    }
+    fn synthesize(&mut self, sentence: &str) -> Result<Vec<f32>, tutor_engine::voice::VoiceError> {
+        self.clips
+            .iter()
+            .find(|(s, _)| s.trim() == sentence.trim())
+            .map(|(_, a)| a.clone())
+            .ok_or_else(|| tutor_engine::voice::VoiceError::Synth {
+                voice: self.name(),
+                message: format!("no recording of {sentence:?}"),
+            })
+    }
+}
+
+/// A WAV file as 16 kHz mono samples (sox converts it).
+fn samples_16k(wav: &Path) -> Vec<f32> {
+    let raw = wav.with_extension("raw");
+    tool(
+        Command::new("sox")
+            .arg(wav)
+            .args([
+                "-t", "raw", "-e", "signed", "-b", "16", "-r", "16000", "-c", "1",
+            ])
+            .arg(&raw),
+        "sox raw",
+    );
+    std::fs::read(&raw)
+        .unwrap()
+        .chunks_exact(2)
+        .map(|b| i16::from_le_bytes([b[0], b[1]]) as f32 / 32768.0)
+        .collect()
+}
+
+/// What one live turn over the voice gave: the transcript, when the user's
+/// voice was first heard (s from the listen's start), and how much of the
+/// tutor's voice was played.
+struct OverVoice {
+    text: String,
+    heard_at: Option<f64>,
+    played_s: f64,
+    /// The user's voice cut the tutor's.
+    cut: bool,
+}
+
+/// The live path: the tutor speaks (the real `Speaker`, to a FAKE sink that
+/// plays in real time) while the real ear listens on a FAKE microphone in a
+/// FAKE room (`--fake-mic`: the user's recording, plus what the speaker
+/// plays, `gain_db` loud and `delay_s` late, with reflections). The speaker
+/// tells the ear what it plays; the user's voice, once heard, stops it.
+fn talk_over_voice(
+    user: &Path,
+    voice: &RecordedVoice,
+    text: &str,
+    gain_db: f64,
+    delay_s: f64,
+    cancel: bool,
+) -> OverVoice {
+    use tutor_engine::perception::stt_child::{SttChild, SttCommand};
+    use tutor_engine::perception::{HearingEvent, SpeechToText};
+    use tutor_engine::testing::FakeSink;
+    use tutor_engine::voice::Speaker;
+    let mut cmd = SttCommand::new(
+        &tutor_bin().with_file_name("tutor-stt"),
+        &model("ggml-tiny.en.bin"),
+        Some((
+            &model("silero_vad.onnx"),
+            &model("libonnxruntime.so.1.31.1"),
+        )),
+        2,
+    );
+    cmd.args.extend([
+        "--fake-mic".into(),
+        user.display().to_string(),
+        "--fake-echo-db".into(),
+        gain_db.to_string(),
+        "--fake-echo-delay-s".into(),
+        delay_s.to_string(),
+    ]);
+    if !cancel {
+        cmd.args.push("--no-echo-cancel".into());
+    }
+    let mut ear = SttChild::new(cmd);
+    ear.start().expect("the ear starts");
+    let sink = FakeSink::new().realtime();
+    let mut speaker = Speaker::new(
+        Box::new(RecordedVoice {
+            rate: voice.rate,
+            clips: voice.clips.clone(),
+        }),
+        Box::new(sink.clone()),
+    )
+    .first_clause(false);
+    speaker.tap(ear.voice_tap().expect("the real ear takes the voice"));
+    let stop = speaker.stopper();
+    speaker.say(text);
+    let t0 = std::time::Instant::now();
+    let mut heard_at = None;
+    let mut cut = false;
+    let t = ear
+        .listen(None, Some("en"), 20.0, &mut |e| {
+            if let HearingEvent::SpeechStart { .. } = e {
+                heard_at.get_or_insert(t0.elapsed().as_secs_f64());
+                cut |= stop.stop();
+            }
+        })
+        .expect("a turn is heard");
+    speaker.wait(std::time::Duration::from_secs(30));
+    let h = sink.heard();
+    let played_s = h.clips.iter().map(|c| c.len()).sum::<usize>() as f64 / voice.rate as f64;
+    OverVoice {
+        text: t.text,
+        heard_at,
+        played_s,
+        cut,
+    }
+}
+
+/// Self-voice rejection on the live path: the user talks over a tutor who
+/// is still speaking (its voice at 0 dB and −10 dB, 150 and 40 ms of room
+/// delay). With the voice taken out, the user is heard (barge-in) soon after
+/// they start, the voice stops, and the transcript holds the user's words
+/// (WER within 10 points of clean) and none of the tutor's. The reference
+/// run hears the microphone as it is: the tutor's own voice starts the turn
+/// before the user says anything.
+#[test]
+fn the_user_talks_over_the_tutor_live_and_stops_its_voice() {
+    let _one = real_model_lock();
+    let dir = scratch("barge-in");
+    let home = scratch("barge-in-home");
+    link_models(&home);
+    let said = [
+        "Lift both arms above your head and hold them there.",
+        "Relax your shoulders and keep breathing slowly.",
+        "Now stretch your fingers towards the ceiling.",
+    ];
+    let mut clips = vec![];
+    for (i, s) in said.iter().enumerate() {
+        let w = dir.join(format!("tutor{i}.wav"));
+        piper(s, &w, &home);
+        let n = dir.join(format!("tutor{i}.n.wav"));
+        tool(
+            Command::new("sox")
+                .arg(&w)
+                .arg(&n)
+                .args(["gain", "-n", "-3"]),
+            "sox gain",
+        );
+        clips.push((s.to_string(), samples_16k(&n)));
+    }
+    let voice = RecordedVoice {
+        rate: 16_000,
+        clips,
+    };
+    let text = said.join(" ");
+    let total_s = voice.clips.iter().map(|c| c.1.len()).sum::<usize>() as f64 / 16_000.0;
+    // The user starts 3 s into the tutor's 8 or so.
+    let onset = 3.0;
+    let refs: Vec<String> = sentences().into_iter().skip(4).take(3).collect();
+    let mut users = vec![];
+    for (i, r) in refs.iter().enumerate() {
+        for w in TUTOR_WORDS {
+            assert!(!r.to_lowercase().contains(w), "{r:?} has the tutor's {w:?}");
+        }
+        let c = dir.join(format!("user{i}.wav"));
+        speak(r, &c);
+        let padded = dir.join(format!("user{i}.live.wav"));
+        tool(
+            Command::new("sox").arg(&c).arg(&padded).args([
+                "gain",
+                "-n",
+                "-3",
+                "rate",
+                "16000",
+                "pad",
+                &onset.to_string(),
+                "1.5",
+            ]),
+            "sox pad",
+        );
+        users.push(padded);
+    }
+    let clean_reqs: Vec<Value> = users
+        .iter()
+        .enumerate()
+        .map(|(i, u)| json!({"op": "transcribe", "id": i, "wav": u, "stream": true}))
+        .collect();
+    let clean: Vec<String> = transcribe_all(&clean_reqs)
+        .iter()
+        .map(|v| v["text"].as_str().unwrap().to_string())
+        .collect();
+    let score = |hyp: &[String]| {
+        wer(refs
+            .iter()
+            .map(|s| s.as_str())
+            .zip(hyp.iter().map(|s| s.as_str())))
+    };
+    let clean_wer = score(&clean);
+    eprintln!("clean WER {:.1} %: {clean:?}", clean_wer * 100.0);
+    let leaked = tutor_words_in;
+    let rooms = [(0.0, 0.15), (-10.0, 0.04), (0.0, 0.04)];
+    let mut hyp = vec![];
+    for (i, (gain, delay)) in rooms.iter().enumerate() {
+        let r = talk_over_voice(&users[i], &voice, &text, *gain, *delay, true);
+        eprintln!(
+            "{gain} dB, {} ms: heard at {:?} s (user from {onset} s), voice played {:.1} of {total_s:.1} s, {:?}",
+            delay * 1000.0,
+            r.heard_at,
+            r.played_s,
+            r.text
+        );
+        let at = r
+            .heard_at
+            .expect("the user's voice is heard over the tutor's");
+        assert!(
+            at > onset - 0.2 && at < onset + 1.2,
+            "{gain} dB: first heard at {at:.2} s, the user started at {onset} s"
+        );
+        assert!(
+            r.cut && r.played_s < at + 0.5 && r.played_s < total_s - 1.0,
+            "{gain} dB: the voice went on ({:.1} s played)",
+            r.played_s
+        );
+        assert!(
+            leaked(&r.text).is_empty(),
+            "{gain} dB, {delay} s: the tutor's words got in: {:?}",
+            r.text
+        );
+        hyp.push(r.text);
+    }
+    // A user who waits for the tutor to finish: its own voice, 0 dB loud,
+    // never stops it (no false barge-in over 8 s and its pauses).
+    let late = dir.join("user-late.wav");
+    tool(
+        Command::new("sox")
+            .arg(dir.join("user0.wav"))
+            .arg(&late)
+            .args(["gain", "-n", "-3", "rate", "16000", "pad"])
+            .arg(format!("{}", total_s + 1.0))
+            .arg("1.5"),
+        "sox pad",
+    );
+    let r = talk_over_voice(&late, &voice, &text, 0.0, 0.15, true);
+    eprintln!(
+        "the user waits: heard at {:?} s (user from {:.1} s), voice played {:.1} of {total_s:.1} s, {:?}",
+        r.heard_at,
+        total_s + 1.0,
+        r.played_s,
+        r.text
+    );
+    assert!(
+        r.heard_at.is_some_and(|t| t > total_s + 0.8),
+        "the tutor's own voice started a turn at {:?} s",
+        r.heard_at
+    );
+    assert!(
+        !r.cut && r.played_s > total_s - 0.1,
+        "the voice was cut: {:.1} s",
+        r.played_s
+    );
+    assert!(leaked(&r.text).is_empty(), "{:?}", r.text);
+    let w = score(&hyp);
+    eprintln!(
+        "live over the voice: WER {:.1} % (clean {:.1} %)",
+        w * 100.0,
+        clean_wer * 100.0
+    );
+    assert!(
+        w <= clean_wer + 0.10,
+        "WER {w:.3} against {clean_wer:.3} clean: {hyp:?}"
+    );
+    // The reference: the microphone heard as it is.
+    let r = talk_over_voice(&users[0], &voice, &text, 0.0, 0.15, false);
+    eprintln!(
+        "heard as it is: first heard at {:?} s, {:?}",
+        r.heard_at, r.text
+    );
+    assert!(
+        r.heard_at.is_some_and(|t| t < onset - 0.5) || !leaked(&r.text).is_empty(),
+        "the voice as it is does not trouble the ear: the test shows nothing"
+    );
 }

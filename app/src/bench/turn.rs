@@ -206,7 +206,8 @@ fn run_pipeline(
             match e {
                 SpeechEvent::Started { first_audio_ms, .. } => t.first_audio_ms = first_audio_ms,
                 SpeechEvent::Error { error, .. } => return Err(anyhow!("voice: {error}")),
-                SpeechEvent::Finished { .. } => {}
+                // Nothing stops this voice.
+                SpeechEvent::Finished { .. } | SpeechEvent::Cut { .. } => {}
             }
         }
     }

@@ -61,6 +61,8 @@ pub fn run(home: &Home, args: &VoiceArgs) -> Result<()> {
                         audio_s += a;
                     }
                     SpeechEvent::Error { error, .. } => return Err(anyhow!("{name}: {error}")),
+                    // Nothing stops this voice.
+                    SpeechEvent::Cut { .. } => {}
                 }
             }
         }

@@ -35,6 +35,67 @@ pub fn show(ev: &SessionEvent) {
     let _ = std::io::stdout().flush();
 }
 
+/// `--interactive --camera`: the console's engine without its screen. The
+/// camera stays open the whole session (faces before the first word, then
+/// each pose) while the user talks (`--mic`) or types; typed lines always
+/// work, and an empty line or Ctrl-D ends the session.
+pub fn run_live(home: &Home, args: &super::session::SessionArgs, camera: &str) -> Result<Value> {
+    use crate::tui::worker::{self, Command, ToUi};
+    use crate::tui::Msg;
+    let (tx, rx) = std::sync::mpsc::channel::<Msg>();
+    let (cmd_tx, cmd_rx) = std::sync::mpsc::channel();
+    let setup = worker::Setup {
+        home: home.clone(),
+        engine: args.engine.clone(),
+        senses: args.senses.clone(),
+        body: args.body.clone(),
+        embed: args.embed.clone(),
+        script: None,
+        ingest: !args.no_ingest,
+        gap_s: 0.0,
+        mic: args.mic.then(|| args.device.clone()),
+        camera: Some(camera.to_string()),
+        camera_fps: args.camera_fps,
+    };
+    let _engine = worker::spawn(setup, worker::Ui(tx), cmd_rx, cmd_tx.clone());
+    eprintln!(
+        "watching {camera}; {} an empty line or Ctrl-D ends",
+        if args.mic {
+            "speak or type;"
+        } else {
+            "type to the tutor;"
+        }
+    );
+    std::thread::Builder::new()
+        .name("typed".into())
+        .spawn(move || {
+            for line in std::io::stdin().lock().lines() {
+                let Ok(line) = line else { break };
+                let cmd = match line.trim() {
+                    "" => Command::End,
+                    t => Command::Say(t.to_string()),
+                };
+                let end = cmd == Command::End;
+                if cmd_tx.send(cmd).is_err() || end {
+                    return;
+                }
+            }
+            let _ = cmd_tx.send(Command::End);
+        })
+        .expect("spawn the typed-line reader");
+    for msg in rx {
+        let Msg::Engine(m) = msg else { continue };
+        match m {
+            ToUi::Event(ev) => show(&ev),
+            ToUi::Status(s) | ToUi::MicOff(s) | ToUi::CameraOff(s) => eprintln!("({s})"),
+            ToUi::Report(v) => return Ok(v),
+            ToUi::Failed(e) => anyhow::bail!("the session failed: {e}"),
+            _ => {}
+        }
+    }
+    anyhow::bail!("the session ended without a report")
+}
+
 pub fn run(
     home: &Home,
     senses: &SenseArgs,
@@ -43,9 +104,18 @@ pub fn run(
     device: Option<&str>,
     mut runner: Runner<'_>,
 ) -> Result<SessionReport> {
+    // An ear that takes the tutor's voice out of what it hears listens
+    // while the voice plays, and the user's voice over it stops it; any
+    // other ear waits for the voice to finish.
+    let mut over_voice = false;
     if mic {
         match crate::wiring::senses::ears(home, senses, lang) {
-            Ok(e) => runner.senses_mut().ears = Some(e),
+            Ok(e) => {
+                if let Some(tap) = e.voice_tap() {
+                    over_voice = runner.tap_voice(tap);
+                }
+                runner.senses_mut().ears = Some(e)
+            }
             Err(e) => {
                 eprintln!("no speech to text ({e:#}); type instead");
                 mic = false;
@@ -68,11 +138,17 @@ pub fn run(
         line_no += 1;
         if mic {
             let lang = runner.hearing_lang();
+            if !over_voice {
+                runner.wait_voice()?;
+            }
+            let stop = runner.voice_stop().filter(|_| over_voice);
             let mut ears = runner.senses_mut().ears.take().expect("ears");
-            let r = ears.listen(device, lang, 30.0, &mut |e| {
-                if let HearingEvent::Listening = e {
-                    eprintln!("(listening…)")
+            let r = ears.listen(device, lang, 30.0, &mut |e| match e {
+                HearingEvent::Listening => eprintln!("(listening…)"),
+                HearingEvent::SpeechStart { .. } if stop.as_ref().is_some_and(|s| s.stop()) => {
+                    eprintln!("(you talked over the tutor: it stops)")
                 }
+                _ => {}
             });
             runner.senses_mut().ears = Some(ears);
             match r {

@@ -54,6 +54,8 @@ pub fn run(home: &Home, args: SayArgs) -> Result<()> {
                 ms / 1000.0
             ),
             SpeechEvent::Error { error, .. } => failed = Some(error),
+            // Nothing stops this voice.
+            SpeechEvent::Cut { .. } => {}
         }
     }
     match failed {

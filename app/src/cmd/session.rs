@@ -24,6 +24,13 @@ pub struct SessionArgs {
     /// Input device (a part of its name) for --mic
     #[arg(long, requires = "mic")]
     pub device: Option<String>,
+    /// With --interactive: watch through this camera (/dev/videoN) the
+    /// whole session: who is there before the first word, and each pose
+    #[arg(long, requires = "interactive")]
+    pub camera: Option<String>,
+    /// Frames a second from --camera, in (0, 120]
+    #[arg(long, default_value_t = 10.0, requires = "camera")]
+    pub camera_fps: f64,
     #[command(flatten)]
     pub senses: crate::wiring::senses::SenseArgs,
     #[command(flatten)]
@@ -41,6 +48,17 @@ pub struct SessionArgs {
 }
 
 pub fn run(home: &Home, args: SessionArgs) -> Result<()> {
+    if let Some(camera) = &args.camera {
+        if !(args.camera_fps > 0.0 && args.camera_fps <= 120.0) {
+            anyhow::bail!(
+                "--camera-fps {}: expected frames a second in (0, 120]",
+                args.camera_fps
+            );
+        }
+        let report = super::interactive::run_live(home, &args, camera)?;
+        println!("{}", serde_json::to_string(&report)?);
+        return Ok(());
+    }
     let llm = load_llm(home, &args.engine)?;
     let stdout = std::io::stdout();
     let quiet = args.quiet;

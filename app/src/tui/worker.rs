@@ -11,12 +11,13 @@ use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
-use tutor_engine::perception::{PerceptionError, VisualSource};
+use tutor_engine::perception::{HearingEvent, PerceptionError, VisualSource};
 use tutor_engine::robot::approve::{Approval, ApprovalHandle};
 use tutor_engine::session::script::{Event, FrameSource, Script, ScriptLine};
 use tutor_engine::session::{IngestTarget, Runner};
+use tutor_engine::voice::{PlaybackTap, VoiceStop};
 use tutor_engine::SessionEvent;
 use tutor_engine::Tool;
 
@@ -94,15 +95,38 @@ pub struct Setup {
     pub camera_fps: f64,
 }
 
-/// The microphone on its own thread: one utterance at a time while the
-/// engine is not in a turn, each sent as [`Command::Heard`]. No speech to
-/// text or no microphone says so once; the operator types instead.
+/// What the voice plays, on its way to the ear: the speaker is given this
+/// before the ear exists (the microphone's thread starts it), and it
+/// forwards to the ear once there is one.
+#[derive(Clone, Default)]
+pub struct EarLink(Arc<Mutex<Option<Arc<dyn PlaybackTap>>>>);
+
+impl PlaybackTap for EarLink {
+    fn played(&self, audio: &[f32], rate: u32) {
+        if let Some(t) = self.0.lock().expect("ear link").as_ref() {
+            t.played(audio, rate);
+        }
+    }
+    fn silenced(&self) {
+        if let Some(t) = self.0.lock().expect("ear link").as_ref() {
+            t.silenced();
+        }
+    }
+}
+
+/// The microphone on its own thread, one utterance at a time, each sent as
+/// [`Command::Heard`]. An ear that takes the tutor's voice out of what it
+/// hears listens all the time, and the user's voice over the tutor's stops
+/// it (barge-in); any other ear waits while the engine is in a turn or the
+/// voice plays. No speech to text or no microphone says so once; the
+/// operator types instead.
 pub fn spawn_mic(
     setup: &Setup,
     device: Option<String>,
     ui: Ui,
     cmds: Sender<Command>,
     busy: Arc<AtomicBool>,
+    voice: (EarLink, Option<VoiceStop>),
 ) {
     let (home, senses, lang) = (setup.home.clone(), setup.senses.clone(), setup.engine.lang);
     let off = move |ui: &Ui, reason: String| {
@@ -116,12 +140,27 @@ pub fn spawn_mic(
                 Err(e) => return off(&ui, format!("no speech to text: type instead ({e:#})")),
             };
             let code = lang.map(|l| l.code());
+            let (link, stop) = voice;
+            let over_voice = match ears.voice_tap() {
+                Some(tap) => {
+                    *link.0.lock().expect("ear link") = Some(tap);
+                    true
+                }
+                None => false,
+            };
             loop {
-                if busy.load(Ordering::SeqCst) {
+                if busy.load(Ordering::SeqCst) && !over_voice {
                     std::thread::sleep(Duration::from_millis(100));
                     continue;
                 }
                 let r = ears.listen(device.as_deref(), code, 8.0, &mut |e| {
+                    if let (HearingEvent::SpeechStart { .. }, Some(s)) = (e, &stop) {
+                        if over_voice && s.stop() {
+                            let _ = ui.send(ToUi::Status(
+                                "the user talked over the tutor: its voice stopped".into(),
+                            ));
+                        }
+                    }
                     let _ = ui.send(ToUi::Event(tutor_engine::session::hearing_event(e, 0)));
                 });
                 match r {
@@ -269,7 +308,19 @@ fn run(setup: Setup, tx: &Ui, rx: Receiver<Command>, cmds: Sender<Command>) -> R
         None => {
             runner.begin("console", None)?;
             if let Some(device) = setup.mic.clone() {
-                spawn_mic(&setup, device, tx.clone(), cmds, ctl.busy.clone());
+                let link = EarLink::default();
+                let stop = runner
+                    .tap_voice(Arc::new(link.clone()))
+                    .then(|| runner.voice_stop())
+                    .flatten();
+                spawn_mic(
+                    &setup,
+                    device,
+                    tx.clone(),
+                    cmds,
+                    ctl.busy.clone(),
+                    (link, stop),
+                );
             }
         }
     }

@@ -160,7 +160,7 @@ pub fn synthesizer(home: &Home, v: &VoiceArgs) -> Result<Box<dyn Synthesizer>> {
 pub enum Speech {
     Off,
     Robot,
-    Speaker(Speaker),
+    Speaker(Box<Speaker>),
 }
 
 pub fn sink(target: &str, v: &VoiceArgs) -> Result<Box<dyn AudioSink>> {
@@ -200,10 +200,10 @@ pub fn speech(home: &Home, args: &BodyArgs) -> Result<Speech> {
                 }
                 Err(e) => return Err(e),
             };
-            Ok(Speech::Speaker(Speaker::new(
+            Ok(Speech::Speaker(Box::new(Speaker::new(
                 synthesizer(home, &args.voice)?,
                 sink,
-            )))
+            ))))
         }
     }
 }
@@ -231,6 +231,6 @@ pub fn equip_with<'a>(
     Ok(match speech(home, args)? {
         Speech::Off => runner,
         Speech::Robot => runner.robot_speaks(),
-        Speech::Speaker(s) => runner.with_speaker(s),
+        Speech::Speaker(s) => runner.with_speaker(*s),
     })
 }

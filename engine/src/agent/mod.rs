@@ -113,6 +113,9 @@ pub struct Manager {
     turns: usize,
     last_say: Option<String>,
     last_intent: Option<Intent>,
+    /// This turn answered a profiling question after the plan and before
+    /// the first pose: the plan is given again with it.
+    replan: bool,
     /// What the user said where facts are filed, for the after-session reader.
     heard: Vec<facts::reader::Heard>,
 }
@@ -142,6 +145,7 @@ impl Manager {
             turns: 0,
             last_say: None,
             last_intent: None,
+            replan: false,
             heard: Vec::new(),
         };
         m.refresh_goal();
@@ -361,6 +365,7 @@ impl Manager {
     fn capture(&mut self, user_text: &str, intent: Intent) {
         use facts::reader::{Heard, Phase};
         let wm = &mut self.wm;
+        self.replan = false;
         let phase = match wm.status {
             Status::NotStarted
                 if matches!(intent, Intent::Answer | Intent::Name | Intent::Ready) =>
@@ -390,6 +395,31 @@ impl Manager {
                         wm.slots_known.push(s);
                     }
                 }
+            }
+            // A profile answer after the plan and before the first pose
+            // ("allora no yoga mai fatto"): the plan came a turn early (a
+            // question read as the last answer). Starting a pose on it
+            // would put the whole session a turn ahead; the answer is
+            // filed and the plan is given again with it.
+            Status::TrainingStarted if wm.poses_shown.is_empty() && intent == Intent::Answer => {
+                // Only what the user stated: no question is pending, so a
+                // bare "alright" answers nothing (the tutor's last words
+                // were the plan).
+                let before = (
+                    wm.facts.current_sports.len(),
+                    wm.facts.yoga_experience.len(),
+                );
+                let filled = facts::capture(&mut wm.facts, user_text, None);
+                for s in &filled {
+                    if !wm.slots_known.contains(s) {
+                        wm.slots_known.push(*s);
+                    }
+                }
+                let after = (
+                    wm.facts.current_sports.len(),
+                    wm.facts.yoga_experience.len(),
+                );
+                self.replan = after != before;
             }
             // Questions and requests in these turns state nothing; the
             // clauses beside them may.
@@ -466,7 +496,10 @@ impl Manager {
         let mut refusals: Vec<String> = Vec::new();
         let tool = match forced {
             Some(t) => t,
-            None => stage::decide(&self.wm, intent).unwrap_or(Tool::Chat),
+            None => match stage::decide(&self.wm, intent).unwrap_or(Tool::Chat) {
+                Tool::ShowPose if self.replan => Tool::Plan,
+                t => t,
+            },
         };
         if !self.wm.greeted
             && self.wm.user_name.is_none()
@@ -605,11 +638,14 @@ impl Manager {
             ToolCall::Plan { level } => {
                 self.wm.greeted = true;
                 self.wm.training_level = Some(*level);
+                // Given again before the first pose, the plan keeps out
+                // what the user already asked to skip.
                 self.wm.poses_remaining = self
                     .poses
                     .level(*level)
                     .iter()
                     .map(|p| p.name.clone())
+                    .filter(|p| !self.wm.poses_skipped.contains(p))
                     .collect();
                 self.wm.status = Status::TrainingStarted;
                 Effect::None

@@ -165,7 +165,13 @@ pub fn not_legal(tool: Tool, legal: &[Tool]) -> Option<Refusal> {
 
 /// Check a call against the state and what the user just said.
 pub fn check(wm: &WorkingMemory, call: &ToolCall, user_text: &str) -> Result<(), Refusal> {
-    if let Some(r) = not_legal(call.tool(), &legal_tools(wm)) {
+    // Before the first pose, code may give the plan again (a late profile
+    // answer changes it); the model is never offered it there.
+    let replan = matches!(call, ToolCall::Plan { .. })
+        && wm.stages_by_code
+        && wm.status == Status::TrainingStarted
+        && wm.poses_shown.is_empty();
+    if let Some(r) = not_legal(call.tool(), &legal_tools(wm)).filter(|_| !replan) {
         return Err(r);
     }
     match call {

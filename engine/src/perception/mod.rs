@@ -267,6 +267,13 @@ pub trait SpeechToText {
             self.name()
         )))
     }
+    /// What the loudspeaker plays, for an ear that takes the tutor's voice
+    /// out of what the microphone hears while it plays (and so can listen
+    /// over it: a user who talks over the tutor is heard). `None`: this ear
+    /// cannot, and must not listen while the voice plays.
+    fn voice_tap(&self) -> Option<std::sync::Arc<dyn crate::voice::PlaybackTap>> {
+        None
+    }
     /// One utterance from a microphone.
     fn listen(
         &mut self,

@@ -5,10 +5,12 @@
 //! crash costs a moment, never the user's turn.
 
 use super::{HearingEvent, PerceptionError, SpeechToText, Transcript};
+use crate::voice::PlaybackTap;
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 use tutor_stt_protocol::{ErrorCode, Event, Request};
 
@@ -50,13 +52,53 @@ impl SttCommand {
 
 struct Running {
     child: Child,
-    stdin: ChildStdin,
     lines: Receiver<String>,
+}
+
+/// The child's stdin, shared by the requests and the voice tap (the
+/// speaker's thread writes what it plays while a listen is under way); a
+/// restarted child's stdin takes the old one's place.
+type Input = Arc<Mutex<Option<ChildStdin>>>;
+
+/// Tells the ear what the loudspeaker plays (see [`PlaybackTap`]), so the
+/// tutor's voice is taken out of what the microphone hears. Lines that
+/// cannot be written (no child, or a dying one) are dropped: the voice
+/// never waits on the ear.
+struct EarTap {
+    input: Input,
+}
+
+impl EarTap {
+    fn send(&self, req: &Request) {
+        if let Some(stdin) = self.input.lock().expect("ear input").as_mut() {
+            if writeln!(stdin, "{}", line(req))
+                .and_then(|_| stdin.flush())
+                .is_err()
+            {
+                tracing::debug!("the ear did not take the voice it was sent");
+            }
+        }
+    }
+}
+
+impl PlaybackTap for EarTap {
+    fn played(&self, audio: &[f32], rate: u32) {
+        let a = crate::voice::resample(audio, rate, 16_000);
+        let samples = a
+            .iter()
+            .map(|v| (v.clamp(-1.0, 1.0) * 32767.0).round() as i16)
+            .collect();
+        self.send(&Request::Played { samples });
+    }
+    fn silenced(&self) {
+        self.send(&Request::Silenced);
+    }
 }
 
 pub struct SttChild {
     cmd: SttCommand,
     running: Option<Running>,
+    input: Input,
     next_id: u64,
     model: String,
     /// Restarts over this child's life.
@@ -72,6 +114,7 @@ impl SttChild {
         SttChild {
             cmd,
             running: None,
+            input: Arc::new(Mutex::new(None)),
             next_id: 1,
             model: String::new(),
             restarts: 0,
@@ -124,11 +167,7 @@ impl SttChild {
                 }
             }
         });
-        let mut run = Running {
-            child,
-            stdin,
-            lines: rx,
-        };
+        let mut run = Running { child, lines: rx };
         let first = match run.lines.recv_timeout(self.ready_timeout) {
             Ok(l) => l,
             Err(e) => {
@@ -157,6 +196,7 @@ impl SttChild {
             Event::Ready { model, .. } => {
                 self.model = model;
                 self.running = Some(run);
+                *self.input.lock().expect("ear input") = Some(stdin);
                 Ok(())
             }
             other => {
@@ -172,8 +212,9 @@ impl SttChild {
 
     fn stop(&mut self) {
         if let Some(mut r) = self.running.take() {
-            let _ = writeln!(r.stdin, "{}", line(&Request::Quit));
-            drop(r.stdin);
+            if let Some(mut stdin) = self.input.lock().expect("ear input").take() {
+                let _ = writeln!(stdin, "{}", line(&Request::Quit));
+            }
             // Give it a moment to leave by itself.
             for _ in 0..20 {
                 if let Ok(Some(_)) = r.child.try_wait() {
@@ -210,6 +251,7 @@ impl SttChild {
                 Err(Exchange::Failed(e)) => return Err(e),
                 Err(Exchange::Died(why)) => {
                     last_err = why;
+                    self.input.lock().expect("ear input").take();
                     if let Some(mut r) = self.running.take() {
                         let _ = r.child.kill();
                         let _ = r.child.wait();
@@ -230,10 +272,11 @@ impl SttChild {
         on: &mut dyn FnMut(&HearingEvent),
     ) -> Result<Event, Exchange> {
         let run = self.running.as_mut().expect("started");
-        if writeln!(run.stdin, "{}", line(req))
-            .and_then(|_| run.stdin.flush())
-            .is_err()
-        {
+        let sent = match self.input.lock().expect("ear input").as_mut() {
+            Some(stdin) => writeln!(stdin, "{}", line(req)).and_then(|_| stdin.flush()),
+            None => Err(std::io::ErrorKind::BrokenPipe.into()),
+        };
+        if sent.is_err() {
             return Err(Exchange::Died("its input closed".into()));
         }
         loop {
@@ -373,6 +416,12 @@ impl SttChild {
 }
 
 impl SpeechToText for SttChild {
+    fn voice_tap(&self) -> Option<Arc<dyn PlaybackTap>> {
+        Some(Arc::new(EarTap {
+            input: self.input.clone(),
+        }))
+    }
+
     fn name(&self) -> String {
         if self.model.is_empty() {
             "whisper".into()

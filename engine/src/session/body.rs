@@ -35,6 +35,13 @@ pub struct BodyReport {
     pub audio_s: f64,
     pub first_audio_ms: Percentiles,
     pub speech_errors: usize,
+    /// Utterances cut short by the user talking over the voice.
+    #[serde(skip_serializing_if = "is_none_cut")]
+    pub voice_cut: usize,
+}
+
+fn is_none_cut(n: &usize) -> bool {
+    *n == 0
 }
 
 #[derive(Default)]
@@ -47,6 +54,7 @@ pub(crate) struct BodyTally {
     pub first_audio_ms: Vec<f64>,
     pub audio_s: f64,
     pub speech_errors: usize,
+    pub voice_cut: usize,
 }
 
 impl<'a> Runner<'a> {
@@ -54,6 +62,37 @@ impl<'a> Runner<'a> {
     pub fn with_robot(mut self, robot: Box<dyn RobotDriver>) -> Self {
         self.body.robot = Some(robot);
         self
+    }
+
+    /// The handle that stops the voice (a user talking over it), when the
+    /// session speaks through a speaker.
+    pub fn voice_stop(&self) -> Option<crate::voice::VoiceStop> {
+        self.body.speaker.as_ref().map(|s| s.stopper())
+    }
+
+    /// Tell `tap` what the voice plays (the ear, to take it out of what
+    /// the microphone hears); false when nothing speaks through a speaker.
+    pub fn tap_voice(&self, tap: std::sync::Arc<dyn crate::voice::PlaybackTap>) -> bool {
+        match self.body.speaker.as_ref() {
+            Some(s) => {
+                s.tap(tap);
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Wait until the voice has said everything queued: an ear that would
+    /// hear it must not listen before.
+    pub fn wait_voice(&mut self) -> Result<(), SessionError> {
+        let events = match self.body.speaker.as_mut() {
+            Some(s) => s.wait(Duration::from_secs(120)),
+            None => vec![],
+        };
+        for e in events {
+            self.speech_event(e)?;
+        }
+        Ok(())
     }
 
     /// Speak through `speaker` (Piper or espeak-ng, to the card or a file).
@@ -188,6 +227,7 @@ impl<'a> Runner<'a> {
                 t.audio_s += audio_s;
             }
             SpeechEvent::Error { .. } => t.speech_errors += 1,
+            SpeechEvent::Cut { .. } => t.voice_cut += 1,
         }
         self.out(SessionEvent::Speech { speech: e })
     }
@@ -237,6 +277,7 @@ impl<'a> Runner<'a> {
             audio_s: (t.audio_s * 100.0).round() / 100.0,
             first_audio_ms: Percentiles::of(&t.first_audio_ms),
             speech_errors: t.speech_errors,
+            voice_cut: t.voice_cut,
         }))
     }
 }

@@ -96,6 +96,10 @@ pub struct FakeSink {
     heard: Arc<Mutex<Heard>>,
     /// How long each `play` takes (a sound card returns when it was heard).
     pub delay: Duration,
+    /// Take as long as the audio lasts, as a sound card does, and stop
+    /// short when interrupted (then only what was "played" is kept).
+    pub realtime: bool,
+    cut: Arc<std::sync::atomic::AtomicBool>,
 }
 
 impl FakeSink {
@@ -105,6 +109,11 @@ impl FakeSink {
 
     pub fn slow(mut self, delay: Duration) -> Self {
         self.delay = delay;
+        self
+    }
+
+    pub fn realtime(mut self) -> Self {
+        self.realtime = true;
         self
     }
 
@@ -119,13 +128,33 @@ impl AudioSink for FakeSink {
     }
     fn play(&mut self, audio: &[f32], rate: u32) -> Result<(), VoiceError> {
         std::thread::sleep(self.delay);
+        let mut played = audio.len();
+        if self.realtime {
+            use std::sync::atomic::Ordering;
+            self.cut.store(false, Ordering::SeqCst);
+            let t0 = std::time::Instant::now();
+            let lasts = Duration::from_secs_f64(audio.len() as f64 / rate as f64);
+            while t0.elapsed() < lasts {
+                if self.cut.load(Ordering::SeqCst) {
+                    played = ((t0.elapsed().as_secs_f64() * rate as f64) as usize).min(played);
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(5));
+            }
+        }
         let mut h = self.heard.lock().expect("fake sink lock");
-        h.clips.push(audio.to_vec());
+        h.clips.push(audio[..played].to_vec());
         h.rate = Some(rate);
         Ok(())
     }
     fn end_utterance(&mut self) -> Result<(), VoiceError> {
         self.heard.lock().expect("fake sink lock").utterances += 1;
         Ok(())
+    }
+    fn interrupter(&self) -> Option<crate::voice::Interrupter> {
+        let cut = self.cut.clone();
+        Some(Arc::new(move || {
+            cut.store(true, std::sync::atomic::Ordering::SeqCst)
+        }))
     }
 }

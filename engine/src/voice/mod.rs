@@ -3,7 +3,9 @@
 //! [`Speaker`] runs both on their own threads so sentence N is played while
 //! N+1 is synthesised, and while the LLM is still writing N+2.
 
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, Sender};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 pub mod sentences;
@@ -31,6 +33,23 @@ pub trait AudioSink: Send {
     fn end_utterance(&mut self) -> Result<(), VoiceError> {
         Ok(())
     }
+    /// Something another thread can call to cut the clip being played short
+    /// (`play` then returns at once): how the user's voice stops the
+    /// tutor's mid-sentence. A sink without one finishes its clip.
+    fn interrupter(&self) -> Option<Interrupter> {
+        None
+    }
+}
+
+pub type Interrupter = Arc<dyn Fn() + Send + Sync>;
+
+/// Who must know what the loudspeaker plays, as it plays: the ear, which
+/// takes the tutor's own voice out of what the microphone hears.
+pub trait PlaybackTap: Send + Sync {
+    /// `audio` goes to the loudspeaker now.
+    fn played(&self, audio: &[f32], rate: u32);
+    /// What was sent and not yet heard will not be (the voice was cut).
+    fn silenced(&self);
 }
 
 /// Piper first; when it fails on a sentence, the second voice says it.
@@ -104,6 +123,11 @@ pub enum SpeechEvent {
         utterance: u64,
         error: String,
     },
+    /// The voice was stopped (the user talked over it): what was left of
+    /// the utterances begun so far is not spoken.
+    Cut {
+        utterance: u64,
+    },
 }
 
 enum ToSynth {
@@ -129,6 +153,49 @@ pub struct Speaker {
     busy: std::sync::Arc<std::sync::atomic::AtomicUsize>,
     threads: Vec<std::thread::JoinHandle<()>>,
     first_clause: bool,
+    stop: VoiceStop,
+}
+
+/// Stops the voice from any thread: a user who talks over the tutor.
+/// Utterances begun so far are cut (the clip playing, the sentences queued
+/// or still being written); the next one is spoken.
+#[derive(Clone)]
+pub struct VoiceStop {
+    /// The last utterance begun, and the last one cut.
+    begun: Arc<AtomicU64>,
+    cut: Arc<AtomicU64>,
+    /// Utterances not yet finished (the speaker's count).
+    busy: Arc<std::sync::atomic::AtomicUsize>,
+    interrupt: Option<Interrupter>,
+    tap: Arc<Mutex<Option<Arc<dyn PlaybackTap>>>>,
+    events: Sender<SpeechEvent>,
+}
+
+impl VoiceStop {
+    /// Cut the voice now; true when it was still speaking (a user who
+    /// starts talking after it finished cuts nothing).
+    pub fn stop(&self) -> bool {
+        if self.busy.load(Ordering::SeqCst) == 0 {
+            return false;
+        }
+        let begun = self.begun.load(Ordering::SeqCst);
+        let before = self.cut.fetch_max(begun, Ordering::SeqCst);
+        if before >= begun {
+            return false;
+        }
+        if let Some(i) = &self.interrupt {
+            i();
+        }
+        if let Some(t) = self.tap.lock().expect("tap lock").as_ref() {
+            t.silenced();
+        }
+        let _ = self.events.send(SpeechEvent::Cut { utterance: begun });
+        true
+    }
+
+    fn is_cut(&self, u: u64) -> bool {
+        u <= self.cut.load(Ordering::SeqCst)
+    }
 }
 
 impl Speaker {
@@ -141,12 +208,23 @@ impl Speaker {
         let (ptx, prx) = mpsc::channel::<ToPlay>();
         let (etx, events) = mpsc::channel();
         let busy = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+        let stop = VoiceStop {
+            begun: Arc::new(AtomicU64::new(0)),
+            cut: Arc::new(AtomicU64::new(0)),
+            busy: busy.clone(),
+            interrupt: sink.interrupter(),
+            tap: Arc::new(Mutex::new(None)),
+            events: etx.clone(),
+        };
+        let (stop_synth, stop_play) = (stop.clone(), stop.clone());
         let etx2 = etx.clone();
         let synth_thread = std::thread::Builder::new()
             .name("tts-synth".into())
             .spawn(move || {
                 for m in rx {
                     match m {
+                        // A cut utterance is not synthesised either.
+                        ToSynth::Sentence(u, _, _) if stop_synth.is_cut(u) => {}
                         ToSynth::Sentence(u, began, s) => {
                             let t0 = Instant::now();
                             match synth.synthesize(&s) {
@@ -177,6 +255,7 @@ impl Speaker {
                 let mut cur: Option<(u64, Instant, usize, f64, f64)> = None;
                 for m in prx {
                     match m {
+                        ToPlay::Audio(u, ..) if stop_play.is_cut(u) => {}
                         ToPlay::Audio(u, t0, a, synth_s) => {
                             if cur.as_ref().map(|c| c.0) != Some(u) {
                                 let _ = etx.send(SpeechEvent::Started {
@@ -184,6 +263,9 @@ impl Speaker {
                                     first_audio_ms: t0.elapsed().as_secs_f64() * 1000.0,
                                 });
                                 cur = Some((u, t0, 0, 0.0, 0.0));
+                            }
+                            if let Some(t) = stop_play.tap.lock().expect("tap lock").as_ref() {
+                                t.played(&a, rate);
                             }
                             if let Err(e) = sink.play(&a, rate) {
                                 let _ = etx.send(SpeechEvent::Error {
@@ -233,7 +315,18 @@ impl Speaker {
             busy,
             threads: vec![synth_thread, play_thread],
             first_clause: true,
+            stop,
         }
+    }
+
+    /// Tell `tap` what the loudspeaker plays from now on.
+    pub fn tap(&self, tap: Arc<dyn PlaybackTap>) {
+        *self.stop.tap.lock().expect("tap lock") = Some(tap);
+    }
+
+    /// A handle that stops the voice from another thread.
+    pub fn stopper(&self) -> VoiceStop {
+        self.stop.clone()
     }
 
     /// Speak the first clause of each utterance on its own (the default), so
@@ -259,6 +352,7 @@ impl Speaker {
             self.end();
         }
         self.next += 1;
+        self.stop.begun.store(self.next, Ordering::SeqCst);
         self.busy.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
         let split = sentences::Splitter::default().first_clause(self.first_clause);
         self.open = Some((self.next, split, Instant::now()));

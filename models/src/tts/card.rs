@@ -7,7 +7,7 @@ use cpal::traits::{DeviceTrait, HostTrait, StreamTrait};
 use std::collections::VecDeque;
 use std::sync::{mpsc, Arc, Mutex};
 use std::time::Duration;
-use tutor_engine::voice::{resample, AudioSink, VoiceError};
+use tutor_engine::voice::{resample, AudioSink, Interrupter, VoiceError};
 
 pub struct CardSink {
     name: String,
@@ -125,6 +125,15 @@ impl AudioSink for CardSink {
             std::thread::sleep(Duration::from_millis(10));
         }
         Ok(())
+    }
+
+    /// What is queued and not yet played is dropped: `play` returns within
+    /// 10 ms and the card plays silence.
+    fn interrupter(&self) -> Option<Interrupter> {
+        let q = self.queue.clone();
+        Some(std::sync::Arc::new(move || {
+            q.lock().expect("audio queue").clear()
+        }))
     }
 }
 

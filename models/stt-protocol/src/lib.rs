@@ -49,6 +49,15 @@ pub enum Request {
     Devices {
         id: u64,
     },
+    /// The tutor's voice, as it goes to the loudspeaker now (16 kHz, as
+    /// 16-bit samples): the ear takes its echo out of what the microphone
+    /// hears from this moment on. Sent while listening too; no answer.
+    Played {
+        samples: Vec<i16>,
+    },
+    /// The voice was cut short now (the user talked over it): what was
+    /// sent of it and not yet played never reaches the loudspeaker.
+    Silenced,
     Quit,
 }
 
@@ -72,7 +81,7 @@ impl Request {
             Request::Transcribe { id, .. }
             | Request::Listen { id, .. }
             | Request::Devices { id } => Some(*id),
-            Request::Quit => None,
+            Request::Played { .. } | Request::Silenced | Request::Quit => None,
         }
     }
 }

@@ -31,6 +31,8 @@ const POST_FLOOR: f32 = 0.05;
 /// leak estimate (0.3 s): the estimate needs a filter to estimate from.
 const WARM_BLOCKS: usize = 20;
 
+pub mod live;
+
 use rustfft::num_complex::Complex;
 use rustfft::{Fft, FftPlanner};
 use std::collections::VecDeque;
@@ -143,6 +145,17 @@ impl Default for EchoCanceller {
 }
 
 impl EchoCanceller {
+    /// A new stream through the same room: what the filter has seen of the
+    /// old one is forgotten, its taps are kept.
+    pub fn new_stream(&mut self) {
+        let zero = vec![C::new(0.0, 0.0); 2 * N];
+        self.xs = (0..P).map(|_| zero.clone()).collect();
+        self.prev = vec![0.0; N];
+        self.post_e = vec![0.0; N];
+        self.post_y = vec![0.0; N];
+        self.ola = vec![0.0; N];
+    }
+
     /// `mic` with the echo of `reference` taken out; `reference[0]` was
     /// played at `mic[at]` (before the room's delay). Samples before the
     /// voice and after its echo has died pass through unchanged.

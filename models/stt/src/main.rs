@@ -12,9 +12,13 @@ mod stream;
 mod vad;
 mod whisper;
 
+use echo::live::{LiveEcho, VoiceTrack};
 use protocol::{ErrorCode, Event, Request};
+use std::collections::VecDeque;
 use std::io::{BufRead, Write};
 use std::path::PathBuf;
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, TryRecvError};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 struct Args {
@@ -29,6 +33,10 @@ struct Args {
     /// Run the final pass only after the whole hangover (the earlier
     /// behaviour), not early with its text reused.
     no_early_final: bool,
+    /// Hear the microphone as it is while the voice plays (the reference
+    /// run for echo cancellation).
+    no_echo_cancel: bool,
+    fake_room: Option<mic::FakeRoom>,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -37,6 +45,8 @@ fn parse_args() -> Result<Args, String> {
     let mut full_window = false;
     let mut realtime = false;
     let mut no_early_final = false;
+    let mut no_echo_cancel = false;
+    let (mut fake_mic, mut fake_db, mut fake_delay) = (None, 0.0f32, 0.05f64);
     while let Some(k) = a.next() {
         let mut v = || a.next().ok_or_else(|| format!("{k} needs a value"));
         match k.as_str() {
@@ -47,8 +57,27 @@ fn parse_args() -> Result<Args, String> {
             "--full-window" => full_window = true,
             "--realtime" => realtime = true,
             "--no-early-final" => no_early_final = true,
+            "--no-echo-cancel" => no_echo_cancel = true,
+            "--fake-mic" => fake_mic = Some(PathBuf::from(v()?)),
+            "--fake-echo-db" => {
+                fake_db = v()?
+                    .parse()
+                    .ok()
+                    .filter(|g: &f32| (-60.0..=20.0).contains(g))
+                    .ok_or("--fake-echo-db needs decibels from -60 to 20")?
+            }
+            "--fake-echo-delay-s" => {
+                fake_delay = v()?
+                    .parse()
+                    .ok()
+                    .filter(|d: &f64| (0.0..=echo::MAX_DELAY_S).contains(d))
+                    .ok_or(format!(
+                        "--fake-echo-delay-s needs seconds from 0 to {}",
+                        echo::MAX_DELAY_S
+                    ))?
+            }
             "-h" | "--help" => {
-                return Err("usage: tutor-stt --model GGML.bin [--vad silero_vad.onnx --ort libonnxruntime.so] [--threads N] [--full-window] [--realtime] [--no-early-final]".into())
+                return Err("usage: tutor-stt --model GGML.bin [--vad silero_vad.onnx --ort libonnxruntime.so] [--threads N] [--full-window] [--realtime] [--no-early-final] [--no-echo-cancel] [--fake-mic USER.wav [--fake-echo-db DB] [--fake-echo-delay-s S]]".into())
             }
             other => return Err(format!("unknown argument {other:?} (try --help)")),
         }
@@ -57,6 +86,13 @@ fn parse_args() -> Result<Args, String> {
     if vad.is_some() != ort.is_some() {
         return Err("--vad and --ort go together".into());
     }
+    let fake_room = match fake_mic {
+        Some(p) => {
+            let user = audio::read_wav(&p).map_err(|e| format!("--fake-mic: {e}"))?;
+            Some(mic::FakeRoom::new(user, fake_db, fake_delay))
+        }
+        None => None,
+    };
     Ok(Args {
         model,
         vad,
@@ -65,6 +101,8 @@ fn parse_args() -> Result<Args, String> {
         full_window,
         realtime,
         no_early_final,
+        no_echo_cancel,
+        fake_room,
     })
 }
 
@@ -84,7 +122,7 @@ fn error(id: Option<u64>, code: ErrorCode, message: impl Into<String>) {
 }
 
 fn main() {
-    let args = match parse_args() {
+    let mut args = match parse_args() {
         Ok(a) => a,
         Err(e) => {
             eprintln!("tutor-stt: {e}");
@@ -134,21 +172,34 @@ fn main() {
         vad: vad.is_some(),
     });
 
-    for line in std::io::stdin().lock().lines() {
-        let Ok(line) = line else { break };
-        if line.trim().is_empty() {
-            continue;
-        }
-        let req: Request = match serde_json::from_str(&line) {
+    let track = Arc::new(Mutex::new(VoiceTrack::default()));
+    let requests = read_requests(track.clone());
+    let mut ear = Ear {
+        requests,
+        held: VecDeque::new(),
+        track,
+        echo: {
+            let mut e = LiveEcho::default();
+            e.enabled = !args.no_echo_cancel;
+            e
+        },
+        fake_room: args.fake_room.take().map(Arc::new),
+        mic: None,
+        quit: false,
+    };
+    while let Some(got) = ear.next() {
+        let req = match got {
             Ok(r) => r,
             Err(e) => {
-                error(None, ErrorCode::BadRequest, format!("{e}: {line}"));
+                error(None, ErrorCode::BadRequest, e);
                 continue;
             }
         };
         crash_hook(&req);
         match req {
             Request::Quit => break,
+            // Taken by the reader as they came.
+            Request::Played { .. } | Request::Silenced => {}
             Request::Devices { id } => emit(Event::Devices {
                 id,
                 devices: mic::devices(),
@@ -193,6 +244,7 @@ fn main() {
                     continue;
                 };
                 if let Err((code, m)) = listen(
+                    &mut ear,
                     &mut whisper,
                     vad,
                     id,
@@ -203,6 +255,143 @@ fn main() {
                 ) {
                     error(Some(id), code, m);
                 }
+                if ear.quit {
+                    break;
+                }
+            }
+        }
+    }
+}
+
+/// A request line as it came, or why it could not be read.
+type Got = Result<Request, String>;
+
+/// Requests are read on a thread of their own, so the voice's samples come
+/// in while the ear listens; they go straight onto the track, stamped with
+/// the moment they came (when the loudspeaker got them).
+fn read_requests(track: Arc<Mutex<VoiceTrack>>) -> Receiver<Got> {
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        for line in std::io::stdin().lock().lines() {
+            let Ok(line) = line else { break };
+            if line.trim().is_empty() {
+                continue;
+            }
+            let at = Instant::now();
+            let got = serde_json::from_str::<Request>(&line).map_err(|e| {
+                let shown: String = line.chars().take(200).collect();
+                format!("{e}: {shown}")
+            });
+            match got {
+                Ok(Request::Played { samples }) => {
+                    let pcm = samples.iter().map(|&s| s as f32 / 32768.0).collect();
+                    track.lock().expect("voice track").played(at, pcm);
+                }
+                Ok(Request::Silenced) => track.lock().expect("voice track").silenced(at),
+                other => {
+                    if tx.send(other).is_err() {
+                        break;
+                    }
+                }
+            }
+        }
+    });
+    rx
+}
+
+/// What the ear keeps between requests: the voice played, the room it
+/// learnt, the microphone (kept open between listens, so the canceller
+/// follows one unbroken stream), and requests that came while it listened.
+struct Ear {
+    requests: Receiver<Got>,
+    held: VecDeque<Got>,
+    track: Arc<Mutex<VoiceTrack>>,
+    echo: LiveEcho,
+    fake_room: Option<Arc<mic::FakeRoom>>,
+    mic: Option<OpenMic>,
+    /// `quit` came while listening.
+    quit: bool,
+}
+
+/// A microphone left open after a listen, and since when no one listened.
+struct OpenMic {
+    device: Option<String>,
+    capture: mic::Capture,
+    idle_since: Instant,
+}
+
+/// A microphone nobody listens to for this long is closed.
+const MIC_IDLE: Duration = Duration::from_secs(30);
+
+impl Ear {
+    /// The next request. While waiting, what the open microphone hears
+    /// goes through the canceller (and nowhere else), so it keeps up with
+    /// the voice between listens.
+    fn next(&mut self) -> Option<Got> {
+        if let Some(g) = self.held.pop_front() {
+            return Some(g);
+        }
+        loop {
+            match self.requests.recv_timeout(Duration::from_millis(100)) {
+                Ok(g) => return Some(g),
+                Err(RecvTimeoutError::Timeout) => self.keep_up(),
+                Err(RecvTimeoutError::Disconnected) => return None,
+            }
+        }
+    }
+
+    /// Blocks heard while nobody listened: through the canceller, then
+    /// dropped. A microphone idle for [`MIC_IDLE`] is closed.
+    fn keep_up(&mut self) {
+        let Some(m) = self.mic.as_mut() else { return };
+        while let Ok((at, block)) = m.capture.rx.try_recv() {
+            let played = self
+                .track
+                .lock()
+                .expect("voice track")
+                .span(at, block.len());
+            self.echo.push(&block, &played);
+        }
+        if m.idle_since.elapsed() > MIC_IDLE {
+            self.mic = None;
+        }
+    }
+
+    /// The microphone for a listen: the one still open when it is the same
+    /// device, else a new one (and a new stream for the canceller).
+    fn open_mic(&mut self, device: Option<&str>) -> Result<OpenMic, Fail> {
+        self.keep_up();
+        if let Some(m) = self.mic.take() {
+            if m.device.as_deref() == device {
+                return Ok(m);
+            }
+        }
+        let capture = match &self.fake_room {
+            Some(room) => mic::open_fake(room.clone(), self.track.clone()),
+            None => mic::open(device).map_err(|e| match e {
+                audio::AudioError::NoDevice(m) => (ErrorCode::NoDevice, m),
+                other => (ErrorCode::Device, other.to_string()),
+            })?,
+        };
+        self.echo.reopen();
+        Ok(OpenMic {
+            device: device.map(String::from),
+            capture,
+            idle_since: Instant::now(),
+        })
+    }
+
+    /// Between two blocks of a listen: a quit ends it; anything else waits
+    /// for its end (the engine asks one thing at a time, so this is rare).
+    fn check(&mut self) {
+        loop {
+            match self.requests.try_recv() {
+                Ok(Ok(Request::Quit)) | Err(TryRecvError::Disconnected) => {
+                    self.quit = true;
+                    return;
+                }
+                Ok(got) => self.held.push_back(got),
+                Err(TryRecvError::Empty) => return,
             }
         }
     }
@@ -311,7 +500,9 @@ fn transcribe(
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 fn listen(
+    ear: &mut Ear,
     whisper: &mut whisper::Whisper,
     vad: &mut vad::Vad,
     id: u64,
@@ -320,31 +511,46 @@ fn listen(
     max_wait_s: f64,
     early: bool,
 ) -> Result<(), Fail> {
-    let capture = mic::open(device).map_err(|e| match e {
-        audio::AudioError::NoDevice(m) => (ErrorCode::NoDevice, m),
-        other => (ErrorCode::Device, other.to_string()),
-    })?;
+    let mut mic = ear.open_mic(device)?;
     let started = Instant::now();
     emit(Event::Listening { id });
     let mut u = stream::Utterances::new(whisper, vad, lang, id, true);
     u.early = early;
     let mut meter = audio::Meter::new(1600);
-    while !u.done {
-        match capture.rx.recv_timeout(Duration::from_millis(500)) {
-            Ok(block) => {
+    let r = loop {
+        if u.done {
+            break Ok(());
+        }
+        ear.check();
+        if ear.quit {
+            break Err((ErrorCode::NoSpeech, "the ear was told to quit".into()));
+        }
+        match mic.capture.rx.recv_timeout(Duration::from_millis(100)) {
+            Ok((at, block)) => {
                 if let Some(dbfs) = meter.push(&block) {
                     emit(Event::Level { id, dbfs });
                 }
-                u.push(&block, &mut emit)
-                    .map_err(|e| (ErrorCode::Model, e))?
+                // What the loudspeaker played over the same span, taken
+                // out before the endpointer hears it.
+                let played = ear.track.lock().expect("voice track").span(at, block.len());
+                let heard = ear.echo.push(&block, &played);
+                if let Err(e) = u.push(&heard, &mut emit) {
+                    break Err((ErrorCode::Model, e));
+                }
             }
-            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
-            Err(_) => return Err((ErrorCode::Device, "the audio stream stopped".into())),
+            Err(RecvTimeoutError::Timeout) => {}
+            Err(_) => {
+                // A stream that stopped is not kept.
+                return Err((ErrorCode::Device, "the audio stream stopped".into()));
+            }
         }
         if !u.heard_speech && started.elapsed().as_secs_f64() > max_wait_s {
-            return Err((ErrorCode::NoSpeech, format!("no speech in {max_wait_s} s")));
+            break Err((ErrorCode::NoSpeech, format!("no speech in {max_wait_s} s")));
         }
-    }
+    };
+    mic.idle_since = Instant::now();
+    ear.mic = Some(mic);
+    r?;
     u.finish(started, &mut emit)
         .map_err(|e| (ErrorCode::Model, e))
 }

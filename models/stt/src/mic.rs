@@ -3,8 +3,11 @@
 //! code the engine turns into "type instead", never a panic.
 
 use crate::audio::{downmix, resample, AudioError, RATE};
+use crate::echo::live::VoiceTrack;
 use cpal::traits::{DeviceTrait, HostTrait, StreamTrait};
-use std::sync::mpsc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{mpsc, Arc, Mutex, OnceLock};
+use std::time::{Duration, Instant};
 
 pub fn devices() -> Vec<String> {
     let host = cpal::default_host();
@@ -14,10 +17,87 @@ pub fn devices() -> Vec<String> {
     }
 }
 
-/// An open capture; dropping it stops the stream.
+/// An open capture; dropping it stops the stream. Each block comes with
+/// the moment its last sample was heard, to match it with what the
+/// loudspeaker was playing.
 pub struct Capture {
-    _stream: cpal::Stream,
-    pub rx: mpsc::Receiver<Vec<f32>>,
+    _stream: Option<cpal::Stream>,
+    stop: Arc<AtomicBool>,
+    pub rx: mpsc::Receiver<(Instant, Vec<f32>)>,
+}
+
+impl Drop for Capture {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::SeqCst);
+    }
+}
+
+/// FAKE microphone (`--fake-mic`, for tests): a room where a recording of
+/// the user plays from the first listen on, in real time, and where the
+/// loudspeaker's sound (what the engine says it plays) reaches the
+/// microphone `delay_s` late, `gain_db` loud, with two reflections. Half
+/// of each is heard, so the sum does not clip.
+pub struct FakeRoom {
+    pub user: Vec<f32>,
+    pub gain_db: f32,
+    pub delay_s: f64,
+    began: OnceLock<Instant>,
+}
+
+impl FakeRoom {
+    pub fn new(user: Vec<f32>, gain_db: f32, delay_s: f64) -> Self {
+        FakeRoom {
+            user,
+            gain_db,
+            delay_s,
+            began: OnceLock::new(),
+        }
+    }
+}
+
+/// Reflections of the fake room: (samples after the direct path, gain).
+const REFLECTIONS: [(usize, f32); 2] = [(90, 0.4), (410, -0.2)];
+
+pub fn open_fake(room: Arc<FakeRoom>, track: Arc<Mutex<VoiceTrack>>) -> Capture {
+    let (tx, rx) = mpsc::channel();
+    let stop = Arc::new(AtomicBool::new(false));
+    let halt = stop.clone();
+    let block = RATE as usize / 10;
+    std::thread::spawn(move || {
+        let t0 = *room.began.get_or_init(Instant::now);
+        let gain = 10f32.powf(room.gain_db / 20.0);
+        let tail = REFLECTIONS[1].0;
+        let mut k = (t0.elapsed().as_secs_f64() * 10.0).ceil() as usize;
+        while !halt.load(Ordering::SeqCst) {
+            let due = t0 + Duration::from_secs_f64((k + 1) as f64 * 0.1);
+            if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                std::thread::sleep(wait);
+            }
+            let heard = due
+                .checked_sub(Duration::from_secs_f64(room.delay_s))
+                .map(|end| track.lock().expect("voice track").span(end, block + tail))
+                .unwrap_or_else(|| vec![0.0; block + tail]);
+            let mic: Vec<f32> = (0..block)
+                .map(|i| {
+                    let user = room.user.get(k * block + i).copied().unwrap_or(0.0);
+                    let mut echo = heard[i + tail];
+                    for (d, g) in REFLECTIONS {
+                        echo += g * heard[i + tail - d];
+                    }
+                    0.5 * user + 0.5 * gain * echo
+                })
+                .collect();
+            if tx.send((due, mic)).is_err() {
+                break;
+            }
+            k += 1;
+        }
+    });
+    Capture {
+        _stream: None,
+        stop,
+        rx,
+    }
 }
 
 pub fn open(name: Option<&str>) -> Result<Capture, AudioError> {
@@ -52,7 +132,7 @@ pub fn open(name: Option<&str>) -> Result<Capture, AudioError> {
         while pending.len() >= block {
             let frame: Vec<f32> = pending.drain(..block).collect();
             let mono = downmix(&frame, channels);
-            let _ = tx.send(resample(&mono, rate, RATE));
+            let _ = tx.send((Instant::now(), resample(&mono, rate, RATE)));
         }
     };
     let stream = match config.sample_format() {
@@ -85,7 +165,8 @@ pub fn open(name: Option<&str>) -> Result<Capture, AudioError> {
         .play()
         .map_err(|e| AudioError::Device(e.to_string()))?;
     Ok(Capture {
-        _stream: stream,
+        _stream: Some(stream),
+        stop: Arc::new(AtomicBool::new(false)),
         rx,
     })
 }
