@@ -141,12 +141,14 @@ pub fn spawn_mic(
             };
             let code = lang.map(|l| l.code());
             let (link, stop) = voice;
+            // Only where the ear hears what the speaker plays: a robot that
+            // speaks for itself is not heard by the ear's canceller.
             let over_voice = match ears.voice_tap() {
-                Some(tap) => {
+                Some(tap) if stop.is_some() => {
                     *link.0.lock().expect("ear link") = Some(tap);
                     true
                 }
-                None => false,
+                _ => false,
             };
             loop {
                 if busy.load(Ordering::SeqCst) && !over_voice {
@@ -536,7 +538,7 @@ impl Control {
             Err(RecvTimeoutError::Disconnected) => self.ended = true,
         }
         runner.poll_body()?;
-        // The microphone waits while the tutor talks, so it does not hear itself.
+        // An ear that cannot take the voice out waits while the tutor talks.
         self.busy.store(runner.speaking(), Ordering::SeqCst);
         Ok(())
     }

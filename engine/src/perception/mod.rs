@@ -270,7 +270,8 @@ pub trait SpeechToText {
     /// What the loudspeaker plays, for an ear that takes the tutor's voice
     /// out of what the microphone hears while it plays (and so can listen
     /// over it: a user who talks over the tutor is heard). `None`: this ear
-    /// cannot, and must not listen while the voice plays.
+    /// cannot, and must not listen while the voice plays. (An ear started
+    /// with `--no-echo-cancel`, the reference run, still offers one.)
     fn voice_tap(&self) -> Option<std::sync::Arc<dyn crate::voice::PlaybackTap>> {
         None
     }

@@ -60,23 +60,26 @@ struct Running {
 /// restarted child's stdin takes the old one's place.
 type Input = Arc<Mutex<Option<ChildStdin>>>;
 
+/// The clip last sent to the ear and when: a restarted ear is sent what is
+/// left of it, so it does not hear the voice uncleaned until the next one.
+type LastClip = Arc<Mutex<Option<(std::time::Instant, Vec<i16>)>>>;
+
 /// Tells the ear what the loudspeaker plays (see [`PlaybackTap`]), so the
-/// tutor's voice is taken out of what the microphone hears. Lines that
-/// cannot be written (no child, or a dying one) are dropped: the voice
-/// never waits on the ear.
+/// tutor's voice is taken out of what the microphone hears. A line that
+/// cannot be written (no child, or a dying one) is dropped. The ear reads
+/// its input on a thread of its own, so a write waits only for the pipe.
 struct EarTap {
     input: Input,
+    last: LastClip,
 }
 
-impl EarTap {
-    fn send(&self, req: &Request) {
-        if let Some(stdin) = self.input.lock().expect("ear input").as_mut() {
-            if writeln!(stdin, "{}", line(req))
-                .and_then(|_| stdin.flush())
-                .is_err()
-            {
-                tracing::debug!("the ear did not take the voice it was sent");
-            }
+fn send_to(input: &Input, req: &Request) {
+    if let Some(stdin) = input.lock().expect("ear input").as_mut() {
+        if writeln!(stdin, "{}", line(req))
+            .and_then(|_| stdin.flush())
+            .is_err()
+        {
+            tracing::debug!("the ear did not take the voice it was sent");
         }
     }
 }
@@ -84,14 +87,16 @@ impl EarTap {
 impl PlaybackTap for EarTap {
     fn played(&self, audio: &[f32], rate: u32) {
         let a = crate::voice::resample(audio, rate, 16_000);
-        let samples = a
+        let samples: Vec<i16> = a
             .iter()
             .map(|v| (v.clamp(-1.0, 1.0) * 32767.0).round() as i16)
             .collect();
-        self.send(&Request::Played { samples });
+        *self.last.lock().expect("last clip") = Some((std::time::Instant::now(), samples.clone()));
+        send_to(&self.input, &Request::Played { samples });
     }
     fn silenced(&self) {
-        self.send(&Request::Silenced);
+        self.last.lock().expect("last clip").take();
+        send_to(&self.input, &Request::Silenced);
     }
 }
 
@@ -99,6 +104,7 @@ pub struct SttChild {
     cmd: SttCommand,
     running: Option<Running>,
     input: Input,
+    last_clip: LastClip,
     next_id: u64,
     model: String,
     /// Restarts over this child's life.
@@ -115,6 +121,7 @@ impl SttChild {
             cmd,
             running: None,
             input: Arc::new(Mutex::new(None)),
+            last_clip: Arc::new(Mutex::new(None)),
             next_id: 1,
             model: String::new(),
             restarts: 0,
@@ -197,6 +204,20 @@ impl SttChild {
                 self.model = model;
                 self.running = Some(run);
                 *self.input.lock().expect("ear input") = Some(stdin);
+                // Started again while the voice plays: what is left of the
+                // clip playing, from now on.
+                let left =
+                    self.last_clip
+                        .lock()
+                        .expect("last clip")
+                        .as_ref()
+                        .and_then(|(at, s)| {
+                            let done = (at.elapsed().as_secs_f64() * 16_000.0) as usize;
+                            (done < s.len()).then(|| s[done..].to_vec())
+                        });
+                if let Some(samples) = left {
+                    send_to(&self.input, &Request::Played { samples });
+                }
                 Ok(())
             }
             other => {
@@ -419,6 +440,7 @@ impl SpeechToText for SttChild {
     fn voice_tap(&self) -> Option<Arc<dyn PlaybackTap>> {
         Some(Arc::new(EarTap {
             input: self.input.clone(),
+            last: self.last_clip.clone(),
         }))
     }
 

@@ -35,7 +35,8 @@ pub struct BodyReport {
     pub audio_s: f64,
     pub first_audio_ms: Percentiles,
     pub speech_errors: usize,
-    /// Utterances cut short by the user talking over the voice.
+    /// Times the user's voice cut the tutor's (one cut ends every
+    /// utterance begun by then).
     #[serde(skip_serializing_if = "is_none_cut")]
     pub voice_cut: usize,
 }

@@ -267,6 +267,15 @@ impl Speaker {
                             if let Some(t) = stop_play.tap.lock().expect("tap lock").as_ref() {
                                 t.played(&a, rate);
                             }
+                            // Cut while the ear was told: not played, and
+                            // the ear told so (its `silenced` may have come
+                            // before this clip).
+                            if stop_play.is_cut(u) {
+                                if let Some(t) = stop_play.tap.lock().expect("tap lock").as_ref() {
+                                    t.silenced();
+                                }
+                                continue;
+                            }
                             if let Err(e) = sink.play(&a, rate) {
                                 let _ = etx.send(SpeechEvent::Error {
                                     utterance: u,

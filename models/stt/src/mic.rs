@@ -132,7 +132,14 @@ pub fn open(name: Option<&str>) -> Result<Capture, AudioError> {
         while pending.len() >= block {
             let frame: Vec<f32> = pending.drain(..block).collect();
             let mono = downmix(&frame, channels);
-            let _ = tx.send((Instant::now(), resample(&mono, rate, RATE)));
+            // The block's last sample was heard before what is left over
+            // from this callback.
+            let left =
+                Duration::from_secs_f64(pending.len() as f64 / (rate as usize * channels) as f64);
+            let at = Instant::now()
+                .checked_sub(left)
+                .unwrap_or_else(Instant::now);
+            let _ = tx.send((at, resample(&mono, rate, RATE)));
         }
     };
     let stream = match config.sample_format() {

@@ -116,6 +116,8 @@ pub struct LiveEcho {
     /// microphone does not hear the voice (nothing to take out).
     found: Option<bool>,
     lag: Option<usize>,
+    /// Looks in a row that found nothing.
+    misses: usize,
     line: VecDeque<f32>,
     mic_in: Vec<f32>,
     ref_in: Vec<f32>,
@@ -143,6 +145,7 @@ impl Default for LiveEcho {
             hold: 0,
             found: None,
             lag: None,
+            misses: 0,
             line: VecDeque::new(),
             mic_in: vec![],
             ref_in: vec![],
@@ -257,11 +260,16 @@ impl LiveEcho {
         let mic: Vec<f32> = self.mic_hist.iter().copied().collect();
         let reference: Vec<f32> = self.ref_hist.iter().take(HIST - max_lag).copied().collect();
         let Some(lag) = estimate_delay(&mic, &reference, max_lag) else {
-            if self.lag.is_none() {
+            // One look can fail (the user talking over the voice, a quiet
+            // second): the microphone is said not to hear the voice (and
+            // passes as it is) only after three.
+            self.misses += 1;
+            if self.lag.is_none() && self.misses >= 3 {
                 self.found = Some(false);
             }
             return;
         };
+        self.misses = 0;
         self.found = Some(true);
         self.lag = Some(lag);
         let covered = lag >= self.hold && lag - self.hold <= TAPS / 2;
