@@ -264,14 +264,15 @@ impl Speaker {
                                 });
                                 cur = Some((u, t0, 0, 0.0, 0.0));
                             }
-                            if let Some(t) = stop_play.tap.lock().expect("tap lock").as_ref() {
+                            let tap = stop_play.tap.lock().expect("tap lock").clone();
+                            if let Some(t) = &tap {
                                 t.played(&a, rate);
                             }
                             // Cut while the ear was told: not played, and
                             // the ear told so (its `silenced` may have come
                             // before this clip).
                             if stop_play.is_cut(u) {
-                                if let Some(t) = stop_play.tap.lock().expect("tap lock").as_ref() {
+                                if let Some(t) = &tap {
                                     t.silenced();
                                 }
                                 continue;

@@ -112,11 +112,9 @@ pub struct LiveEcho {
     /// The reference is held back this many samples before the filter
     /// sees it: the room's delay less [`LEAD`].
     hold: usize,
-    /// The delay was looked for: `Some(true)` found, `Some(false)` the
-    /// microphone does not hear the voice (nothing to take out).
-    found: Option<bool>,
+    /// The room's delay, once found.
     lag: Option<usize>,
-    /// Looks in a row that found nothing.
+    /// Looks in a row that found nothing (see [`LiveEcho::deaf`]).
     misses: usize,
     line: VecDeque<f32>,
     mic_in: Vec<f32>,
@@ -143,7 +141,6 @@ impl Default for LiveEcho {
         LiveEcho {
             ec: EchoCanceller::default(),
             hold: 0,
-            found: None,
             lag: None,
             misses: 0,
             line: VecDeque::new(),
@@ -179,6 +176,14 @@ impl LiveEcho {
         self.envelope = 0.0;
     }
 
+    /// The microphone does not hear the voice (nothing to take out; it
+    /// passes as it is). One look can fail (the user talking over the
+    /// voice, a quiet second): only three in a row, before any delay was
+    /// found, say so.
+    fn deaf(&self) -> bool {
+        self.lag.is_none() && self.misses >= 3
+    }
+
     /// The room's delay, once found (samples).
     #[cfg(test)]
     pub fn delay(&self) -> Option<usize> {
@@ -212,9 +217,10 @@ impl LiveEcho {
         if mean_square(r) > VOICED {
             self.voiced_since_look += N;
         }
-        let due = match self.found {
-            None => LOOK_AFTER,
-            Some(_) => LOOK_AGAIN,
+        let due = if self.lag.is_some() || self.deaf() {
+            LOOK_AGAIN
+        } else {
+            LOOK_AFTER
         };
         if self.voiced_since_look >= due && self.mic_hist.len() == HIST {
             self.look_for_delay();
@@ -232,8 +238,9 @@ impl LiveEcho {
         let heard = std::mem::replace(&mut self.heard, d.to_vec());
         self.envelope = (self.envelope * ENVELOPE_FALL).max(mean_square(&heard));
         let echo_due = self.quiet < TAPS + N;
-        let learning = self.found.is_none() || self.trained < TRAIN_BLOCKS;
-        if self.found == Some(false) || !echo_due {
+        let deaf = self.deaf();
+        let learning = (self.lag.is_none() && !deaf) || self.trained < TRAIN_BLOCKS;
+        if deaf || !echo_due {
             self.talk = 0;
             return out;
         }
@@ -260,17 +267,10 @@ impl LiveEcho {
         let mic: Vec<f32> = self.mic_hist.iter().copied().collect();
         let reference: Vec<f32> = self.ref_hist.iter().take(HIST - max_lag).copied().collect();
         let Some(lag) = estimate_delay(&mic, &reference, max_lag) else {
-            // One look can fail (the user talking over the voice, a quiet
-            // second): the microphone is said not to hear the voice (and
-            // passes as it is) only after three.
             self.misses += 1;
-            if self.lag.is_none() && self.misses >= 3 {
-                self.found = Some(false);
-            }
             return;
         };
         self.misses = 0;
-        self.found = Some(true);
         self.lag = Some(lag);
         let covered = lag >= self.hold && lag - self.hold <= TAPS / 2;
         if covered {
