@@ -93,7 +93,7 @@ fn dev_memory() -> (tempfile::TempDir, Memory) {
 fn counting_listing_and_named_person_questions_are_answered_exactly() {
     let (dp, du, np, nu) = run("dev", true);
     let (hp, hu, hnp, hnu) = run("held", false);
-    let (fp, fu, fnp, fnu) = run("fresh", false);
+    let (fp, fu, fnp, fnu) = run("fresh", true);
     println!("graph-query exact: dev population {dp:.3} ({np} questions), user {du:.3} ({nu}); held population {hp:.3} ({hnp}), user {hu:.3} ({hnu}); fresh population {fp:.3} ({fnp}), user {fu:.3} ({fnu})");
     assert!(np >= 40, "at least 40 population questions on dev: {np}");
     assert!(

@@ -360,7 +360,7 @@ fn totals(t: &BTreeMap<&'static str, Tally>) -> (f64, f64) {
 fn paper_summaries_are_read_faithfully() {
     let dev = run("dev", true);
     let held = run("held", false);
-    let fresh = run("fresh", false);
+    let fresh = run("fresh", true);
     let (dr, dp) = totals(&dev);
     let (hr, hp) = totals(&held);
     let (fr, fp) = totals(&fresh);

@@ -43,7 +43,19 @@ pub fn fields_from_facts(wm: &WorkingMemory) -> Vec<(String, String)> {
             let v = if items.is_empty() {
                 "none".to_string()
             } else {
-                items.join(", ")
+                // One item per fact: the commas of the user's own words ("I
+                // swim in the sea most mornings, April to October") would
+                // read as facts of their own, so a fact's details are kept
+                // with it by a dash.
+                items
+                    .iter()
+                    .map(|i| {
+                        i.replace(", ", " - ")
+                            .replace("; ", " - ")
+                            .replace([',', ';'], " ")
+                    })
+                    .collect::<Vec<_>>()
+                    .join(", ")
             };
             (key.to_string(), v)
         })

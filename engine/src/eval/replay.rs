@@ -102,6 +102,8 @@ pub fn replay(
         ..Default::default()
     };
     let mut pose: Option<String> = None;
+    // Every turn with what the tutor made of it, for reading one dialogue.
+    let trace = std::env::var_os("TUTOR_REPLAY_TRACE").is_some();
     for sl in &script.events {
         match &sl.event {
             Event::Face { name: Some(n) } => {
@@ -134,6 +136,15 @@ pub fn replay(
                 if let Effect::StartPose(spec) = &r.effect {
                     pose = Some(spec.name.clone());
                 }
+                if trace {
+                    eprintln!(
+                        "{name}:{} [{}] {text:?} -> {} {:?}",
+                        sl.line,
+                        r.intent,
+                        r.reply.call.tool(),
+                        r.reply.say
+                    );
+                }
                 if let Some(e) = expect {
                     out.total += 1;
                     if *e == r.reply.call.tool() {
@@ -165,5 +176,8 @@ pub fn replay(
         out.reread = Some(m.read_again(Some(llm))?);
     }
     out.written = fields_from_facts(&m.wm).into_iter().collect();
+    if trace {
+        eprintln!("{name}: facts {:?}", m.wm.facts);
+    }
     Ok(out)
 }

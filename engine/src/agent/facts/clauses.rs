@@ -34,8 +34,9 @@ pub(super) fn norm(text: &str) -> String {
             out.push(' ');
         }
     }
-    // Texting's "nn" is "non": "nn ci riesco" is a difficulty.
-    out.replace(" nn ", " non ")
+    // Texting's "nn" is "non": "nn ci riesco" is a difficulty; so is Rome's
+    // "nun ce la faccio".
+    out.replace(" nn ", " non ").replace(" nun ", " non ")
 }
 
 /// The sentences of an utterance, each cut into clauses at commas and
@@ -93,7 +94,11 @@ pub(super) fn statements(text: &str) -> Vec<Sentence> {
                         | "e lo yoga"
                         | "lo yoga"
                         | "as for yoga"
+                        | "yoga itself"
+                        | "oh yoga itself"
+                        | "yoga then"
                         | "quanto allo yoga"
+                        | "lo yoga in se"
                 );
                 yoga_topic |= echo;
                 !echo && !matches!(norm(p).trim(), "sport" | "sports" | "lo sport")
@@ -101,6 +106,7 @@ pub(super) fn statements(text: &str) -> Vec<Sentence> {
             .map(|(_, p)| Piece::new(p))
             .filter(|p| !p.norm.trim().is_empty())
             .filter(|p| !is_ack(&p.norm) && !introduces(p) && !is_hedge(&p.norm))
+            .filter(|p| !PREAMBLES.contains(&p.norm.trim()))
             // ", which is murder on my back": an aside about the clause before;
             // "I'll tell my daughter": news for someone else, no opinion.
             .filter(|p| !has_lead(&p.norm, ASIDES))
@@ -237,6 +243,17 @@ pub(super) fn tidy_clause(p: &str) -> String {
             "ugh ",
             "ahia ",
             "ahi ",
+            "now ",
+            "le premetto che ",
+            "premetto che ",
+            "diciamo che ",
+            "le dico che ",
+            "ti dico che ",
+            "devo dire che ",
+            "le dirò che ",
+            "le diro che ",
+            "for the record ",
+            "per la cronaca ",
         ] {
             if lower.starts_with(lead) {
                 cut = Some(lead.len());
@@ -316,7 +333,7 @@ pub(super) fn group<L: Copy + PartialEq>(
     for i in 0..pieces.len() {
         owner.push(if labels[i].is_some() {
             Some(i)
-        } else if !attach || starts_anew(&pieces[i].norm) {
+        } else if !attach || starts_anew(&pieces[i].norm) && !gives_up(&pieces[i].norm) {
             None
         } else {
             (0..i)
@@ -338,6 +355,26 @@ pub(super) fn group<L: Copy + PartialEq>(
         }
     }
     out.into_iter().map(|(_, l, t)| (l, t)).collect()
+}
+
+/// "…and I gave it up after my hip surgery", "e ho smesso": why a sport
+/// ended belongs with the sport, though the clause has a subject of its own.
+pub(super) fn gives_up(norm: &str) -> bool {
+    has(
+        norm,
+        &[
+            "gave it up",
+            "gave up",
+            "give it up",
+            "quit",
+            "stopped",
+            "packed it in",
+            "smesso",
+            "ho lasciato",
+            "lasciato perdere",
+            "mollato",
+        ],
+    )
 }
 
 /// A clause with its own subject ("I'm quite flexible") is a statement of

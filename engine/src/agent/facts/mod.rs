@@ -13,8 +13,8 @@ mod talk;
 
 use crate::agent::intent::{has, normalise};
 use clauses::{
-    about_someone_else, group, is_ack, is_discourse, is_request, norm, starts_anew, statements,
-    tidy_clause, words_count, Piece, Sentence,
+    about_someone_else, gives_up, group, is_ack, is_discourse, is_request, norm, starts_anew,
+    statements, tidy_clause, words_count, Piece, Sentence,
 };
 use cues::*;
 use serde::{Deserialize, Serialize};
@@ -122,6 +122,12 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
                 && !has(&p.norm, SPORTS_MORE)
                 && words_count(&p.norm) <= 3
         });
+        // "I bowled in a league for twenty years, but I gave it up": the
+        // clauses before a giving-up are about the past.
+        let given_up: Vec<&str> = match sentence.iter().rposition(|p| gives_up(&p.norm)) {
+            Some(i) => sentence[..i].iter().map(|p| p.norm.as_str()).collect(),
+            None => Vec::new(),
+        };
         let topic_filed = std::cell::Cell::new(false);
         let groups = group(&sentence, true, |p| {
             let n = &p.norm;
@@ -139,7 +145,11 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
             }
             if (about_yoga || asked == Some(Slot::Yoga))
                 && (n.contains(" yoga ")
-                    || has(n, SOME_EXPERIENCE) && !has(n, PAST_SPORT_ONLY)
+                    // "Ho fatto pilates per un paio d'anni": experience of
+                    // what looks like yoga and is not.
+                    || has(n, SOME_EXPERIENCE)
+                        && !has(n, PAST_SPORT_ONLY)
+                        && !has(n, &["pilates", "tai chi", "qi gong", "barre"])
                     // At the yoga question a pastime and nothing of yoga
                     // ("I love music and fashion") is a hobby, and the
                     // question is still unanswered.
@@ -150,7 +160,7 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
                 return (!topic_filed.replace(true) || n.contains(" yoga ") || starts_anew(n))
                     .then_some(Profile::Yoga);
             }
-            let past = has(n, PAST) || past_opening;
+            let past = has(n, PAST) || past_opening || given_up.contains(&n.as_str());
             let strong_past = has(n, STRONG_PAST);
             let did = strong_past && has(n, ACTIVITY_VERBS);
             let played = has(n, PAST_VERBS);

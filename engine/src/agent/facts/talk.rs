@@ -39,7 +39,94 @@ fn difficulty_cue(norm: &str) -> bool {
 pub(super) fn is_difficulty(norm: &str) -> bool {
     has(norm, NEGATIVE_FORMS)
         || difficulty_cue(norm) && !negated(norm, DIFFICULT) && !negated(norm, DIFFICULT_MORE)
+        || body_let_down(norm)
 }
+
+/// "My right wrist really doesn't like this one", "le ginocchia non mi
+/// tenevano": a part of the body that did not do its part, with no
+/// difficulty word to turn round ("my knee didn't hurt") and nothing good
+/// said of it.
+fn body_let_down(norm: &str) -> bool {
+    let liked = has(norm, POSITIVE) && !negated(norm, POSITIVE);
+    !difficulty_cue(norm)
+        && !liked
+        && !has(norm, FEEDBACK_WORDS)
+        && has(norm, BODY_PARTS)
+        && negated(norm, BODY_PARTS_AND_AFTER)
+}
+
+/// What a part of the body does when it is not well: "the knees grumbled",
+/// "the second one got my shoulder", "la spalla non tiene".
+const COMPLAINTS: &[&str] = &[
+    "grumbl*",
+    "object*",
+    "annoy*",
+    "suck*",
+    "got my",
+    "shame",
+    "pity",
+    "remind*",
+    "protest*",
+    "complain*",
+    "weird",
+    "strano",
+    "strana",
+    "fastidio*",
+    "capricci",
+    "not",
+    "no",
+    "non",
+    "n't",
+    "wouldn't",
+    "doesn't",
+    "didn't",
+    "isn't",
+    "won't",
+    "niente da fare",
+];
+
+/// "Harder than I thought", "più faticoso di quanto pensassi": the session
+/// measured against something, an opinion of it when it answers "how was
+/// it?" and names no part of the body.
+fn is_comparison(norm: &str) -> bool {
+    has(
+        norm,
+        &[
+            "harder than",
+            "easier than",
+            "tougher than",
+            "more tiring than",
+            "piu faticoso di",
+            "piu faticosa di",
+            "piu difficile di",
+            "piu dura di",
+            "piu duro di",
+            "piu facile di",
+        ],
+    ) && !has(norm, BODY_PARTS)
+}
+
+/// A body part followed by what it did not do: the negation comes after
+/// the part ("my knees wouldn't do it"), so the words after it are looked at.
+const BODY_PARTS_AND_AFTER: &[&str] = &[
+    "like*",
+    "do",
+    "hold",
+    "work",
+    "want",
+    "tenev*",
+    "teneva",
+    "regg*",
+    "viene",
+    "veniva",
+    "vogliono",
+    "voleva",
+    "volevano",
+    "cooperat*",
+    "play",
+    "bend",
+    "piega*",
+];
 
 /// "Not hard at all", "non mi ha dato problemi": an opinion.
 fn is_turned_round(norm: &str) -> bool {
@@ -64,35 +151,53 @@ pub fn capture_talk(facts: &mut Facts, text: &str, asked: bool) {
             .collect();
         found.extend(group(&pieces, false, |p| {
             let n = &p.norm;
-            if is_past_sport(n) || is_own_hobby(n) || has(n, MADE_IT) {
+            if is_past_sport(n) || is_own_hobby(n) || has(n, MADE_IT) || has(n, TRY_WISH) {
                 // "I used to swim laps at the Y": a past sport, filed there.
-                // "Ce l'ho fatta": how the pose went.
+                // "Ce l'ho fatta": how the pose went. "I'd love to try aerial
+                // silks": a sport wished for, not an opinion of the session.
                 None
+            } else if has(n, BODY_PARTS)
+                && has(n, COMPLAINTS)
+                && !is_opinion(n)
+                && !has(n, &["careful", "prefer*", "attent*", "need to", "devo"])
+            {
+                // "The knees grumbled on the middle one", "the wrist thing
+                // was annoying": the body named, and not well.
+                Some(Talk::Hard)
             } else if has(n, WISH) {
                 // "I'd like harder poses next time": a wish about the session.
+                Some(Talk::Opinion)
+            } else if asked && is_comparison(n) {
                 Some(Talk::Opinion)
             } else if is_difficulty(n) {
                 Some(Talk::Hard)
             } else if is_opinion(n) && (asked || words_count(n) >= 2) {
                 Some(Talk::Opinion)
-            } else if asked {
-                // Whatever else the answer to "how was it?" says.
+            } else if asked && (words_count(n) >= 2 || is_opinion(n) || has(n, FEEDBACK_WORDS)) {
+                // Whatever else the answer to "how was it?" says; a word
+                // alone only when it judges ("fun", "piacevole"), not "really"
+                // or "wait".
                 Some(Talk::Opinion)
             } else {
                 None
             }
         }));
     }
-    // "Lovely. Much better than last time": the one word says less than
-    // the sentence beside it.
-    let said_more = found
-        .iter()
-        .any(|(l, t)| *l == Talk::Opinion && words_count(t) >= 3);
-    let mut any = false;
-    for (l, fact) in found {
-        if l == Talk::Opinion && said_more && words_count(&fact) == 1 {
+    // "È normale che mi tremino le gambe?": a question that tells what the
+    // user feels is a difficulty all the same.
+    for (sentence, asks) in intent::sentences(text) {
+        let n = norm(&sentence);
+        if !asks || !is_difficulty(&n) || !has(&n, FIRST_PERSON) {
             continue;
         }
+        let clause = tidy_clause(sentence.trim_end_matches('?'));
+        let fact = strip_question_lead(&clause);
+        if fact != clause {
+            found.push((Talk::Hard, fact));
+        }
+    }
+    let mut any = false;
+    for (l, fact) in found {
         any = true;
         match l {
             Talk::Hard => Facts::add(&mut facts.difficulties, fact),
@@ -103,10 +208,52 @@ pub fn capture_talk(facts: &mut Facts, text: &str, asked: bool) {
         // "Fine." as the whole answer to "how was it?" is the feedback.
         let c = tidy_clause(text);
         let n = norm(&c);
-        if words_count(&c) > 0 && !intent::is_filler(&n) && has(&n, FEEDBACK_WORDS) {
+        // "Ok", "va bene": a word that is filler elsewhere is the answer here.
+        if words_count(&c) > 0 && has(&n, FEEDBACK_WORDS) {
             Facts::add(&mut facts.feedback, c);
         }
     }
+}
+
+/// Words of the user's own body or self: "my knee", "mi tremano".
+const FIRST_PERSON: &[&str] = &[
+    "my", "i", "i'm", "me", "mi", "mio", "mia", "miei", "mie", "io",
+];
+
+/// The question asked about a feeling, without the asking: "è normale che
+/// mi tremino le gambe" → "mi tremino le gambe".
+fn strip_question_lead(s: &str) -> String {
+    let lower = s.to_lowercase();
+    for lead in [
+        "ma è normale che ",
+        "ma e normale che ",
+        "è normale che ",
+        "e normale che ",
+        "è normale se ",
+        "is it normal that ",
+        "is it normal my ",
+        "is it normal ",
+        "is it ok that ",
+        "is it okay that ",
+        "should i worry that ",
+        "perché mi ",
+        "why does my ",
+        "why do my ",
+        "why is my ",
+        "why are my ",
+    ] {
+        if lead.ends_with("mi ") || lead.ends_with("my ") {
+            if lower.starts_with(lead) {
+                let keep = lead.len() - 3;
+                return s[keep..].trim().to_string();
+            }
+            continue;
+        }
+        if lower.starts_with(lead) {
+            return s[lead.len()..].trim().to_string();
+        }
+    }
+    s.to_string()
 }
 
 /// A clause about a sport the user did before, not about this session.

@@ -35,6 +35,8 @@ fn cues_are_written_as_normalised_words() {
         TRY_WISH,
         DISCOURSE,
         MADE_IT,
+        BODY_PARTS,
+        PREAMBLES,
     ] {
         for cue in list {
             let bare = cue.trim_end_matches('*');
@@ -229,4 +231,73 @@ fn a_past_sport_in_the_feedback_is_a_past_sport() {
     capture_past(&mut f, "Not bad at all. I used to row at college.");
     assert_eq!(f.feedback, vec!["Not bad at all".to_string()]);
     assert_eq!(f.past_sports, vec!["I used to row at college".to_string()]);
+}
+
+/// Words of their own (not the corpus's): how the user starts to speak is
+/// no fact; a sport's end stays with it; an instrument is a hobby; pilates at
+/// the yoga question is no yoga.
+#[test]
+fn preambles_endings_instruments_and_lookalikes() {
+    let mut f = Facts::default();
+    capture(&mut f, "Good lord, never.", Some(Slot::Yoga));
+    assert_eq!(f.yoga_experience, vec!["never".to_string()], "{f:?}");
+    let mut f = Facts::default();
+    capture(
+        &mut f,
+        "For the record, I go climbing twice a week.",
+        Some(Slot::Sports),
+    );
+    assert_eq!(
+        f.current_sports,
+        vec!["I go climbing twice a week".to_string()]
+    );
+    let mut f = Facts::default();
+    capture(
+        &mut f,
+        "I fenced for ten years, but I gave it up when I moved.",
+        Some(Slot::Sports),
+    );
+    assert!(f.current_sports.is_empty(), "{f:?}");
+    assert_eq!(f.past_sports.len(), 1, "{f:?}");
+    assert!(f.past_sports[0].contains("gave it up"), "{f:?}");
+    let mut f = Facts::default();
+    capture(
+        &mut f,
+        "I walk to work, and at weekends I play the flute in a band.",
+        Some(Slot::Sports),
+    );
+    assert_eq!(f.hobbies.len(), 1, "{f:?}");
+    let mut f = Facts::default();
+    capture(
+        &mut f,
+        "Ho fatto tai chi per un anno. Yoga mai.",
+        Some(Slot::Yoga),
+    );
+    assert_eq!(f.yoga_experience, vec!["mai".to_string()], "{f:?}");
+}
+
+/// The body named, and not well, is a difficulty even with no difficulty
+/// word; so is a feeling asked about. At "how was it?" a comparison of the
+/// session is an opinion, and a judging word alone is kept.
+#[test]
+fn the_body_let_down_feelings_asked_and_judgements_alone() {
+    let mut f = Facts::default();
+    capture_talk(&mut f, "My left ankle just won't hold me here.", false);
+    assert_eq!(f.difficulties.len(), 1, "{f:?}");
+    let mut f = Facts::default();
+    capture_talk(&mut f, "My knee didn't hurt at all this time.", false);
+    assert!(f.difficulties.is_empty(), "{f:?}");
+    let mut f = Facts::default();
+    capture_talk(&mut f, "Is it normal that my arms are shaking?", false);
+    assert_eq!(f.difficulties, vec!["my arms are shaking".to_string()]);
+    let mut f = Facts::default();
+    capture_talk(&mut f, "Easier than I feared, to be honest.", true);
+    assert!(f.difficulties.is_empty(), "{f:?}");
+    assert_eq!(f.feedback.len(), 1, "{f:?}");
+    let mut f = Facts::default();
+    capture_talk(&mut f, "Ti dirò: interessante, e molto chiara.", true);
+    assert!(f.feedback.iter().any(|x| x == "interessante"), "{f:?}");
+    let mut f = Facts::default();
+    capture_talk(&mut f, "Va bene.", true);
+    assert_eq!(f.feedback, vec!["Va bene".to_string()]);
 }

@@ -347,6 +347,23 @@ fn stop_is_about_something_else(n: &str) -> bool {
         n,
         &[
             "stopped",
+            // The word told as something that happened: "then quit because
+            // of exams", "la schiena mi ha costretto a smettere".
+            "then quit",
+            "quit because",
+            "quit when",
+            "quit after",
+            "quit at",
+            "quit in",
+            "had to quit",
+            "had to stop",
+            "costretto a smettere",
+            "costretta a smettere",
+            "dovuto smettere",
+            "ho smesso",
+            "ha smesso",
+            "smesso",
+            "prima di smettere",
             "bus stop",
             "non stop",
             "nonstop",
@@ -434,6 +451,17 @@ fn starts_question(n: &str) -> bool {
     if QUESTION_START
         .iter()
         .any(|w| padded.starts_with(&format!(" {w} ")))
+    {
+        return true;
+    }
+    // "lo stretching dopo l'allenamento conta": whether something counts,
+    // asked in Italian by the verb at the end.
+    if rest.split_whitespace().count() >= 3
+        && matches!(rest.split_whitespace().last(), Some("conta" | "vale" | "counts"))
+        // "…se conta", "unless walking the dog counts": a condition, not a question.
+        && !rest
+            .split_whitespace()
+            .any(|w| matches!(w, "se" | "if" | "unless" | "sempre" | "purche"))
     {
         return true;
     }
@@ -750,6 +778,25 @@ mod tests {
             classify("I stopped playing football last year"),
             Intent::Answer
         );
+    }
+
+    /// Words of their own, not the corpus's: a sport given up is told, not
+    /// asked for; "what's first?" asks for the first pose; a trailing
+    /// "conta" asks whether something counts unless it is a condition.
+    #[test]
+    fn stopping_told_first_pose_asked_and_what_counts() {
+        assert_eq!(
+            classify("I did judo as a kid, then quit because of my exams."),
+            Intent::Answer
+        );
+        assert_eq!(
+            classify("Il ginocchio mi ha costretta a smettere con la pallavolo."),
+            Intent::Answer
+        );
+        assert_eq!(classify("So what's first?"), Intent::Ready);
+        assert_eq!(classify("ok wats first"), Intent::Ready);
+        assert_eq!(classify("e la camminata veloce conta"), Intent::Ask);
+        assert_eq!(classify("Faccio giardinaggio, se conta."), Intent::Answer);
     }
 
     #[test]

@@ -7,7 +7,7 @@
 //! clause filed under a field by its words first.
 
 use super::ingest::Fact;
-use super::lexicon::{self, find_all, has_words, BODY, HOBBIES, SPORTS};
+use super::lexicon::{self, find_all, has_words, BODY, HOBBIES, HOBBY_WEAK_FORMS, SPORTS};
 use super::model::Props;
 use super::resolve::Resolver;
 use crate::memory::dataset::paper::{says_nothing, sentences, PaperSummary};
@@ -859,15 +859,29 @@ fn hobby_items(clause: &str, field: bool) -> Vec<String> {
 }
 
 /// A list item under its stored name: a word of the hobby list in either
-/// language is its English name ("lettura" → reading); anything longer
-/// ("reading fantasy novels") stays as said.
+/// language is its English name ("lettura" → reading), and so is an item that
+/// opens on one ("legge molto", "pottery course"); anything else ("bird
+/// photography walks" aside) stays as said.
 fn hobby_name(item: &str) -> String {
+    let first = item.split_whitespace().next().unwrap_or("");
     HOBBIES
         .iter()
         .find(|(_, forms)| forms.contains(&item))
+        .or_else(|| HOBBIES.iter().find(|(_, forms)| forms.contains(&first)))
         .map(|(name, _)| name.to_string())
+        .or_else(|| {
+            find_all(HOBBIES, item)
+                .into_iter()
+                .find(|&(s, e, _)| !HOBBY_WEAK_FORMS.contains(&&item[s..e]))
+                .map(|h| h.2.to_string())
+        })
         .unwrap_or_else(|| item.to_string())
 }
+
+/// Words that say the hobby is not done: "doesn't knit", "non legge più".
+const NEAR_NEGATIONS: &[&str] = &[
+    "not", "no", "never", "doesn't", "don't", "didn't", "non", "mai", "nor", "neither",
+];
 
 fn hobbies(resolver: &Resolver, clause: &str, field: bool, out: &mut Vec<Fact>) {
     let c = flat(clause);
@@ -875,11 +889,32 @@ fn hobbies(resolver: &Resolver, clause: &str, field: bool, out: &mut Vec<Fact>) 
     if about_someone_else(&c) || is_wish(&c) || is_past(&c) {
         return;
     }
-    if is_negated(&c) && !c.contains("also") {
-        return;
+    let mut names = Vec::new();
+    if !is_negated(&c) || c.contains("also") {
+        for item in hobby_items(clause, field) {
+            // "he is saving for a trip": a clause of its own, not an item.
+            let first = item.split_whitespace().next().unwrap_or("");
+            if matches!(first, "is" | "was" | "has" | "had" | "è" | "ha" | "sta") {
+                continue;
+            }
+            names.push(hobby_name(&item));
+        }
     }
-    for item in hobby_items(clause, field) {
-        let name = hobby_name(&item);
+    // The hobby words themselves, wherever the clause says them ("when she
+    // is not training she knits and bakes bread", "oltre a cucinare e
+    // leggere"): the list above needs a verb it knows before them. Forms
+    // that mean something else too are left to the list.
+    for (s, e, name) in find_all(HOBBIES, &c) {
+        if HOBBY_WEAK_FORMS.contains(&&c[s..e]) {
+            continue;
+        }
+        let near: Vec<&str> = c[..s].split_whitespace().rev().take(2).collect();
+        if near.iter().any(|w| NEAR_NEGATIONS.contains(w)) {
+            continue;
+        }
+        names.push(name.to_string());
+    }
+    for name in names {
         // A sport in a hobby list is filed as a sport by the sports pass.
         if is_pose_name(resolver, &name) || !find_all(SPORTS, &name).is_empty() {
             continue;
@@ -1418,10 +1453,30 @@ mod tests {
             "The user enjoys reading fantasy novels, cooking and playing the guitar in her free time.",
             &mut out,
         );
-        assert_eq!(
-            names(&out, "Hobby"),
-            ["reading fantasy novels", "cooking", "playing the guitar"]
-        );
+        assert_eq!(names(&out, "Hobby"), ["reading", "cooking", "guitar"]);
+        // No verb the list knows: the hobby words themselves.
+        for (text, want) in [
+            (
+                "When she is not training she knits and bakes bread.",
+                &["knitting", "baking"][..],
+            ),
+            (
+                "The user paints murals and does photography.",
+                &["painting", "photography"],
+            ),
+            (
+                "Oltre a cucinare e leggere, ha iniziato a dedicarsi alla fotografia.",
+                &["cooking", "reading", "photography"],
+            ),
+            (
+                "He does not knit any more, but he still does woodworking.",
+                &["woodworking"],
+            ),
+        ] {
+            let mut out = Vec::new();
+            narrate(&r, text, &mut out);
+            assert_eq!(names(&out, "Hobby"), want, "{text}");
+        }
         let mut out = Vec::new();
         file(
             &r,
