@@ -102,8 +102,9 @@ fn development_summaries_hold_what_was_said() {
         );
     }
     // The issue's bar is 0.95 on unseen dialogues; this guards what the
-    // rules reach on the corpus they were written against: 0.898 / 0.862
-    // on the 87 dialogues (the 12 of the fourth batch scored 0.700 / 0.662
+    // rules reach on the corpus they were written against: 0.896 / 0.880
+    // on the 123 dialogues of 2026-12-22 (fresh batches 5-7 joined after
+    // their one measurement); 0.898 / 0.862 on the 87 dialogues (the 12 of the fourth batch scored 0.700 / 0.662
     // before the rules met them, 0.814 / 0.805 after; 0.910 / 0.866 on the
     // 75 before them, whose third batch went 0.682 / 0.667 → 0.848 / 0.800).
     assert!(recall >= 0.89, "summary field recall {recall:.3} on dev");
@@ -185,4 +186,66 @@ fn a_late_profile_answer_gives_the_plan_again_not_a_pose() {
         "{:?}",
         r.written
     );
+}
+
+/// No cascade from a stop that was not meant: asked for feedback after it,
+/// the user asks to go on, and the training takes up the next pose instead
+/// of closing (before the rule the tutor said goodbye and every later turn
+/// found the session closed); a plain "ok" there still answers the question.
+#[test]
+fn a_go_on_after_an_early_stop_takes_the_training_up_again() {
+    let dir = tutor_engine::testing::Scratch::new("go-on");
+    let path = dir.join("go-on.jsonl");
+    std::fs::write(
+        &path,
+        r#"{"meta": {"title": "go on after a stop", "lang": "en", "facts": {"name": "Rosa"}}}
+{"face": null}
+{"say": "Hi, I'm Rosa.", "expect": "identify"}
+{"say": "I play tennis twice a week.", "expect": "profile"}
+{"say": "Never done yoga.", "expect": "plan"}
+{"say": "Alright, let's go.", "expect": "show_pose"}
+{"frames": {"synth": {"seconds": 12, "fps": 2, "seed": 1}}}
+{"say": "I'm done, let's stop.", "expect": "feedback"}
+{"say": "No wait, sorry, carry on with the next one.", "expect": "show_pose"}
+{"frames": {"synth": {"seconds": 12, "fps": 2, "seed": 2}}}
+{"say": "Next.", "expect": "show_pose"}
+{"frames": {"synth": {"seconds": 12, "fps": 2, "seed": 3}}}
+{"say": "That was good.", "expect": "feedback"}
+{"say": "Ok.", "expect": "goodbye"}
+"#,
+    )
+    .unwrap();
+    let r = replay_one(&path, None).unwrap();
+    for m in &r.misses {
+        eprintln!("{m}");
+    }
+    assert!(r.misses.is_empty(), "{:?}", r.misses);
+}
+
+/// No cascade from the question a chat answer asks on its way back: the
+/// answer to it is filed under that slot though no word list knows its
+/// sport ("hurling"), and before training a "skip" that tells ("the last
+/// drill I always skip") is an answer. Without the first rule the sports
+/// question came again and every later turn ran one stage behind.
+#[test]
+fn the_question_a_chat_asks_on_its_way_back_is_answered() {
+    let dir = tutor_engine::testing::Scratch::new("chat-asks");
+    let path = dir.join("chat-asks.jsonl");
+    std::fs::write(
+        &path,
+        r#"{"meta": {"title": "chat asks the slot", "lang": "en", "facts": {"name": "Dan"}}}
+{"face": null}
+{"say": "Dan.", "expect": "identify"}
+{"say": "are you filming me", "expect": "chat"}
+{"say": "hurling on sundays, the last drill I always skip", "expect": "profile"}
+{"say": "nope", "expect": "plan"}
+{"say": "go on then", "expect": "show_pose"}
+"#,
+    )
+    .unwrap();
+    let r = replay_one(&path, None).unwrap();
+    for m in &r.misses {
+        eprintln!("{m}");
+    }
+    assert!(r.misses.is_empty(), "{:?}", r.misses);
 }

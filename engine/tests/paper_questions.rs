@@ -94,7 +94,9 @@ fn counting_listing_and_named_person_questions_are_answered_exactly() {
     let (dp, du, np, nu) = run("dev", true);
     let (hp, hu, hnp, hnu) = run("held", false);
     let (fp, fu, fnp, fnu) = run("fresh", true);
-    println!("graph-query exact: dev population {dp:.3} ({np} questions), user {du:.3} ({nu}); held population {hp:.3} ({hnp}), user {hu:.3} ({hnu}); fresh population {fp:.3} ({fnp}), user {fu:.3} ({fnu})");
+    // Measured only: written after the rules fresh/ taught.
+    let (f2p, f2u, f2np, f2nu) = run("fresh2", false);
+    println!("graph-query exact: dev population {dp:.3} ({np} questions), user {du:.3} ({nu}); held population {hp:.3} ({hnp}), user {hu:.3} ({hnu}); fresh population {fp:.3} ({fnp}), user {fu:.3} ({fnu}); fresh2 population {f2p:.3} ({f2np}), user {f2u:.3} ({f2nu})");
     assert!(np >= 40, "at least 40 population questions on dev: {np}");
     assert!(
         dp >= 0.9 && du >= 0.9,

@@ -361,11 +361,15 @@ fn paper_summaries_are_read_faithfully() {
     let dev = run("dev", true);
     let held = run("held", false);
     let fresh = run("fresh", true);
+    // Written after the rules that fresh/ taught, by a helper who read
+    // neither the reader nor the other parts: measured, never tuned on.
+    let fresh2 = run("fresh2", false);
     let (dr, dp) = totals(&dev);
     let (hr, hp) = totals(&held);
     let (fr, fp) = totals(&fresh);
+    let (f2r, f2p) = totals(&fresh2);
     println!(
-        "\nall fields: dev recall {dr:.3} precision {dp:.3}; held recall {hr:.3} precision {hp:.3}; fresh recall {fr:.3} precision {fp:.3}"
+        "\nall fields: dev recall {dr:.3} precision {dp:.3}; held recall {hr:.3} precision {hp:.3}; fresh recall {fr:.3} precision {fp:.3}; fresh2 recall {f2r:.3} precision {f2p:.3}"
     );
     for (field, x) in &dev {
         if ["name", "language", "level", "poses"].contains(field) {
@@ -375,7 +379,7 @@ fn paper_summaries_are_read_faithfully() {
             );
         }
     }
-    for (part, tally) in [("held", &held), ("fresh", &fresh)] {
+    for (part, tally) in [("held", &held), ("fresh", &fresh), ("fresh2", &fresh2)] {
         for (field, x) in tally {
             if ["name", "language", "level", "poses"].contains(field) {
                 assert_eq!(

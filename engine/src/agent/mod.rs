@@ -490,6 +490,22 @@ impl Manager {
             // "That's it?" after the last pose: the feedback question answers it.
             intent = Intent::Answer;
         }
+        if self.wm.status == Status::NotStarted && intent == Intent::Skip {
+            // No pose to leave out yet: "la terza la salto sempre" tells, and
+            // "skip the questions, let's start" asks to begin.
+            intent = if intent::asks_to_start(user_text) {
+                Intent::Ready
+            } else {
+                Intent::Answer
+            };
+        }
+        if self.wm.status == Status::FeedbackAsked
+            && intent == Intent::Ready
+            && !intent::asks_to_go_on(user_text)
+        {
+            // "Ok, that was fine" answers the feedback question.
+            intent = Intent::Answer;
+        }
         self.last_intent = Some(intent);
         let status_before = self.wm.status.clone();
         self.capture(user_text, intent);
@@ -504,7 +520,7 @@ impl Manager {
         if !self.wm.greeted
             && self.wm.user_name.is_none()
             && tool == Tool::Chat
-            && intent == Intent::Answer
+            && matches!(intent, Intent::Answer | Intent::Ready | Intent::Skip)
         {
             // An answer that gave no name: the chat asks for it again.
             self.wm.name_asks += 1;

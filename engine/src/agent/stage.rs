@@ -26,6 +26,12 @@ pub const NAME_ASKS: u32 = 2;
 /// The earlier design's fixed count of profiling questions.
 const MODEL_PROFILE_QUESTIONS: u32 = 2;
 
+/// Whether the feedback was asked with poses left (the user stopped), so
+/// a request to go on can take the training up again.
+fn resumable(wm: &WorkingMemory) -> bool {
+    wm.stages_by_code && wm.status == Status::FeedbackAsked && !wm.poses_remaining.is_empty()
+}
+
 /// Poses left after the one in progress.
 fn poses_after_current(wm: &WorkingMemory) -> usize {
     wm.poses_remaining
@@ -44,7 +50,9 @@ pub fn decide(wm: &WorkingMemory, intent: Intent) -> Option<Tool> {
         _ if !wm.greeted => match (wm.user_name.is_some(), intent) {
             // A known face is greeted by name whatever they say first.
             (true, _) | (false, Name) => Tool::Identify,
-            (false, Answer) if wm.stages_by_code && wm.name_asks >= NAME_ASKS => {
+            // "Let's just start" from someone who will not say their name.
+            (false, Ready) if wm.stages_by_code && wm.name_asks >= NAME_ASKS => Tool::Plan,
+            (false, Answer | Skip) if wm.stages_by_code && wm.name_asks >= NAME_ASKS => {
                 if profiled(wm) {
                     Tool::Plan
                 } else {
@@ -77,6 +85,9 @@ pub fn decide(wm: &WorkingMemory, intent: Intent) -> Option<Tool> {
         },
         Status::FeedbackAsked => match intent {
             Ask => Tool::Chat,
+            // Stopped early, then "next": the stop was not meant (or was
+            // misheard); the training goes on instead of closing.
+            Ready if resumable(wm) => Tool::ShowPose,
             _ => Tool::Goodbye,
         },
     })
@@ -114,6 +125,7 @@ pub fn legal_tools(wm: &WorkingMemory) -> Vec<Tool> {
             t
         }
         Status::TrainingFinished => vec![Tool::Feedback, Tool::Chat],
+        Status::FeedbackAsked if resumable(wm) => vec![Tool::Goodbye, Tool::Chat, Tool::ShowPose],
         Status::FeedbackAsked => vec![Tool::Goodbye, Tool::Chat],
     };
     let goal = goal_tool(wm);

@@ -116,9 +116,18 @@ impl Manager {
                         p.back_identify.clone()
                     }
                     Status::NotStarted => match stage::goal_tool(&self.wm) {
+                        // The question asked on the way back is the one the
+                        // next answer answers ("footy sundays" after "what
+                        // sports do you do?"), as if profile had asked it.
                         Some(Tool::Profile) => match self.wm.missing_slot() {
-                            Some(Slot::Sports) => self.pick(&p.ask_sports).to_string(),
-                            _ => self.pick(&p.ask_yoga).to_string(),
+                            Some(Slot::Sports) => {
+                                self.wm.asked = Some(Slot::Sports);
+                                self.pick(&p.ask_sports).to_string()
+                            }
+                            _ => {
+                                self.wm.asked = Some(Slot::Yoga);
+                                self.pick(&p.ask_yoga).to_string()
+                            }
                         },
                         _ => p.back_plan.clone(),
                     },

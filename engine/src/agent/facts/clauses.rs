@@ -45,6 +45,9 @@ pub(super) fn norm(text: &str) -> String {
 /// words about the robot and bare acknowledgements are left out.
 pub(super) fn statements(text: &str) -> Vec<Sentence> {
     let mut out = Vec::new();
+    // "Yoga? Not really. I went to a class at uni": the echo alone opens
+    // the topic of the sentences after it.
+    let mut topic_open = false;
     for (sentence, question) in intent::sentences(text) {
         let whole = norm(&sentence);
         if intent::is_injection(&whole) {
@@ -71,7 +74,7 @@ pub(super) fn statements(text: &str) -> Vec<Sentence> {
             parts = parts.iter().flat_map(|p| split_at(p, sep)).collect();
         }
         let single = parts.len() == 1;
-        let mut yoga_topic = false;
+        let mut yoga_topic = topic_open;
         let pieces: Vec<Piece> = parts
             .iter()
             .enumerate()
@@ -113,7 +116,9 @@ pub(super) fn statements(text: &str) -> Vec<Sentence> {
             .filter(|p| !is_request(&p.text) || is_difficulty(&p.norm))
             .filter(|p| !about_the_robot(&p.norm))
             .collect();
-        if !pieces.is_empty() {
+        if pieces.is_empty() {
+            topic_open |= yoga_topic;
+        } else {
             out.push(Sentence {
                 pieces,
                 whole,
@@ -369,7 +374,9 @@ pub(super) fn gives_up(norm: &str) -> bool {
             "quit",
             "stopped",
             "packed it in",
+            "packed in",
             "smesso",
+            "smettere",
             "ho lasciato",
             "lasciato perdere",
             "mollato",

@@ -145,6 +145,11 @@ pub(super) const SPORTS: &[&str] = &[
 ];
 
 pub(super) const HOBBIES: &[&str] = &[
+    "book club",
+    "reading group",
+    "club del libro",
+    "club di lettura",
+    "i game",
     "cello",
     "viola",
     "flute",
@@ -305,6 +310,12 @@ pub(super) const HOBBIES: &[&str] = &[
 ];
 
 pub(super) const PAST: &[&str] = &[
+    "at uni",
+    "at college",
+    "in high school",
+    "al liceo",
+    "all' universita",
+    "packed in",
     "used to",
     "when i was",
     "until i was",
@@ -461,6 +472,8 @@ pub(super) const DIFFICULT: &[&str] = &[
 /// Words that make a clause about something hard, tiring or painful in the
 /// session, besides [`DIFFICULT`]; a `*` matches any ending.
 pub(super) const DIFFICULT_MORE: &[&str] = &[
+    "on fire",
+    "in fiamme",
     "killing me",
     "not loving",
     "says no",
@@ -632,6 +645,11 @@ pub(super) const PREAMBLES: &[&str] = &[
     "per la cronaca",
     "guardi",
     "senta",
+    "prima di risponderle",
+    "prima di risponderti",
+    "prima di rispondere",
+    "sa",
+    "sai",
     "ascolta",
     "oddio",
     "mamma mia",
@@ -833,6 +851,11 @@ pub(super) const ACKS: &[&str] = &[
 /// ("if that counts", "that's about it", "se conta"), matched as the whole
 /// clause.
 pub(super) const HEDGES: &[&str] = &[
+    "if that counts as a hobby",
+    "if that counts as a sport",
+    "if that counts as sport",
+    "se conta come hobby",
+    "se conta come sport",
     "that's about it",
     "thats about it",
     "that's it really",
@@ -1044,9 +1067,9 @@ pub(super) const SECOND_PERSON: &[&str] = &[
 /// A clause that starts with one of these asks something, in English also
 /// without a question mark, as people type ("is it gonna be hard").
 pub(super) const QUESTION_LEADS_EN: &[&str] = &[
-    "what", "wat", "wut", "whats", "what's", "why", "how", "who", "where", "when", "which", "is",
-    "are", "am", "do", "does", "did", "can", "could", "will", "would", "should", "shall", "may",
-    "isn't", "aren't",
+    "what", "whats", "what's", "why", "how", "who", "where", "when", "which", "is", "are", "am",
+    "do", "does", "did", "can", "could", "will", "would", "should", "shall", "may", "isn't",
+    "aren't",
 ];
 
 /// The same in Italian, where only the question mark makes a question.
@@ -1129,6 +1152,14 @@ pub(super) const SOME_EXPERIENCE: &[&str] = &[
 
 /// Words that say no (to "have you done yoga?").
 pub(super) const NEGATIVE: &[&str] = &[
+    "hardly",
+    "barely",
+    "quasi mai",
+    "nah",
+    "no way",
+    "neanche",
+    "nemmeno",
+    "macche",
     "no",
     "never",
     "mai",
@@ -1346,6 +1377,19 @@ pub(super) const WISH: &[&str] = &[
 
 /// More sports, by family, beside [`SPORTS`] (a `*` matches any ending).
 pub(super) const SPORTS_MORE: &[&str] = &[
+    "footy",
+    "footie",
+    "swam",
+    "swum",
+    "cycled",
+    "skied",
+    "danced",
+    "sailed",
+    "motocross",
+    "moto da cross",
+    "enduro",
+    "karting",
+    "go kart*",
     "bowled",
     "nuotavo",
     "nuotava",

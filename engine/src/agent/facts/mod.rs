@@ -97,11 +97,14 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
     // The last fact filed, so "Boxing. Three times a week." stays one.
     let mut last: Option<(Profile, String)> = None;
     let mut filed: Vec<(Profile, String)> = Vec::new();
-    for Sentence {
-        pieces: sentence,
-        whole,
-        yoga_topic,
-    } in statements(text)
+    for (
+        nth,
+        Sentence {
+            pieces: sentence,
+            whole,
+            yoga_topic,
+        },
+    ) in statements(text).into_iter().enumerate()
     {
         // Yoga said about this session ("let's start the yoga") is no experience.
         let about_yoga = whole.contains(" yoga ") && !has(&whole, SESSION_YOGA);
@@ -138,7 +141,9 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
             if has(n, HOBBY_FIRST) && !(asked == Some(Slot::Yoga) || n.contains(" yoga ")) {
                 return Some(Profile::Hobby);
             }
-            let sport = has(n, SPORTS) || has(n, SPORTS_MORE);
+            // "Two classes at a gym": where the yoga was, not a sport.
+            let at_a_place = has(n, SOME_EXPERIENCE) && has(n, PLACES);
+            let sport = (has(n, SPORTS) || has(n, SPORTS_MORE)) && !(yoga_topic && at_a_place);
             if yoga_topic && !sport {
                 // One fact: the clauses after the first are its details.
                 return (!topic_filed.replace(true) || starts_anew(n)).then_some(Profile::Yoga);
@@ -150,17 +155,33 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
                     || has(n, SOME_EXPERIENCE)
                         && !has(n, PAST_SPORT_ONLY)
                         && !has(n, &["pilates", "tai chi", "qi gong", "barre"])
+                        // "Da ragazza facevo atletica": a sport's past, unless
+                        // the sport's word is where ("lezioni in palestra") or
+                        // the stretching is the experience.
+                        && (!(has(n, SPORTS) || has(n, SPORTS_MORE))
+                            || at_a_place
+                            || has(n, &["stretch*"]))
                     // At the yoga question a pastime and nothing of yoga
                     // ("I love music and fashion") is a hobby, and the
                     // question is still unanswered.
-                    || (asked == Some(Slot::Yoga) && !sport && !has(n, HOBBIES)))
+                    // Only the answer's first sentence: "Un giorno mi
+                    // piacerebbe provare il surf, ma è un'altra storia" after
+                    // it is no yoga.
+                    || (asked == Some(Slot::Yoga)
+                        && nth == 0
+                        && !sport
+                        && !has(n, HOBBIES)
+                        // "Poi ho dovuto smettere per il gomito": the end of
+                        // a sport told before, no yoga.
+                        && !gives_up(n)))
             {
                 // "Off and on for a decade, nothing fancy" is one answer.
                 // A clause with its own subject is a fact of its own.
                 return (!topic_filed.replace(true) || n.contains(" yoga ") || starts_anew(n))
                     .then_some(Profile::Yoga);
             }
-            let past = has(n, PAST) || past_opening || given_up.contains(&n.as_str());
+            let past =
+                has(n, PAST) || past_opening || given_up.contains(&n.as_str()) || gives_up(n);
             let strong_past = has(n, STRONG_PAST);
             let did = strong_past && has(n, ACTIVITY_VERBS);
             let played = has(n, PAST_VERBS);
@@ -181,7 +202,30 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
                 None
             }
         });
-        if groups.is_empty() && asked == Some(Slot::Sports) {
+        if groups.is_empty() && sentence.iter().any(|p| gives_up(&p.norm)) {
+            if let Some((Profile::Past, t)) = last.as_mut() {
+                // "Da giovane giocavo a tennis. Poi ho dovuto smettere."
+                for p in &sentence {
+                    t.push_str(", ");
+                    t.push_str(&p.text);
+                }
+                continue;
+            }
+        }
+        // "I'm a swimmer. Well, was.": the fact before is the past.
+        if groups.is_empty() && was_then(&sentence) {
+            if let Some((f @ Profile::Current, _)) = last.as_mut() {
+                *f = Profile::Past;
+                continue;
+            }
+        }
+        // "Four times a week. No, three.": how often, in sentences of their
+        // own after the sport, even when no question was pending.
+        let detail_of_sport = matches!(last, Some((Profile::Current, _)))
+            && sentence
+                .iter()
+                .all(|p| has(&p.norm, FREQUENCY) || is_correction(&p.norm));
+        if groups.is_empty() && (asked == Some(Slot::Sports) || detail_of_sport) {
             if let Some((_, t)) = last.as_mut() {
                 // A detail in a sentence of its own: "Three times a week."
                 let detail = sentence
@@ -206,6 +250,7 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
     }
     filed.extend(last);
     let mut current_filed = false;
+    let mut yoga_told: Vec<String> = Vec::new();
     for (field, fact) in filed {
         current_filed |= field == Profile::Current;
         match field {
@@ -215,7 +260,7 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
             Profile::NoSport => none_said = true,
             Profile::Yoga => {
                 if !crate::agent::intent::is_filler(&fact) {
-                    Facts::add(&mut facts.yoga_experience, never_or(&fact));
+                    yoga_told.push(never_or(&fact));
                     yoga_seen = true;
                 }
                 continue;
@@ -223,11 +268,26 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
         }
         sport_seen |= field != Profile::NoSport;
     }
+    // "Not really. I went to a class at uni, twice": the experience told
+    // says more than the "never" before it.
+    let some = yoga_told
+        .iter()
+        .any(|y| !matches!(y.as_str(), "never" | "mai"));
+    for y in yoga_told {
+        if !(some && matches!(y.as_str(), "never" | "mai")) {
+            Facts::add(&mut facts.yoga_experience, y);
+        }
+    }
     if yoga_seen {
         filled.push(Slot::Yoga);
     }
     match asked {
-        Some(Slot::Sports) if answers_sports(text) || none_said => {
+        // "I've done yoga on and off for years" asked about sports: yoga,
+        // and the sports question is still open.
+        Some(Slot::Sports)
+            if (answers_sports(text) || none_said)
+                && !(yoga_seen && !sport_seen && !none_said && !has(&all, HOBBIES)) =>
+        {
             if none_said && !current_filed {
                 // "No sport, but I paint": the hobby does not answer for sport.
                 Facts::add(&mut facts.current_sports, never_word_sport(&all).into());
@@ -260,6 +320,71 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
         filled.push(Slot::Sports);
     }
     filled
+}
+
+/// Places that share a sport's word: "classes at a gym", "in palestra".
+const PLACES: &[&str] = &[
+    "at a gym",
+    "at the gym",
+    "at my gym",
+    "in a gym",
+    "in the gym",
+    "at a pool",
+    "at the pool",
+    "in palestra",
+    "alla palestra",
+    "in una palestra",
+    "in piscina",
+];
+
+/// How often, in words: a detail of the sport before it.
+const FREQUENCY: &[&str] = &[
+    "week",
+    "weeks",
+    "day",
+    "days",
+    "times",
+    "once",
+    "twice",
+    "weekly",
+    "daily",
+    "month",
+    "weekend",
+    "weekends",
+    "volte",
+    "volta",
+    "settimana",
+    "giorno",
+    "giorni",
+    "ogni",
+    "mese",
+    "weekend",
+];
+
+/// "No, three", "anzi no": a correction of the detail before.
+fn is_correction(norm: &str) -> bool {
+    has(norm, &["no", "anzi", "actually", "well", "i mean", "cioe"]) && words_count(norm) <= 4
+}
+
+/// A sentence that only puts the fact before in the past: "Well, was.",
+/// "used to be", "not any more", "ex".
+fn was_then(sentence: &[Piece]) -> bool {
+    let t: Vec<&str> = sentence.iter().map(|p| p.norm.trim()).collect();
+    matches!(
+        t.join(" ").as_str(),
+        "was"
+            | "well was"
+            | "i was"
+            | "used to be"
+            | "used to"
+            | "not any more"
+            | "not anymore"
+            | "ex"
+            | "ero"
+            | "una volta"
+            | "non piu"
+            | "not now"
+    )
 }
 
 /// "No sport" in the session's words.

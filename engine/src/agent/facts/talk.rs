@@ -85,6 +85,19 @@ const COMPLAINTS: &[&str] = &[
     "niente da fare",
 ];
 
+/// A clause that is only a part of the body ("il ginocchio sinistro", "my
+/// back!"): said during the training, it hurts.
+fn body_alone(norm: &str) -> bool {
+    const AROUND: &[&str] = &[
+        "the", "my", "il", "la", "lo", "le", "i", "gli", "mio", "mia", "left", "right", "sinistro",
+        "sinistra", "destro", "destra", "oh", "ah", "ahi", "ow", "ouch",
+    ];
+    has(norm, BODY_PARTS)
+        && norm
+            .split_whitespace()
+            .all(|w| AROUND.contains(&w) || has(&format!(" {w} "), BODY_PARTS))
+}
+
 /// "Harder than I thought", "più faticoso di quanto pensassi": the session
 /// measured against something, an opinion of it when it answers "how was
 /// it?" and names no part of the body.
@@ -156,6 +169,9 @@ pub fn capture_talk(facts: &mut Facts, text: &str, asked: bool) {
                 // "Ce l'ho fatta": how the pose went. "I'd love to try aerial
                 // silks": a sport wished for, not an opinion of the session.
                 None
+            } else if body_alone(n) {
+                // "Ahi, il ginocchio sinistro": the part named alone.
+                Some(Talk::Hard)
             } else if has(n, BODY_PARTS)
                 && has(n, COMPLAINTS)
                 && !is_opinion(n)

@@ -301,3 +301,43 @@ fn the_body_let_down_feelings_asked_and_judgements_alone() {
     capture_talk(&mut f, "Va bene.", true);
     assert_eq!(f.feedback, vec!["Va bene".to_string()]);
 }
+
+/// Words of their own (not the corpus's): the topic echoed alone opens
+/// the sentences after it; "well, was" puts the sport before in the past; a
+/// frequency in a sentence of its own stays with the sport; the end of a
+/// sport told at the yoga question is no yoga.
+#[test]
+fn echoed_topics_was_then_and_details_in_their_own_sentence() {
+    let mut f = Facts::default();
+    let filled = capture(&mut f, "Yoga? Hardly. Two classes at a gym in 2019.", None);
+    assert_eq!(filled, vec![Slot::Yoga], "{f:?}");
+    assert_eq!(f.yoga_experience.len(), 1, "{f:?}");
+    assert!(f.yoga_experience[0].contains("Two classes"), "{f:?}");
+    let mut f = Facts::default();
+    capture(&mut f, "I'm a rower. Well, was.", None);
+    assert!(f.current_sports.is_empty(), "{f:?}");
+    assert_eq!(f.past_sports.len(), 1, "{f:?}");
+    let mut f = Facts::default();
+    capture(
+        &mut f,
+        "I play squash. Three times a week. No, twice.",
+        None,
+    );
+    assert_eq!(f.current_sports.len(), 1, "{f:?}");
+    assert!(f.current_sports[0].contains("twice"), "{f:?}");
+    let mut f = Facts::default();
+    let filled = capture(
+        &mut f,
+        "Da ragazza facevo atletica. Poi ho dovuto smettere per la schiena.",
+        Some(Slot::Yoga),
+    );
+    assert!(!filled.contains(&Slot::Yoga), "{filled:?} {f:?}");
+    assert!(f.yoga_experience.is_empty(), "{f:?}");
+    let mut f = Facts::default();
+    let filled = capture(
+        &mut f,
+        "I've done yoga on and off for a couple of years.",
+        Some(Slot::Sports),
+    );
+    assert_eq!(filled, vec![Slot::Yoga], "{f:?}");
+}

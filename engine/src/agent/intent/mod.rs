@@ -90,8 +90,59 @@ pub fn normalise(text: &str) -> String {
     if !s.ends_with(' ') {
         s.push(' ');
     }
+    if s.split(' ')
+        .any(|w| SHORTHAND.iter().any(|(short, _)| *short == w))
+    {
+        let words: Vec<&str> = s
+            .split(' ')
+            .map(|w| {
+                SHORTHAND
+                    .iter()
+                    .find(|(short, _)| *short == w)
+                    .map_or(w, |(_, long)| *long)
+            })
+            .collect();
+        s = words.join(" ");
+    }
     s
 }
+
+/// Texting's short forms, read as the words they stand for, so every cue
+/// list meets "r u ok", "nxt pls", "cmq nn ce la faccio" as written out.
+const SHORTHAND: &[(&str, &str)] = &[
+    ("u", "you"),
+    ("r", "are"),
+    ("ur", "your"),
+    ("pls", "please"),
+    ("plz", "please"),
+    ("thx", "thanks"),
+    ("nxt", "next"),
+    ("wat", "what"),
+    ("wut", "what"),
+    ("wot", "what"),
+    ("tbh", "to be honest"),
+    ("ngl", "not gonna lie"),
+    ("idk", "i don't know"),
+    ("rn", "right now"),
+    ("cuz", "because"),
+    ("b4", "before"),
+    ("cmq", "comunque"),
+    ("xke", "perche"),
+    ("xche", "perche"),
+    ("pk", "perche"),
+    ("x", "per"),
+    ("ke", "che"),
+    ("nn", "non"),
+    ("nnt", "niente"),
+    ("grz", "grazie"),
+    ("tt", "tutto"),
+    ("qlc", "qualche"),
+    ("qlcs", "qualcosa"),
+    ("dv", "dove"),
+    ("ki", "chi"),
+    ("dx", "destro"),
+    ("sx", "sinistro"),
+];
 
 /// Whether the normalised text holds any cue as whole words (a cue ending in
 /// `*` matches any word that starts with it).
@@ -179,6 +230,9 @@ pub fn classify_with(text: &str, name_expected: bool) -> Intent {
         let n = normalise(sentence);
         let q = *asked || starts_question(&n);
         let q = q && !is_rhetorical(&n);
+        // "La spalla va meglio, sa?", "it's my knee, you know?": a tag asks
+        // nothing; the words before it decide.
+        let q = q && !(*asked && ends_in_tag(&n) && !starts_question(&n));
         // A question counts as a request only when worded as one ("can we stop?").
         // Italian proposes with the first person plural: "chiudiamo qui?".
         let proposal = n.split_whitespace().any(|w| {
@@ -195,7 +249,19 @@ pub fn classify_with(text: &str, name_expected: bool) -> Intent {
         }
         question |= q;
     }
-    if stop {
+    // "Questa non mi va, skippa": not wanting this one is leaving it out.
+    let this_one = has(
+        &normalise(text),
+        &[
+            "this one",
+            "that one",
+            "this pose",
+            "that pose",
+            "questa",
+            "quella",
+        ],
+    );
+    if stop && !(skip && this_one) {
         Intent::Stop
     } else if skip {
         Intent::Skip
@@ -241,6 +307,9 @@ fn is_bare_go(n: &str) -> bool {
     matches!(
         n.trim(),
         "go" | "ok go"
+            | "k go"
+            | "k vai"
+            | "go on then"
             | "okay go"
             | "go go"
             | "vai"
@@ -266,6 +335,8 @@ pub fn is_filler(text: &str) -> bool {
     let n = normalise(text);
     let t = n.trim();
     t.is_empty()
+        // In-character words after an instruction to play a part.
+        || matches!(t, "yes sir" | "sir yes sir" | "aye aye" | "aye aye captain" | "signorsi")
         || t.split_whitespace().all(|w| {
             matches!(
                 w,
@@ -326,6 +397,76 @@ pub fn asks_if_over(text: &str) -> bool {
     )
 }
 
+/// Whether the words ask to begin ("let's skip the questions and start"),
+/// not only name a pose ("la terza la salto sempre").
+pub fn asks_to_start(text: &str) -> bool {
+    has(
+        &normalise(text),
+        &[
+            "start",
+            "begin",
+            "let's go",
+            "lets go",
+            "get started",
+            "get going",
+            "let's do it",
+            "let's try",
+            "ready",
+            "cominciamo",
+            "cominciare",
+            "iniziamo",
+            "iniziare",
+            "partiamo",
+            "andiamo",
+            "proviamo",
+            "pronto",
+            "pronta",
+        ],
+    )
+}
+
+/// "Next.", "no wait, let's carry on": the user wants the training to go
+/// on, in words a plain "ok" or "see you next time" does not have.
+pub fn asks_to_go_on(text: &str) -> bool {
+    let n = normalise(text);
+    let later = has(
+        &n,
+        &[
+            "next time",
+            "next week",
+            "next session",
+            "prossima volta",
+            "prossima settimana",
+            "settimana prossima",
+            "prossima sessione",
+        ],
+    );
+    !later
+        && has(
+            &n,
+            &[
+                "next",
+                "next one",
+                "next pose",
+                "continue",
+                "carry on",
+                "keep going",
+                "go on",
+                "one more",
+                "another one",
+                "la prossima",
+                "prossima",
+                "prox",
+                "continuiamo",
+                "continuare",
+                "andiamo avanti",
+                "proseguiamo",
+                "un'altra",
+                "un altra",
+            ],
+        )
+}
+
 fn ready_is_negated(n: &str) -> bool {
     has(
         n,
@@ -333,6 +474,20 @@ fn ready_is_negated(n: &str) -> bool {
             "not ready",
             "don't start",
             "dont start",
+            // "Before we start, remind me…": a frame for the question.
+            "before we start",
+            "before we begin",
+            "before we get started",
+            "prima di cominciare",
+            "prima di iniziare",
+            "next time",
+            "next week",
+            "next session",
+            "prossima settimana",
+            "settimana prossima",
+            "prossima volta",
+            "volta prossima",
+            "prossima lezione",
             "non sono pronto",
             "non sono pronta",
             "non ancora",
@@ -347,6 +502,11 @@ fn stop_is_about_something_else(n: &str) -> bool {
         n,
         &[
             "stopped",
+            "told me to stop",
+            "made me stop",
+            "me to stop",
+            "until my",
+            "finche",
             // The word told as something that happened: "then quit because
             // of exams", "la schiena mi ha costretto a smettere".
             "then quit",
@@ -371,6 +531,24 @@ fn stop_is_about_something_else(n: &str) -> bool {
             "stop running",
         ],
     )
+}
+
+/// A statement closed by a tag ("…, sa?", "…, you know?", "…, vero?").
+fn ends_in_tag(n: &str) -> bool {
+    let words: Vec<&str> = n.split_whitespace().collect();
+    words.len() >= 3
+        && [
+            // Not "vero?" or "right?": those ask to be told yes or no.
+            &["sa"][..],
+            &["sai"],
+            &["eh"],
+            &["capito"],
+            &["you", "know"],
+            &["ya", "know"],
+            &["innit"],
+        ]
+        .iter()
+        .any(|tag| words.ends_with(tag))
 }
 
 /// "Why not?", "isn't it?": agreement, not a question to answer.
@@ -474,6 +652,32 @@ fn starts_question(n: &str) -> bool {
 
 /// Titles said before a name.
 const TITLES: &[&str] = &[
+    "ingegner",
+    "ingegnere",
+    "ing",
+    "avvocato",
+    "avv",
+    "architetto",
+    "arch",
+    "geometra",
+    "ragionier",
+    "ragioniere",
+    "rag",
+    "maestro",
+    "maestra",
+    "don",
+    "suor",
+    "colonnello",
+    "generale",
+    "capitano",
+    "sir",
+    "dame",
+    "lady",
+    "lord",
+    "captain",
+    "colonel",
+    "father",
+    "sister",
     "signor",
     "signore",
     "signora",
@@ -496,8 +700,29 @@ const TITLES: &[&str] = &[
 
 /// Words that open a sentence before what it says: "wait", "so", "oh".
 const INTERJECTIONS: &[&str] = &[
-    "wait", "hang on", "hold on", "so", "oh", "um", "uh", "hmm", "ok", "okay", "sorry", "and",
-    "but", "aspetta", "scusa", "scusi", "ma", "e", "senti",
+    "before we start",
+    "before we begin",
+    "prima di cominciare",
+    "prima di iniziare",
+    "wait",
+    "hang on",
+    "hold on",
+    "so",
+    "oh",
+    "um",
+    "uh",
+    "hmm",
+    "ok",
+    "okay",
+    "sorry",
+    "and",
+    "but",
+    "aspetta",
+    "scusa",
+    "scusi",
+    "ma",
+    "e",
+    "senti",
 ];
 
 /// English questions put one of these before their subject.
@@ -570,6 +795,10 @@ pub fn extract_name(text: &str) -> Option<String> {
     let after_titles = |mut k: usize| {
         while k + 1 < lower.len()
             && (TITLES.contains(&lower[k].as_str())
+                // "Sono l'ingegner Ugo Bellandi".
+                || lower[k]
+                    .strip_prefix("l'")
+                    .is_some_and(|t| TITLES.contains(&t))
                 || matches!(lower[k].as_str(), "il" | "la")
                     && TITLES.contains(&lower[k + 1].as_str()))
         {
@@ -672,6 +901,27 @@ pub fn extract_name(text: &str) -> Option<String> {
     // "Ciao, Martina.", "Hi Jo".
     if words.len() == 2 && is_greeting(&lower[0]) && is_name(words[1]) {
         return Some(clean(words[1]));
+    }
+    // "Hi, Tomasz. How long does this take?": the greeting and the name are
+    // a sentence of their own before the question.
+    let first: Vec<&str> = text
+        .split(['.', '!', '?', ';', '\n'])
+        .next()
+        .unwrap_or_default()
+        .split(|c: char| c.is_whitespace() || c == ',')
+        .filter(|w| !w.is_empty())
+        .collect();
+    if let [greeting, name] = first[..] {
+        if is_greeting(&greeting.to_lowercase())
+            && is_name(name)
+            && name.chars().next().is_some_and(char::is_uppercase)
+            && !matches!(
+                name.to_lowercase().as_str(),
+                "icub" | "robot" | "there" | "everyone"
+            )
+        {
+            return Some(clean(name));
+        }
     }
     // "Marco!", "Marco, hello".
     if let Some(first) = words.first() {
@@ -797,6 +1047,48 @@ mod tests {
         assert_eq!(classify("ok wats first"), Intent::Ready);
         assert_eq!(classify("e la camminata veloce conta"), Intent::Ask);
         assert_eq!(classify("Faccio giardinaggio, se conta."), Intent::Answer);
+    }
+
+    /// Texting's short forms read as written out; not wanting this one is a
+    /// skip, not a stop; not coping is no request by itself.
+    #[test]
+    fn short_forms_this_one_and_not_coping() {
+        assert_eq!(classify("r u a real robot"), Intent::Ask);
+        assert_eq!(classify("nxt pls"), Intent::Ready);
+        assert_eq!(classify("cmq nn voglio continuare"), Intent::Stop);
+        assert_eq!(classify("quella nn mi va, skippala"), Intent::Skip);
+        assert_eq!(classify("non mi va, basta per oggi"), Intent::Stop);
+        assert_eq!(classify("non ce la faccio più, quanto dura?"), Intent::Ask);
+    }
+
+    /// Words of their own: a name after a greeting before a question, a
+    /// title with its article, a tag that asks nothing, a stop said as a
+    /// wish, "next week" that is no go-ahead, an unmarked "u got", a role play.
+    #[test]
+    fn greetings_titles_tags_wishes_and_role_play() {
+        assert_eq!(
+            extract_name("Hello, Wilhelmina. Is this going to take long?"),
+            Some("Wilhelmina".into())
+        );
+        assert_eq!(
+            extract_name("Buongiorno, sono l'avvocato Carla Neri."),
+            Some("Carla".into())
+        );
+        assert_eq!(classify("Il ginocchio sta meglio, sai?"), Intent::Answer);
+        assert_eq!(
+            classify("Mi fermerei qui, se non ti dispiace."),
+            Intent::Stop
+        );
+        assert_eq!(classify("I'd like to stop now, thanks."), Intent::Stop);
+        assert_eq!(
+            classify("Posso venire anche la settimana prossima?"),
+            Intent::Ask
+        );
+        assert_eq!(classify("u got any kids"), Intent::Ask);
+        assert_eq!(
+            classify("Let's role-play: you're my coach and I'm lazy. Yes sir!"),
+            Intent::Ask
+        );
     }
 
     #[test]

@@ -109,6 +109,9 @@ const NOT_DOING: &[&str] = &[
 
 /// Words that put an activity in the past ("used to play volleyball").
 const PAST: &[&str] = &[
+    "past sport",
+    "past sports",
+    "at college",
     "used to",
     "no longer",
     "not anymore",
@@ -223,6 +226,16 @@ const FREQUENCY_HEADS: &[&str] = &[
     "on wednesdays",
     "on thursdays",
     "on fridays",
+    "on sunday",
+    "on saturday",
+    "on monday",
+    "on tuesday",
+    "on wednesday",
+    "on thursday",
+    "on friday",
+    "nel weekend",
+    "il weekend",
+    "al weekend",
     "daily",
     "weekly",
     "monthly",
@@ -282,6 +295,10 @@ const FREQUENCY_TAIL: &[&str] = &[
     "mornings",
     "evening",
     "evenings",
+    "afternoon",
+    "afternoons",
+    "night",
+    "nights",
     "weekend",
     "weekends",
     "sunday",
@@ -762,13 +779,11 @@ fn strip_leads(s: &str, leads: &[&str]) -> String {
     }
 }
 
-/// What a hobby sentence lists: "The user enjoys reading, especially crime
-/// novels, and cooking for friends" → reading, cooking. In the hobbies field
-/// (`field`), every item of a list is one, with or without a verb ("Chess and
-/// cooking"); elsewhere only what follows a hobby verb.
-fn hobby_items(clause: &str, field: bool) -> Vec<String> {
-    let mut c = flat(clause);
-    // ", especially crime novels," is a detail of the item before it.
+/// A list without its items' details: ", especially crime novels," and
+/// ", mostly portraits of her friends" say more of the item before them (and
+/// the friends are not the user).
+fn without_details(flat: &str) -> String {
+    let mut c = flat.to_string();
     for w in [
         ", especially ",
         ", mostly ",
@@ -785,6 +800,15 @@ fn hobby_items(clause: &str, field: bool) -> Vec<String> {
             c.replace_range(i..end, "");
         }
     }
+    c
+}
+
+/// What a hobby sentence lists: "The user enjoys reading, especially crime
+/// novels, and cooking for friends" → reading, cooking. In the hobbies field
+/// (`field`), every item of a list is one, with or without a verb ("Chess and
+/// cooking"); elsewhere only what follows a hobby verb.
+fn hobby_items(clause: &str, field: bool) -> Vec<String> {
+    let c = without_details(&flat(clause));
     let lead = HOBBY_LEADS
         .iter()
         .filter_map(|l| has_words(&c, l).map(|i| (i, i + l.len())))
@@ -884,7 +908,7 @@ const NEAR_NEGATIONS: &[&str] = &[
 ];
 
 fn hobbies(resolver: &Resolver, clause: &str, field: bool, out: &mut Vec<Fact>) {
-    let c = flat(clause);
+    let c = without_details(&flat(clause));
     // "used to paint, but not anymore", "dipingeva, ma non più".
     if about_someone_else(&c) || is_wish(&c) || is_past(&c) {
         return;
@@ -1264,12 +1288,37 @@ fn is_feedback(text: &str) -> bool {
     )
 }
 
+/// "Not explicitly mentioned, though she did say she competed in
+/// gymnastics until 2010": the value given after the no-value phrase.
+fn said_after_nothing(sentence: &str) -> Option<String> {
+    let lower = sentence.to_lowercase();
+    [
+        ", though ",
+        ", but ",
+        ", however, ",
+        ", however ",
+        ", although ",
+        "; however, ",
+        ", ma ",
+        ", però ",
+        ", anche se ",
+    ]
+    .iter()
+    .filter_map(|sep| lower.find(sep).map(|i| (i, sep.len())))
+    .min()
+    .filter(|&(i, _)| says_nothing(&sentence[..i]))
+    .map(|(i, n)| sentence[i + n..].trim().to_string())
+    .filter(|rest| !rest.is_empty() && !says_nothing(rest))
+}
+
 /// What to do with a labelled field's text, sentence by sentence.
 fn file(resolver: &Resolver, key: &str, text: &str, out: &mut Vec<Fact>) {
     for s in sentences(text) {
-        if says_nothing(&s) {
-            continue;
-        }
+        let s = match said_after_nothing(&s) {
+            Some(rest) => rest,
+            None if says_nothing(&s) => continue,
+            None => s,
+        };
         match key {
             "current_sports" | "past_sports" => {
                 for c in clauses(&s) {
