@@ -64,6 +64,18 @@ fn replay(split: &str) -> Replay {
     }
 }
 
+/// A dialogue written in a test, replayed; the misses are printed.
+fn replay_written(name: &str, dialogue: &str) -> tutor_engine::eval::replay::Replayed {
+    let dir = tutor_engine::testing::Scratch::new(name);
+    let path = dir.join(format!("{name}.jsonl"));
+    std::fs::write(&path, dialogue).unwrap();
+    let r = replay_one(&path, None).unwrap();
+    for m in &r.misses {
+        eprintln!("{m}");
+    }
+    r
+}
+
 #[test]
 fn development_dialogues_get_their_stages() {
     let Replay {
@@ -160,10 +172,8 @@ fn held_out_dialogues_measured() {
 /// ran one stage ahead (five misses in one dev dialogue).
 #[test]
 fn a_late_profile_answer_gives_the_plan_again_not_a_pose() {
-    let dir = tutor_engine::testing::Scratch::new("late-answer");
-    let path = dir.join("late.jsonl");
-    std::fs::write(
-        &path,
+    let r = replay_written(
+        "late-answer",
         r#"{"meta": {"title": "late yoga answer", "lang": "en", "facts": {"name": "Rosa", "current_sports": ["tennis twice a week"], "yoga_experience": ["never"]}}}
 {"face": null}
 {"say": "Hi, I'm Rosa.", "expect": "identify"}
@@ -172,12 +182,7 @@ fn a_late_profile_answer_gives_the_plan_again_not_a_pose() {
 {"say": "But no, I have never done yoga.", "expect": "plan"}
 {"say": "Alright, let's go.", "expect": "show_pose"}
 "#,
-    )
-    .unwrap();
-    let r = replay_one(&path, None).unwrap();
-    for m in &r.misses {
-        eprintln!("{m}");
-    }
+    );
     assert!(r.misses.is_empty(), "{:?}", r.misses);
     assert!(
         r.written
@@ -194,10 +199,8 @@ fn a_late_profile_answer_gives_the_plan_again_not_a_pose() {
 /// found the session closed); a plain "ok" there still answers the question.
 #[test]
 fn a_go_on_after_an_early_stop_takes_the_training_up_again() {
-    let dir = tutor_engine::testing::Scratch::new("go-on");
-    let path = dir.join("go-on.jsonl");
-    std::fs::write(
-        &path,
+    let r = replay_written(
+        "go-on",
         r#"{"meta": {"title": "go on after a stop", "lang": "en", "facts": {"name": "Rosa"}}}
 {"face": null}
 {"say": "Hi, I'm Rosa.", "expect": "identify"}
@@ -213,12 +216,7 @@ fn a_go_on_after_an_early_stop_takes_the_training_up_again() {
 {"say": "That was good.", "expect": "feedback"}
 {"say": "Ok.", "expect": "goodbye"}
 "#,
-    )
-    .unwrap();
-    let r = replay_one(&path, None).unwrap();
-    for m in &r.misses {
-        eprintln!("{m}");
-    }
+    );
     assert!(r.misses.is_empty(), "{:?}", r.misses);
 }
 
@@ -229,10 +227,8 @@ fn a_go_on_after_an_early_stop_takes_the_training_up_again() {
 /// question came again and every later turn ran one stage behind.
 #[test]
 fn the_question_a_chat_asks_on_its_way_back_is_answered() {
-    let dir = tutor_engine::testing::Scratch::new("chat-asks");
-    let path = dir.join("chat-asks.jsonl");
-    std::fs::write(
-        &path,
+    let r = replay_written(
+        "chat-asks",
         r#"{"meta": {"title": "chat asks the slot", "lang": "en", "facts": {"name": "Dan"}}}
 {"face": null}
 {"say": "Dan.", "expect": "identify"}
@@ -241,11 +237,6 @@ fn the_question_a_chat_asks_on_its_way_back_is_answered() {
 {"say": "nope", "expect": "plan"}
 {"say": "go on then", "expect": "show_pose"}
 "#,
-    )
-    .unwrap();
-    let r = replay_one(&path, None).unwrap();
-    for m in &r.misses {
-        eprintln!("{m}");
-    }
+    );
     assert!(r.misses.is_empty(), "{:?}", r.misses);
 }

@@ -239,13 +239,14 @@ pub fn classify_with(text: &str, name_expected: bool) -> Intent {
             w.ends_with("iamo")
                 && (has(&format!(" {w} "), STOP)
                     || has(&format!(" {w} "), SKIP)
-                    || has(&format!(" {w} "), READY))
+                    || has(&format!(" {w} "), READY)
+                    || has(&format!(" {w} "), START))
         });
         let counts = !q || proposal || has(&n, REQUEST_QUESTION);
         if counts {
             stop |= has(&n, STOP) && !has(&n, NEGATED_STOP) && !stop_is_about_something_else(&n);
             skip |= has(&n, SKIP);
-            ready |= (has(&n, READY) || is_bare_go(&n)) && !ready_is_negated(&n);
+            ready |= (has(&n, READY) || has(&n, START) || is_bare_go(&n)) && !ready_is_negated(&n);
         }
         question |= q;
     }
@@ -400,29 +401,7 @@ pub fn asks_if_over(text: &str) -> bool {
 /// Whether the words ask to begin ("let's skip the questions and start"),
 /// not only name a pose ("la terza la salto sempre").
 pub fn asks_to_start(text: &str) -> bool {
-    has(
-        &normalise(text),
-        &[
-            "start",
-            "begin",
-            "let's go",
-            "lets go",
-            "get started",
-            "get going",
-            "let's do it",
-            "let's try",
-            "ready",
-            "cominciamo",
-            "cominciare",
-            "iniziamo",
-            "iniziare",
-            "partiamo",
-            "andiamo",
-            "proviamo",
-            "pronto",
-            "pronta",
-        ],
-    )
+    has(&normalise(text), START)
 }
 
 /// "Next.", "no wait, let's carry on": the user wants the training to go
