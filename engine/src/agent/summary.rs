@@ -52,7 +52,7 @@ pub fn fields_from_facts(wm: &WorkingMemory) -> Vec<(String, String)> {
                     .map(|i| {
                         i.replace(", ", " - ")
                             .replace("; ", " - ")
-                            .replace([',', ';'], " ")
+                            .replace(';', " ")
                     })
                     .collect::<Vec<_>>()
                     .join(", ")

@@ -34,9 +34,9 @@ pub(super) fn norm(text: &str) -> String {
             out.push(' ');
         }
     }
-    // Texting's "nn" is "non": "nn ci riesco" is a difficulty; so is Rome's
-    // "nun ce la faccio".
-    out.replace(" nn ", " non ").replace(" nun ", " non ")
+    // Rome's "nun ce la faccio" is "non" (texting's "nn" is read out by
+    // `normalise`).
+    out.replace(" nun ", " non ")
 }
 
 /// The sentences of an utterance, each cut into clauses at commas and
@@ -365,23 +365,39 @@ pub(super) fn group<L: Copy + PartialEq>(
 /// "…and I gave it up after my hip surgery", "e ho smesso": why a sport
 /// ended belongs with the sport, though the clause has a subject of its own.
 pub(super) fn gives_up(norm: &str) -> bool {
-    has(
+    // "Non ho mai smesso", "I quit smoking": not a sport's end.
+    let other = has(
         norm,
         &[
-            "gave it up",
-            "gave up",
-            "give it up",
-            "quit",
-            "stopped",
-            "packed it in",
-            "packed in",
-            "smesso",
-            "smettere",
-            "ho lasciato",
-            "lasciato perdere",
-            "mollato",
+            "smoking",
+            "drinking",
+            "my job",
+            "fumare",
+            "di fumare",
+            "il lavoro",
         ],
-    )
+    ) || super::talk::negated(
+        norm,
+        &["smesso", "stopped", "quit", "gave up", "gave it up"],
+    );
+    !other
+        && has(
+            norm,
+            &[
+                "gave it up",
+                "gave up",
+                "give it up",
+                "quit",
+                "stopped",
+                "packed it in",
+                "packed in",
+                "smesso",
+                "smettere",
+                "ho lasciato",
+                "lasciato perdere",
+                "mollato",
+            ],
+        )
 }
 
 /// A clause with its own subject ("I'm quite flexible") is a statement of

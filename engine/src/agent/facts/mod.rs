@@ -144,7 +144,8 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
             // "Two classes at a gym": where the yoga was, not a sport.
             let at_a_place = has(n, SOME_EXPERIENCE) && has(n, PLACES);
             let sport = (has(n, SPORTS) || has(n, SPORTS_MORE)) && !(yoga_topic && at_a_place);
-            if yoga_topic && !sport {
+            // "Yoga? Mai. Preferisco leggere.": a pastime closes the topic.
+            if yoga_topic && !sport && !has(n, HOBBIES) {
                 // One fact: the clauses after the first are its details.
                 return (!topic_filed.replace(true) || starts_anew(n)).then_some(Profile::Yoga);
             }
@@ -272,7 +273,7 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
     // says more than the "never" before it.
     let some = yoga_told
         .iter()
-        .any(|y| !matches!(y.as_str(), "never" | "mai"));
+        .any(|y| !matches!(y.as_str(), "never" | "mai") && has(&norm(y), SOME_EXPERIENCE));
     for y in yoga_told {
         if !(some && matches!(y.as_str(), "never" | "mai")) {
             Facts::add(&mut facts.yoga_experience, y);
@@ -339,26 +340,23 @@ const PLACES: &[&str] = &[
 
 /// How often, in words: a detail of the sport before it.
 const FREQUENCY: &[&str] = &[
-    "week",
-    "weeks",
-    "day",
-    "days",
+    "a week",
+    "a day",
+    "every day",
+    "per week",
     "times",
-    "once",
     "twice",
     "weekly",
     "daily",
-    "month",
+    "a month",
     "weekend",
     "weekends",
     "volte",
-    "volta",
-    "settimana",
-    "giorno",
-    "giorni",
+    "a settimana",
+    "alla settimana",
+    "al giorno",
     "ogni",
-    "mese",
-    "weekend",
+    "al mese",
 ];
 
 /// "No, three", "anzi no": a correction of the detail before.

@@ -314,6 +314,10 @@ fn echoed_topics_was_then_and_details_in_their_own_sentence() {
     assert_eq!(f.yoga_experience.len(), 1, "{f:?}");
     assert!(f.yoga_experience[0].contains("Two classes"), "{f:?}");
     let mut f = Facts::default();
+    capture(&mut f, "Yoga? Mai. Preferisco leggere.", Some(Slot::Yoga));
+    assert_eq!(f.yoga_experience, vec!["mai".to_string()], "{f:?}");
+    assert_eq!(f.hobbies.len(), 1, "{f:?}");
+    let mut f = Facts::default();
     capture(&mut f, "I'm a rower. Well, was.", None);
     assert!(f.current_sports.is_empty(), "{f:?}");
     assert_eq!(f.past_sports.len(), 1, "{f:?}");

@@ -401,7 +401,8 @@ pub fn asks_if_over(text: &str) -> bool {
 /// Whether the words ask to begin ("let's skip the questions and start"),
 /// not only name a pose ("la terza la salto sempre").
 pub fn asks_to_start(text: &str) -> bool {
-    has(&normalise(text), START)
+    let n = normalise(text);
+    has(&n, START) && !ready_is_negated(&n)
 }
 
 /// "Next.", "no wait, let's carry on": the user wants the training to go
@@ -414,6 +415,13 @@ pub fn asks_to_go_on(text: &str) -> bool {
             "next time",
             "next week",
             "next session",
+            "see you",
+            "bye",
+            "goodbye",
+            "alla prossima",
+            "ci vediamo",
+            "arrivederci",
+            "ciao ciao",
             "prossima volta",
             "prossima settimana",
             "settimana prossima",
@@ -453,6 +461,15 @@ fn ready_is_negated(n: &str) -> bool {
             "not ready",
             "don't start",
             "dont start",
+            // "Faccio un passo avanti": a step, not a go-ahead.
+            "passo avanti",
+            "passi avanti",
+            "in avanti",
+            "step forward",
+            // "Grazie, alla prossima!": a goodbye, not the next pose.
+            "alla prossima",
+            "see you at the next",
+            "ci vediamo",
             // "Before we start, remind me…": a frame for the question.
             "before we start",
             "before we begin",
@@ -483,9 +500,6 @@ fn stop_is_about_something_else(n: &str) -> bool {
             "stopped",
             "told me to stop",
             "made me stop",
-            "me to stop",
-            "until my",
-            "finche",
             // The word told as something that happened: "then quit because
             // of exams", "la schiena mi ha costretto a smettere".
             "then quit",
@@ -495,13 +509,12 @@ fn stop_is_about_something_else(n: &str) -> bool {
             "quit at",
             "quit in",
             "had to quit",
-            "had to stop",
             "costretto a smettere",
             "costretta a smettere",
-            "dovuto smettere",
-            "ho smesso",
-            "ha smesso",
-            "smesso",
+            "ho dovuto smettere",
+            "ha dovuto smettere",
+            "ho smesso di",
+            "ha smesso di",
             "prima di smettere",
             "bus stop",
             "non stop",
@@ -515,7 +528,11 @@ fn stop_is_about_something_else(n: &str) -> bool {
 /// A statement closed by a tag ("…, sa?", "…, you know?", "…, vero?").
 fn ends_in_tag(n: &str) -> bool {
     let words: Vec<&str> = n.split_whitespace().collect();
+    // "Tu lo sai?", "non hai capito?": the tag verb is the question.
     words.len() >= 3
+        && !words
+            .iter()
+            .any(|w| matches!(*w, "tu" | "non" | "you" | "lei"))
         && [
             // Not "vero?" or "right?": those ask to be told yes or no.
             &["sa"][..],
@@ -644,7 +661,6 @@ const TITLES: &[&str] = &[
     "rag",
     "maestro",
     "maestra",
-    "don",
     "suor",
     "colonnello",
     "generale",
@@ -898,6 +914,7 @@ pub fn extract_name(text: &str) -> Option<String> {
                 name.to_lowercase().as_str(),
                 "icub" | "robot" | "there" | "everyone"
             )
+            && !TITLES.contains(&name.to_lowercase().as_str())
         {
             return Some(clean(name));
         }
@@ -1059,6 +1076,15 @@ mod tests {
             Intent::Stop
         );
         assert_eq!(classify("I'd like to stop now, thanks."), Intent::Stop);
+        assert_eq!(
+            classify("Non mi fermerei mai, è bellissimo."),
+            Intent::Answer
+        );
+        // Everyday words that name no request during a pose.
+        assert_eq!(classify("ok, ho chiuso gli occhi"), Intent::Answer);
+        assert_eq!(classify("faccio un passo avanti"), Intent::Answer);
+        assert_eq!(classify("Grazie, alla prossima!"), Intent::Answer);
+        assert!(!asks_to_go_on("Thanks, see you at the next one!"));
         assert_eq!(
             classify("Posso venire anche la settimana prossima?"),
             Intent::Ask

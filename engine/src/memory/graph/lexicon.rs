@@ -126,7 +126,7 @@ pub const SPORTS: &[(&str, &[&str])] = &[
             "dancing", "dancer", "dances", "dance", "danza", "ballo", "ballare", "salsa", "tango",
         ],
     ),
-    ("boxing", &["boxing", "boxed", "boxer", "boxe", "pugilato"]),
+    ("boxing", &["boxing", "boxed", "boxe", "pugilato"]),
     ("netball", &["netball"]),
     ("kickboxing", &["kickboxing"]),
     ("karate", &["karate"]),
@@ -179,14 +179,7 @@ pub const HOBBIES: &[(&str, &[&str])] = &[
     ),
     (
         "baking",
-        &[
-            "baking",
-            "bakes",
-            "bake",
-            "bakery",
-            "fare dolci",
-            "fa dolci",
-        ],
+        &["baking", "bakes", "bake", "fare dolci", "fa dolci"],
     ),
     (
         "gardening",

@@ -932,7 +932,15 @@ fn hobbies(resolver: &Resolver, clause: &str, field: bool, out: &mut Vec<Fact>) 
         if HOBBY_WEAK_FORMS.contains(&&c[s..e]) {
             continue;
         }
-        let near: Vec<&str> = c[..s].split_whitespace().rev().take(2).collect();
+        // "when she is not training she knits" is a hobby; "has never
+        // really enjoyed painting" is not: a negation in the words close
+        // before, unless a subject of its own comes between.
+        let near: Vec<&str> = c[..s]
+            .split_whitespace()
+            .rev()
+            .take(4)
+            .take_while(|w| !matches!(*w, "she" | "he" | "they" | "lei" | "lui"))
+            .collect();
         if near.iter().any(|w| NEAR_NEGATIONS.contains(w)) {
             continue;
         }
@@ -1306,8 +1314,8 @@ fn said_after_nothing(sentence: &str) -> Option<String> {
     .iter()
     .filter_map(|sep| lower.find(sep).map(|i| (i, sep.len())))
     .min()
-    .filter(|&(i, _)| says_nothing(&sentence[..i]))
-    .map(|(i, n)| sentence[i + n..].trim().to_string())
+    .filter(|&(i, _)| sentence.get(..i).is_some_and(says_nothing))
+    .and_then(|(i, n)| sentence.get(i + n..).map(|r| r.trim().to_string()))
     .filter(|rest| !rest.is_empty() && !says_nothing(rest))
 }
 
