@@ -14,6 +14,18 @@ impl Manager {
         &variants[self.turns % variants.len()]
     }
 
+    /// The question for the slot still unknown, which the next answer is
+    /// then filed under (profile's turn, or a chat's way back to it).
+    fn ask_missing_slot(&mut self, p: &super::prompts::Phrases) -> String {
+        let slot = self.wm.missing_slot().unwrap_or(Slot::Yoga);
+        self.wm.asked = Some(slot);
+        match slot {
+            Slot::Sports => self.pick(&p.ask_sports),
+            Slot::Yoga => self.pick(&p.ask_yoga),
+        }
+        .to_string()
+    }
+
     pub(super) fn pose_display(&self, name: &str) -> String {
         self.poses
             .get(name)
@@ -55,12 +67,7 @@ impl Manager {
                 s
             }
             ToolCall::Profile => {
-                let slot = self.wm.missing_slot().unwrap_or(Slot::Yoga);
-                self.wm.asked = Some(slot);
-                let q = match slot {
-                    Slot::Sports => self.pick(&p.ask_sports),
-                    Slot::Yoga => self.pick(&p.ask_yoga),
-                };
+                let q = self.ask_missing_slot(&p);
                 if self.wm.profile_questions == 0 && self.wm.facts == Facts::default() {
                     q.to_string()
                 } else {
@@ -119,16 +126,7 @@ impl Manager {
                         // The question asked on the way back is the one the
                         // next answer answers ("footy sundays" after "what
                         // sports do you do?"), as if profile had asked it.
-                        Some(Tool::Profile) => match self.wm.missing_slot() {
-                            Some(Slot::Sports) => {
-                                self.wm.asked = Some(Slot::Sports);
-                                self.pick(&p.ask_sports).to_string()
-                            }
-                            _ => {
-                                self.wm.asked = Some(Slot::Yoga);
-                                self.pick(&p.ask_yoga).to_string()
-                            }
-                        },
+                        Some(Tool::Profile) => self.ask_missing_slot(&p),
                         _ => p.back_plan.clone(),
                     },
                     Status::TrainingStarted if !self.wm.poses_remaining.is_empty() => {

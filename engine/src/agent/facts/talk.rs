@@ -258,15 +258,17 @@ fn strip_question_lead(s: &str) -> String {
         "why is my ",
         "why are my ",
     ] {
-        if lead.ends_with("mi ") || lead.ends_with("my ") {
-            if lower.starts_with(lead) {
-                let keep = lead.len() - 3;
-                return s[keep..].trim().to_string();
-            }
-            continue;
-        }
-        if lower.starts_with(lead) {
-            return s[lead.len()..].trim().to_string();
+        // "why does my arm…" keeps "my arm…": the owner word stays.
+        let cut = lead
+            .strip_suffix("my ")
+            .or_else(|| lead.strip_suffix("mi "))
+            .unwrap_or(lead);
+        if let Some(rest) = lower
+            .starts_with(lead)
+            .then(|| s.get(cut.len()..))
+            .flatten()
+        {
+            return rest.trim().to_string();
         }
     }
     s.to_string()
