@@ -114,8 +114,10 @@ fn development_summaries_hold_what_was_said() {
         );
     }
     // The bar is 0.95 on unseen dialogues; this guards what the
-    // rules reach on the corpus they were written against: 0.896 / 0.880
-    // on the 123 dialogues of 2026-12-22 (fresh batches 5-7 joined after
+    // rules reach on the corpus they were written against: 0.891 / 0.878
+    // on the 147 dialogues of 2026-12-25 (batches 8 and 9 joined after
+    // their measurements: 0.624 / 0.800 and 0.693 / 0.779 before their
+    // rules); 0.896 / 0.880 on the 123 dialogues of 2026-12-22 (fresh batches 5-7 joined after
     // their one measurement); 0.898 / 0.862 on the 87 dialogues (the 12 of the fourth batch scored 0.700 / 0.662
     // before the rules met them, 0.814 / 0.805 after; 0.910 / 0.866 on the
     // 75 before them, whose third batch went 0.682 / 0.667 → 0.848 / 0.800).

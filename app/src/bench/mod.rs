@@ -4,6 +4,7 @@
 pub mod agent;
 pub mod ask;
 pub mod fuzz;
+pub mod llm;
 pub mod memory;
 pub mod memory_server;
 pub mod perception;
@@ -57,6 +58,17 @@ pub enum BenchCommand {
         /// Keep the memories written by the benchmark in --home (default: a temporary home)
         #[arg(long)]
         keep: bool,
+        #[command(flatten)]
+        engine: EngineArgs,
+    },
+    /// Sampling under a grammar on the real model: each token picked and
+    /// then matched alone against the grammar, against the grammar matched
+    /// over the whole vocabulary at every step (the reference), alternating
+    /// in the same run; a chat answer and a Cypher query
+    Llm {
+        /// Runs per span and setting
+        #[arg(long, default_value_t = 7)]
+        runs: usize,
         #[command(flatten)]
         engine: EngineArgs,
     },
@@ -166,6 +178,7 @@ pub fn run(home: &Home, cmd: BenchCommand) -> Result<()> {
             keep,
             engine,
         } => agent::run(home, &script, keep, &engine),
+        BenchCommand::Llm { runs, engine } => llm::run(home, runs.max(1), &engine),
         BenchCommand::Turn {
             script,
             no_reference,

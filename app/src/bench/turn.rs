@@ -5,7 +5,9 @@
 //! child with Silero VAD) in real time; the transcripts drive a real session
 //! (the manager, the LLM where the design uses it); each reply's first
 //! audio is then timed on Piper, as sessions speak it (first clause alone).
-//! The references, in the same run: the same pipeline as it was before
+//! The references, in the same run: the same pipeline with answers sampled
+//! whole before their first sentence is kept (`--answer-one-sentence off`),
+//! the pipeline as it was before that and before evaluating ahead
 //! (`--evaluate-ahead off --stt-no-early-final`), and the earlier pipeline,
 //! where the model chooses each stage and writes every reply (`--stages
 //! model`).
@@ -334,10 +336,16 @@ pub fn run(
             evaluate_ahead: engine.evaluate_ahead.or(Some(Toggle::On)),
             ..engine.clone()
         };
-        let mut pipelines = vec![("code", live)];
+        let mut pipelines = vec![("code", live.clone())];
         if reference {
+            // The same pipeline, answers sampled whole before the first
+            // sentence is kept: what sampling to the first sentence gives.
+            let mut whole = live;
+            whole.answer_one_sentence = Toggle::Off;
+            pipelines.push(("code, answers whole", whole));
             let mut e = engine.clone();
             e.evaluate_ahead = Some(Toggle::Off);
+            e.answer_one_sentence = Toggle::Off;
             pipelines.push(("code, as before", e.clone()));
             e.stages = Stages::Model;
             pipelines.push(("model (reference)", e));
@@ -347,12 +355,13 @@ pub fn run(
             eprintln!("bench turn: {name}: {} scripts in real time…", spoken.len());
             // The references hear as before: the final pass after the hangover.
             let senses = SenseArgs {
-                stt_no_early_final: senses.stt_no_early_final || *name != "code",
+                stt_no_early_final: senses.stt_no_early_final
+                    || matches!(*name, "code, as before" | "model (reference)"),
                 ..senses.clone()
             };
             let turns = run_pipeline(home, e, &senses, voice, &spoken, &dir.join(name))?;
-            let cuts = if *name == "model (reference)" {
-                None // hears as "code, as before"
+            let cuts = if matches!(*name, "model (reference)" | "code, answers whole") {
+                None // hears as another pipeline does
             } else {
                 Some(false_cuts(home, &senses, &paused)?)
             };

@@ -77,6 +77,11 @@ pub struct EngineArgs {
     /// field or none (a choice of one word: it never writes a fact)
     #[arg(long, value_enum, value_name = "on|off", default_value_t = Toggle::Off)]
     pub second_reader: Toggle,
+    /// Sample the model's answer to a question only to the end of its first
+    /// sentence, the only one the tutor says; off samples the whole answer
+    /// first, as before (the reference in `tutor bench turn`)
+    #[arg(long, value_enum, value_name = "on|off", default_value_t = Toggle::On)]
+    pub answer_one_sentence: Toggle,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -208,6 +213,7 @@ pub fn build_manager(
             Stages::Code => tutor_engine::agent::StageDecider::Code,
             Stages::Model => tutor_engine::agent::StageDecider::Model,
         },
+        answer_one_sentence: args.answer_one_sentence == Toggle::On,
         ..Default::default()
     };
     // The graph knows what was ingested; summaries on disk cover sessions

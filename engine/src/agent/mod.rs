@@ -43,6 +43,9 @@ pub struct ManagerConfig {
     /// Who decides the stage: code from (state, intent), or the model
     /// among the legal tools (the earlier design, kept as the reference).
     pub stages: StageDecider,
+    /// Sample an answer only to its first sentence, the one that is kept
+    /// (off: the whole `say_tokens`, as before; the reference in benches).
+    pub answer_one_sentence: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -62,6 +65,7 @@ impl Default for ManagerConfig {
             lang: None,
             goal_bias: 1.0,
             stages: StageDecider::default(),
+            answer_one_sentence: true,
         }
     }
 }
@@ -424,7 +428,9 @@ impl Manager {
             // Questions and requests in these turns state nothing; the
             // clauses beside them may.
             Status::FeedbackAsked => {
-                facts::capture_talk(&mut wm.facts, user_text, true);
+                // "No wait, go on, one more won't hurt": the training goes
+                // on, so the words beside the go-on answer no feedback question.
+                facts::capture_talk(&mut wm.facts, user_text, intent != Intent::Ready);
                 facts::capture_past(&mut wm.facts, user_text);
             }
             Status::TrainingStarted | Status::PoseInProgress | Status::TrainingFinished => {

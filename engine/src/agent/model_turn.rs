@@ -96,6 +96,7 @@ impl Manager {
                         temperature: self.cfg.temperature,
                         avoid: Some(user_text.to_string()),
                         prefer: Vec::new(),
+                        one_sentence: false,
                     };
                     self.llm.sample(
                         &Grammar::text(self.cfg.max_say_chars, "\""),

@@ -187,6 +187,8 @@ impl Manager {
                 temperature: self.cfg.temperature + 0.4 * attempt as f32,
                 avoid: Some(user_text.to_string()),
                 prefer: Vec::new(),
+                // Only the first sentence is kept.
+                one_sentence: self.cfg.answer_one_sentence,
             };
             let raw = self.llm.sample(
                 &Grammar::text(self.cfg.max_say_chars, "\""),

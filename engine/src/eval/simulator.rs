@@ -323,6 +323,7 @@ impl<'a> UserSimulator<'a> {
             temperature: self.temperature,
             avoid: (!avoid.trim().is_empty()).then(|| avoid.to_string()),
             prefer: Vec::new(),
+            one_sentence: false,
         };
         let raw = self
             .llm

@@ -56,6 +56,10 @@ pub struct SampleOpts {
     /// Logit bias for the first token of each text: the state machine's prior
     /// for the tool that advances the session.
     pub prefer: Vec<(String, f32)>,
+    /// End the span at its first sentence (the closing literal forced after
+    /// it): where only the first sentence is kept, the tokens after it would
+    /// be sampled for nothing while the user waits.
+    pub one_sentence: bool,
 }
 
 impl SampleOpts {
@@ -111,8 +115,8 @@ pub trait LanguageModel {
     fn push(&mut self, text: &str) -> Result<(), LlmError>;
     /// Sample under `grammar` until it is complete, streaming pieces to `sink`.
     /// Returns the sampled text (the grammar's closing literal included).
-    /// If `max_tokens` runs out first, the closing literal is forced so that the
-    /// span still parses.
+    /// If `max_tokens` runs out first, or `opts.one_sentence` and a sentence
+    /// ended, the closing literal is forced so that the span still parses.
     fn sample(
         &mut self,
         grammar: &Grammar,

@@ -14,6 +14,7 @@ use crate::perception::wer::{wer, words};
 use crate::perception::{PerceptionError, SpeechToText};
 use crate::robot::supervisor::{Transport, HUB};
 use crate::robot::{Action, Expression, Gaze, LinkState, RobotDriver, RobotError, RobotReport};
+use crate::voice::sentences::sentence_end;
 use crate::voice::{AudioSink, Synthesizer};
 use serde_json::{json, Value};
 use std::path::Path;
@@ -25,7 +26,7 @@ use std::time::{Duration, Instant};
 /// [`language_model`]: the fields it forces, in order.
 pub fn language_model_script() -> Vec<Value> {
     vec![
-        json!({"tool": "chat", "say": "Hello there.", "note": "Fine."}),
+        json!({"tool": "chat", "say": "Hello there.", "note": "Fine.", "more": "I am Ada. I teach yoga. Ready?"}),
         json!({"tool": "goodbye"}),
     ]
 }
@@ -43,11 +44,13 @@ fn prompt() -> Vec<Message> {
 /// Sample one span under `g`; check it ends with the grammar's end literal,
 /// and that what was streamed is the span without that literal.
 fn span(llm: &mut dyn LanguageModel, g: &Grammar, max_tokens: u32) -> String {
+    span_with(llm, g, &SampleOpts::greedy(max_tokens))
+}
+
+fn span_with(llm: &mut dyn LanguageModel, g: &Grammar, opts: &SampleOpts) -> String {
     let mut streamed = String::new();
     let out = llm
-        .sample(g, &SampleOpts::greedy(max_tokens), &mut |p| {
-            streamed.push_str(p)
-        })
+        .sample(g, opts, &mut |p| streamed.push_str(p))
         .unwrap_or_else(|e| panic!("sample under {:?}: {e}", g.gbnf));
     let body = out
         .strip_suffix(g.end.as_str())
@@ -63,7 +66,8 @@ fn span(llm: &mut dyn LanguageModel, g: &Grammar, max_tokens: u32) -> String {
 /// (evaluated ≤ total); a span sampled under a grammar ends with the
 /// grammar's end literal and keeps within it (one of the choices; free text
 /// of 1..=max characters on one line without quotes or backslashes); running
-/// out of tokens still closes the span; the sink gets the span as it is
+/// out of tokens still closes the span; a span asked for one sentence ends
+/// at its first sentence; the sink gets the span as it is
 /// sampled; a prompt that extends the last one reuses its prefix; a prefilled
 /// prompt costs at most one token to start again.
 pub fn language_model(llm: &mut dyn LanguageModel) {
@@ -101,6 +105,20 @@ pub fn language_model(llm: &mut dyn LanguageModel) {
     llm.push(",\"note\":\"").expect("push");
     let note = span(llm, &Grammar::text(max, "\""), 1);
     assert!(!note.is_empty(), "a span that needs text has some");
+
+    // Asked for one sentence: nothing follows a sentence's mark and space.
+    llm.push("\",\"more\":\"").expect("push");
+    let opts = SampleOpts {
+        one_sentence: true,
+        ..SampleOpts::greedy(40)
+    };
+    let more = span_with(llm, &Grammar::text(200, "\""), &opts);
+    assert!(!more.is_empty(), "a span that needs text has some");
+    assert_eq!(
+        sentence_end(&more),
+        None,
+        "one sentence and no more: {more:?}"
+    );
 
     // The next turn extends this one's prompt: its prefix is reused.
     let mut second = first.clone();

@@ -2,6 +2,7 @@
 //! `--fake-llm` runs. It is never used in place of a real model silently.
 
 use crate::llm::{Grammar, LanguageModel, LlmError, Message, ModelInfo, PromptStats, SampleOpts};
+use crate::voice::sentences::sentence_end;
 use serde_json::Value;
 use std::collections::VecDeque;
 
@@ -86,9 +87,14 @@ impl LanguageModel for FakeLlm {
     fn sample(
         &mut self,
         grammar: &Grammar,
-        _opts: &SampleOpts,
+        opts: &SampleOpts,
         sink: &mut dyn FnMut(&str),
     ) -> Result<String, LlmError> {
+        // As the real adapter: a span asked for one sentence ends there.
+        let first = |s: &str| match (opts.one_sentence, sentence_end(s)) {
+            (true, Some(i)) => s[..i].to_string(),
+            _ => s.to_string(),
+        };
         if self.current.is_none() {
             self.calls += 1;
             let next = self
@@ -100,8 +106,9 @@ impl LanguageModel for FakeLlm {
         let reply = self.current.as_ref().expect("just set");
         // A bare string answers whatever span comes next (a free-text turn).
         if let Value::String(s) = reply {
+            let s = first(s);
             let out = format!("{s}{}", grammar.end);
-            sink(s);
+            sink(&s);
             self.forced.push_str(&out);
             return Ok(out);
         }
@@ -120,7 +127,7 @@ impl LanguageModel for FakeLlm {
             return Ok(out);
         }
         let value = match reply.get(&key) {
-            Some(Value::String(s)) => s.clone(),
+            Some(Value::String(s)) => first(s),
             Some(Value::Null) | None => {
                 return Err(LlmError::Backend(format!(
                     "scripted reply {} has no field {key:?}",

@@ -54,14 +54,7 @@ impl Splitter {
         self.buf.push_str(piece);
         let mut out = Vec::new();
         loop {
-            let cut = {
-                let b = self.buf.as_bytes();
-                (0..b.len().saturating_sub(1))
-                    .find(|&i| {
-                        matches!(b[i], b'.' | b'!' | b'?' | b';') && b[i + 1].is_ascii_whitespace()
-                    })
-                    .map(|i| i + 1)
-            };
+            let cut = sentence_end(&self.buf);
             let clause = match (self.first_clause && !self.emitted, self.clause_cut()) {
                 (true, Some(c)) if cut.is_none_or(|s| c < s) => Some(c),
                 _ => None,
@@ -106,6 +99,15 @@ impl Splitter {
     }
 }
 
+/// Where the first sentence of `text` ends (just after its mark), once the
+/// space after the mark shows that it is no "3.5".
+pub fn sentence_end(text: &str) -> Option<usize> {
+    let b = text.as_bytes();
+    (0..b.len().saturating_sub(1))
+        .find(|&i| matches!(b[i], b'.' | b'!' | b'?' | b';') && b[i + 1].is_ascii_whitespace())
+        .map(|i| i + 1)
+}
+
 /// All sentences of a whole text.
 pub fn split(text: &str, max_chars: usize) -> Vec<String> {
     let mut s = Splitter::new(max_chars);
@@ -117,6 +119,14 @@ pub fn split(text: &str, max_chars: usize) -> Vec<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_sentence_ends_at_its_mark_once_a_space_follows() {
+        assert_eq!(sentence_end("Hold it for 3.5 seconds"), None);
+        assert_eq!(sentence_end("Well done! Next"), Some(10));
+        assert_eq!(sentence_end("Why? Because"), Some(4));
+        assert_eq!(sentence_end("The end."), None, "no space yet: maybe 3.5");
+    }
 
     #[test]
     fn sentences_come_out_as_they_complete() {

@@ -12,6 +12,8 @@ use llama_cpp_2::llama_batch::LlamaBatch;
 use llama_cpp_2::model::params::LlamaModelParams;
 use llama_cpp_2::model::{LlamaChatMessage, LlamaChatTemplate, LlamaModel};
 use llama_cpp_2::sampling::LlamaSampler;
+use llama_cpp_2::token::data::LlamaTokenData;
+use llama_cpp_2::token::data_array::LlamaTokenDataArray;
 use llama_cpp_2::token::logit_bias::LlamaLogitBias;
 use llama_cpp_2::token::LlamaToken;
 use llama_cpp_2::LlamaStateSeqFlags;
@@ -22,6 +24,7 @@ use std::sync::OnceLock;
 use tutor_engine::llm::{
     Grammar, LanguageModel, LlmError, Message, ModelInfo, PromptStats, SampleOpts,
 };
+use tutor_engine::voice::sentences::sentence_end;
 
 #[derive(Debug, Clone)]
 pub struct LlamaConfig {
@@ -31,6 +34,12 @@ pub struct LlamaConfig {
     pub seed: u32,
     /// What is done with system prompts of at least `cache::MIN_TOKENS`.
     pub prompt_cache: PromptCache,
+    /// Pick each token as if unconstrained and match only it against the
+    /// grammar, constraining the whole vocabulary only when it fails: the
+    /// grammar's match over 151,936 tokens is a large part of a step on
+    /// two cores, and a greedy pick is the same token either way (off: the
+    /// grammar over every candidate at every step, the reference).
+    pub grammar_pick_first: bool,
 }
 
 impl Default for LlamaConfig {
@@ -41,6 +50,7 @@ impl Default for LlamaConfig {
             batch: 512,
             seed: 42,
             prompt_cache: PromptCache::Off,
+            grammar_pick_first: true,
         }
     }
 }
@@ -364,6 +374,87 @@ fn save_state(
     Ok(())
 }
 
+/// The samplers of one span: the grammar apart from the rest (logit bias,
+/// penalties, then greedy or top-k/top-p/temperature), so that a pick can be
+/// checked against the grammar alone.
+struct Pick {
+    grammar: LlamaSampler,
+    rest: LlamaSampler,
+    check_first: bool,
+    eos: LlamaToken,
+}
+
+impl Pick {
+    fn next(&mut self, ctx: &LlamaContext<'_>) -> LlamaToken {
+        let all = ctx.token_data_array_ith(-1);
+        let mut t = None;
+        if self.check_first {
+            let mut free = all.clone();
+            self.rest.apply(&mut free);
+            if let Some(c) = free.selected_token() {
+                let mut one =
+                    LlamaTokenDataArray::new(vec![LlamaTokenData::new(c, 0.0, 0.0)], false);
+                self.grammar.apply(&mut one);
+                if one.data[0].logit().is_finite() {
+                    t = Some(c);
+                }
+            }
+        }
+        let t = t.unwrap_or_else(|| {
+            let mut all = all;
+            self.grammar.apply(&mut all);
+            self.rest.apply(&mut all);
+            // Greedy and dist always select; a grammar with no legal token
+            // left has none, and end-of-generation closes the span.
+            all.selected_token().unwrap_or(self.eos)
+        });
+        self.grammar.accept(t);
+        self.rest.accept(t);
+        t
+    }
+}
+
+impl LlamaLm {
+    /// Switch how spans are matched against their grammar (a bench measures
+    /// both on one loaded model).
+    pub fn set_grammar_pick_first(&mut self, on: bool) {
+        self.cfg.grammar_pick_first = on;
+    }
+
+    /// With `one_sentence`, once the text sampled so far holds a whole
+    /// sentence: stream the rest of it, drop what the last token added after
+    /// it (that token was never evaluated), and close the span.
+    fn end_at_sentence(
+        &mut self,
+        bytes: &mut Vec<u8>,
+        piece_start: usize,
+        streamed: usize,
+        grammar: &Grammar,
+        sink: &mut dyn FnMut(&str),
+    ) -> Result<Option<String>, LlmError> {
+        let valid = match std::str::from_utf8(bytes) {
+            Ok(s) => s,
+            Err(e) => std::str::from_utf8(&bytes[..e.valid_up_to()]).expect("checked"),
+        };
+        let Some(cut) = sentence_end(valid) else {
+            return Ok(None);
+        };
+        // The mark was the previous token's last byte at the earliest.
+        let cut = cut.max(piece_start);
+        if cut > streamed {
+            if let Ok(s) = std::str::from_utf8(&bytes[streamed..cut]) {
+                sink(s);
+            }
+        }
+        // The last token's bytes up to the mark are not in the cache yet.
+        let head = std::str::from_utf8(&bytes[piece_start..cut]).unwrap_or("");
+        self.push(&format!("{head}{}", grammar.end))?;
+        bytes.truncate(cut);
+        bytes.extend_from_slice(grammar.end.as_bytes());
+        Ok(Some(String::from_utf8_lossy(bytes).into_owned()))
+    }
+}
+
 impl LanguageModel for LlamaLm {
     fn info(&self) -> ModelInfo {
         ModelInfo {
@@ -452,7 +543,7 @@ impl LanguageModel for LlamaLm {
             .rng_state
             .wrapping_mul(1_664_525)
             .wrapping_add(1_013_904_223);
-        let mut chain = vec![g];
+        let mut chain = Vec::new();
         if !opts.prefer.is_empty() {
             let biases: Vec<LlamaLogitBias> = opts
                 .prefer
@@ -472,9 +563,8 @@ impl LanguageModel for LlamaLm {
             pen.accept_many(self.tokenize(avoid, false));
             chain.push(pen);
         }
-        let mut sampler = if temperature <= 0.0 {
+        if temperature <= 0.0 {
             chain.push(LlamaSampler::greedy());
-            LlamaSampler::chain_simple(chain)
         } else {
             chain.extend([
                 LlamaSampler::top_k(40),
@@ -482,18 +572,31 @@ impl LanguageModel for LlamaLm {
                 LlamaSampler::temp(temperature),
                 LlamaSampler::dist(self.rng_state),
             ]);
-            LlamaSampler::chain_simple(chain)
+        }
+        let mut pick = Pick {
+            grammar: g,
+            rest: LlamaSampler::chain_simple(chain),
+            check_first: self.cfg.grammar_pick_first,
+            eos: self.model.vocab().eos(),
         };
         let mut bytes: Vec<u8> = Vec::new();
         let mut streamed = 0usize;
         let mut complete = false;
         for _ in 0..max_tokens {
-            let t = sampler.sample(&self.ctx, -1);
+            let t = pick.next(&self.ctx);
             if self.model.vocab().is_eog(t) {
                 complete = true;
                 break;
             }
+            let piece_start = bytes.len();
             bytes.extend_from_slice(&self.piece(t));
+            if opts.one_sentence {
+                if let Some(out) =
+                    self.end_at_sentence(&mut bytes, piece_start, streamed, grammar, sink)?
+                {
+                    return Ok(out);
+                }
+            }
             // Stream whole UTF-8 characters only.
             let valid = match std::str::from_utf8(&bytes[streamed..]) {
                 Ok(s) => s.len(),

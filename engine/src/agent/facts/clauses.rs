@@ -147,9 +147,19 @@ pub(super) fn split_at(text: &str, sep: &str) -> Vec<String> {
         if let Some(prev) = out.last_mut() {
             let joined = format!("{prev}{sep}{part}").to_lowercase();
             let (a, b) = (prev.to_lowercase(), part.to_lowercase());
-            if PAIRS
-                .iter()
-                .any(|p| joined.contains(p) && !a.contains(p) && !b.contains(p))
+            // "Short and sweet", "veloce e chiara": two words that judge
+            // one thing; a sport or pastime after "and" is a fact of its own.
+            let one_word = |s: &str| s.split_whitespace().count() == 1;
+            let pair = matches!(sep, " and " | " e ")
+                && one_word(&a)
+                && one_word(&b)
+                && !is_activity_word(&norm(part))
+                && !is_ack(&norm(&a))
+                && !is_ack(&norm(&b));
+            if pair
+                || PAIRS
+                    .iter()
+                    .any(|p| joined.contains(p) && !a.contains(p) && !b.contains(p))
             {
                 prev.push_str(sep);
                 prev.push_str(part);
@@ -159,6 +169,10 @@ pub(super) fn split_at(text: &str, sep: &str) -> Vec<String> {
         out.push(part.to_string());
     }
     out
+}
+
+fn is_activity_word(n: &str) -> bool {
+    super::is_sport(n) || super::is_hobby(n)
 }
 
 /// A sentence's fact-bearing clauses, and all its words.
@@ -387,6 +401,11 @@ pub(super) fn gives_up(norm: &str) -> bool {
                 "gave it up",
                 "gave up",
                 "give it up",
+                "given up",
+                "given it up",
+                // "I've had to give up the badminton".
+                "had to give up",
+                "have to give up",
                 "quit",
                 "stopped",
                 "packed it in",
@@ -396,6 +415,12 @@ pub(super) fn gives_up(norm: &str) -> bool {
                 "ho lasciato",
                 "lasciato perdere",
                 "mollato",
+                // "la corsa l'ho mollata", "l'ho lasciata".
+                "mollata",
+                "mollati",
+                "mollate",
+                "l'ho lasciata",
+                "l'ho lasciato",
             ],
         )
 }

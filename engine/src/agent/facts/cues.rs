@@ -145,6 +145,7 @@ pub(super) const SPORTS: &[&str] = &[
 ];
 
 pub(super) const HOBBIES: &[&str] = &[
+    "leggo",
     "book club",
     "reading group",
     "club del libro",
@@ -371,6 +372,9 @@ pub(super) const PAST: &[&str] = &[
 ];
 
 pub(super) const NONE: &[&str] = &[
+    "nah",
+    "naw",
+    "nope",
     "not rly",
     "nah not",
     "no",
@@ -391,7 +395,14 @@ pub(super) const NONE: &[&str] = &[
     "nulla",
     "non faccio",
     "non ne faccio",
+    "non ne pratico",
     "non pratico",
+    "not sporty",
+    "not very sporty",
+    "not the sporty type",
+    "non sono sportivo",
+    "non sono sportiva",
+    "non sono per niente sportiv*",
     "non gioco",
     "mai",
     "no sport",
@@ -539,6 +550,40 @@ pub(super) const DIFFICULT_MORE: &[&str] = &[
     "tirat*",
     "tirando",
     "capricci",
+    // Strain said the way people say it (written from usage).
+    "kills my",
+    "killing my",
+    "killed my",
+    "wreck*",
+    "destroyed my",
+    "spaccava",
+    "spacca le",
+    "mi spacca",
+    "distrutt*",
+    "a pezzi",
+    "weak spot",
+    "punto debole",
+    "beat me",
+    "beyond me",
+    "is shot",
+    "muddle",
+    "dodgy",
+    "mi girava",
+    "girava la testa",
+    "la sento tutta",
+    "sento tutta",
+    "la sento nelle",
+    "lo sento nelle",
+    "la sento nei",
+    "felt it in my",
+    "brutal",
+    "puffed",
+    "out of breath",
+    "breathless",
+    "senza fiato",
+    "fiatone",
+    "contratt*",
+    "cracks",
 ];
 
 /// Parts of the body: one named with a "not" beside it is a difficulty ("my
@@ -642,6 +687,9 @@ pub(super) const PREAMBLES: &[&str] = &[
     "le premetto",
     "premetto",
     "per la cronaca",
+    "novita",
+    "allora novita",
+    "news",
     "guardi",
     "senta",
     "prima di risponderle",
@@ -668,6 +716,14 @@ pub(super) const PREAMBLES: &[&str] = &[
 /// Difficulty words that are a negation themselves: a "not" beside them
 /// does not turn them round.
 pub(super) const NEGATIVE_FORMS: &[&str] = &[
+    // "sta qui nn la reggo", "le ginocchia non reggevano".
+    "non la reggo",
+    "non lo reggo",
+    "non reggo",
+    "non reggevano",
+    "non reggeva",
+    "non regge",
+    "non reggono",
     "proprio non mi viene",
     "non mi viene proprio",
     "non mi veniva",
@@ -814,6 +870,10 @@ pub(super) const ACKS: &[&str] = &[
     "molto",
     "ciao",
     "hi",
+    "hiya",
+    "hey",
+    "heya",
+    "howdy",
     "hello",
     "buongiorno",
     "salve",
@@ -846,6 +906,14 @@ pub(super) const ACKS: &[&str] = &[
     "are",
     "sounds",
     "good",
+    // "ok fair", "fair enough": granting the robot's answer a point.
+    "fair",
+    "enough",
+    "true",
+    "noted",
+    "gotcha",
+    "understood",
+    "alright",
 ];
 
 /// Clauses that hedge or close an answer and state nothing of their own
@@ -1162,6 +1230,8 @@ pub(super) const NEGATIVE: &[&str] = &[
     "nemmeno",
     "macche",
     "no",
+    "naw",
+    "nae",
     "never",
     "mai",
     "nope",
@@ -1370,6 +1440,14 @@ pub(super) const WISH: &[&str] = &[
     "would like",
     "i want",
     "i wish",
+    // "Would've liked a harder one", "could be a bit quicker".
+    "would've liked",
+    "wouldve liked",
+    "would have liked",
+    "could be a bit",
+    "could be more",
+    "avrei voluto",
+    "avrei preferito",
     "next time",
     "vorrei",
     "prossima volta",

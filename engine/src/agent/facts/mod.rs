@@ -8,6 +8,7 @@
 
 mod clauses;
 mod cues;
+mod lexicon;
 pub mod reader;
 mod talk;
 
@@ -65,15 +66,21 @@ impl Facts {
     }
 }
 
+/// A sport named: from the dialogues' lists or the world's.
+pub(super) fn is_sport(n: &str) -> bool {
+    has(n, SPORTS) || has(n, SPORTS_MORE) || has(n, lexicon::SPORTS_WIDE)
+}
+
+/// A pastime named: from the dialogues' lists or the world's.
+pub(super) fn is_hobby(n: &str) -> bool {
+    has(n, HOBBIES) || has(n, lexicon::HOBBIES_WIDE)
+}
+
 /// Whether an answer to the sports question answers it ("no" does; "bananas
 /// are my favourite colour" does not).
 fn answers_sports(text: &str) -> bool {
     let n = norm(text);
-    has(&n, SPORTS)
-        || has(&n, SPORTS_MORE)
-        || has(&n, HOBBIES)
-        || has(&n, NONE)
-        || has(&n, ACTIVITY)
+    is_sport(&n) || is_hobby(&n) || has(&n, NONE) || has(&n, ACTIVITY)
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -121,15 +128,17 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
         let past_opening = sentence.first().is_some_and(|p| {
             has(&p.norm, PAST)
                 && !has(&p.norm, &["was", "did", "played", "ho fatto"])
-                && !has(&p.norm, SPORTS)
-                && !has(&p.norm, SPORTS_MORE)
+                && !is_sport(&p.norm)
                 && words_count(&p.norm) <= 3
         });
         // "I bowled in a league for twenty years, but I gave it up": the
-        // clauses before a giving-up are about the past.
+        // clauses before a giving-up are about the past; not when it names
+        // its own sport ("I still cycle, but I've had to give up the squash").
         let given_up: Vec<&str> = match sentence.iter().rposition(|p| gives_up(&p.norm)) {
-            Some(i) => sentence[..i].iter().map(|p| p.norm.as_str()).collect(),
-            None => Vec::new(),
+            Some(i) if !is_sport(&sentence[i].norm) => {
+                sentence[..i].iter().map(|p| p.norm.as_str()).collect()
+            }
+            _ => Vec::new(),
         };
         let topic_filed = std::cell::Cell::new(false);
         let groups = group(&sentence, true, |p| {
@@ -143,9 +152,9 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
             }
             // "Two classes at a gym": where the yoga was, not a sport.
             let at_a_place = has(n, SOME_EXPERIENCE) && has(n, PLACES);
-            let sport = (has(n, SPORTS) || has(n, SPORTS_MORE)) && !(yoga_topic && at_a_place);
+            let sport = is_sport(n) && !(yoga_topic && at_a_place);
             // "Yoga? Mai. Preferisco leggere.": a pastime closes the topic.
-            if yoga_topic && !sport && !has(n, HOBBIES) {
+            if yoga_topic && !sport && !is_hobby(n) {
                 // One fact: the clauses after the first are its details.
                 return (!topic_filed.replace(true) || starts_anew(n)).then_some(Profile::Yoga);
             }
@@ -159,7 +168,7 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
                         // "Da ragazza facevo atletica": a sport's past, unless
                         // the sport's word is where ("lezioni in palestra") or
                         // the stretching is the experience.
-                        && (!(has(n, SPORTS) || has(n, SPORTS_MORE))
+                        && (!is_sport(n)
                             || at_a_place
                             || has(n, &["stretch*"]))
                     // At the yoga question a pastime and nothing of yoga
@@ -171,7 +180,7 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
                     || (asked == Some(Slot::Yoga)
                         && nth == 0
                         && !sport
-                        && !has(n, HOBBIES)
+                        && !is_hobby(n)
                         // "Poi ho dovuto smettere per il gomito": the end of
                         // a sport told before, no yoga.
                         && !gives_up(n)))
@@ -192,7 +201,7 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
                 Some(Profile::Past)
             } else if sport && !has(n, NONE) {
                 Some(Profile::Current)
-            } else if has(n, HOBBIES) && !has(n, NONE) {
+            } else if is_hobby(n) && !has(n, NONE) {
                 Some(Profile::Hobby)
             } else if has(n, NONE) && has(n, &["sport", "sports", "sport*"]) {
                 Some(Profile::NoSport)
@@ -287,7 +296,7 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
         // and the sports question is still open.
         Some(Slot::Sports)
             if (answers_sports(text) || none_said)
-                && !(yoga_seen && !sport_seen && !none_said && !has(&all, HOBBIES)) =>
+                && !(yoga_seen && !sport_seen && !none_said && !is_hobby(&all)) =>
         {
             if none_said && !current_filed {
                 // "No sport, but I paint": the hobby does not answer for sport.

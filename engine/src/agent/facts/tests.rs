@@ -37,6 +37,8 @@ fn cues_are_written_as_normalised_words() {
         MADE_IT,
         BODY_PARTS,
         PREAMBLES,
+        lexicon::SPORTS_WIDE,
+        lexicon::HOBBIES_WIDE,
     ] {
         for cue in list {
             let bare = cue.trim_end_matches('*');
@@ -344,4 +346,60 @@ fn echoed_topics_was_then_and_details_in_their_own_sentence() {
         Some(Slot::Sports),
     );
     assert_eq!(filled, vec![Slot::Yoga], "{f:?}");
+}
+
+#[test]
+fn sports_given_up_strain_wishes_and_judging_pairs() {
+    let mut f = Facts::default();
+    capture(
+        &mut f,
+        "I still cycle to work, but I've had to give up the squash.",
+        Some(Slot::Sports),
+    );
+    assert_eq!(f.current_sports.len(), 1, "{f:?}");
+    assert_eq!(f.past_sports.len(), 1, "{f:?}");
+    let mut f = Facts::default();
+    capture(
+        &mut f,
+        "Il tennis l'ho mollato anni fa.",
+        Some(Slot::Sports),
+    );
+    assert!(f.current_sports.is_empty(), "{f:?}");
+    assert_eq!(f.past_sports.len(), 1, "{f:?}");
+    let mut f = Facts::default();
+    capture(
+        &mut f,
+        "Hey, I do orienteering with a club.",
+        Some(Slot::Sports),
+    );
+    assert_eq!(
+        f.current_sports,
+        vec!["I do orienteering with a club".to_string()],
+        "{f:?}"
+    );
+    // Strain in everyday words, during the training and in the feedback.
+    let mut f = Facts::default();
+    capture_talk(&mut f, "this one is wrecking my lower back", false);
+    capture_talk(&mut f, "la schiena è a pezzi", false);
+    capture_talk(&mut f, "questa non la reggo", false);
+    assert_eq!(f.difficulties.len(), 3, "{f:?}");
+    // A wish is feedback even with a difficulty word in it; two words
+    // that judge together stay together.
+    let mut f = Facts::default();
+    capture_talk(
+        &mut f,
+        "Nice and calm. I would have liked a harder finish, though.",
+        true,
+    );
+    assert!(f.difficulties.is_empty(), "{f:?}");
+    assert!(f.feedback.iter().any(|x| x == "Nice and calm"), "{f:?}");
+    assert_eq!(f.feedback.len(), 2, "{f:?}");
+    // No sport, said as not being sporty.
+    let mut f = Facts::default();
+    capture(
+        &mut f,
+        "Oh, I'm not sporty at all, I'm afraid.",
+        Some(Slot::Sports),
+    );
+    assert_eq!(f.current_sports, vec!["none".to_string()], "{f:?}");
 }
