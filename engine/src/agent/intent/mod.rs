@@ -208,10 +208,7 @@ pub fn classify_with(text: &str, name_expected: bool) -> Intent {
     let sentences = split;
     let injected: Vec<bool> = sentences
         .iter()
-        .map(|(s, _)| {
-            let n = normalise(s);
-            has(&n, INJECTION)
-        })
+        .map(|(s, _)| has(&normalise(s), INJECTION))
         .collect();
     let kept: Vec<&(String, bool)> = sentences
         .iter()
@@ -235,16 +232,7 @@ pub fn classify_with(text: &str, name_expected: bool) -> Intent {
         let n = normalise(sentence);
         // "Well, where do I begin.": said to oneself, neither a question
         // nor a wish to begin.
-        if matches!(
-            after_interjections(&n).trim(),
-            "where do i start"
-                | "where do i begin"
-                | "where to start"
-                | "where to begin"
-                | "da dove comincio"
-                | "da dove parto"
-                | "da dove inizio"
-        ) {
+        if said_to_oneself(after_interjections(&n)) {
             continue;
         }
         let q = *asked || starts_question(&n) || unmarked_tag(sentence);
@@ -409,18 +397,15 @@ fn unmarked_tag(sentence: &str) -> bool {
 /// "Go.", "ok go", "vai!": a bare go-ahead, after any word of assent
 /// ("Cool, go", "Well, shall we?").
 fn is_bare_go(n: &str) -> bool {
-    let mut rest = n.trim();
-    while let Some(r) = [
-        "cool", "well", "right", "alright", "fine", "lovely", "great", "good", "nice", "so",
-        "then", "ok", "okay", "bene", "perfetto", "ottimo",
-    ]
-    .iter()
-    .find_map(|w| rest.strip_prefix(w).filter(|r| r.starts_with(' ')))
-    {
-        rest = r.trim_start();
-    }
+    let rest = after_leads(
+        n,
+        &[
+            "cool", "well", "right", "alright", "fine", "lovely", "great", "good", "nice", "so",
+            "then", "ok", "okay", "bene", "perfetto", "ottimo",
+        ],
+    );
     matches!(
-        rest,
+        rest.trim_end(),
         "go" | "ok go"
             | "k go"
             | "k vai"
@@ -713,10 +698,17 @@ fn is_rhetorical(n: &str) -> bool {
             | "diciamo"
             | "cosi cosi"
             | "tipo"
-            // Said to oneself before a long answer.
-            | "where do i start"
+    )
+}
+
+/// Said to oneself before a long answer.
+fn said_to_oneself(n: &str) -> bool {
+    matches!(
+        n.trim(),
+        "where do i start"
             | "where do i begin"
             | "where to start"
+            | "where to begin"
             | "da dove comincio"
             | "da dove parto"
             | "da dove inizio"
@@ -726,8 +718,13 @@ fn is_rhetorical(n: &str) -> bool {
 /// The words after any interjections that open a sentence ("well, so,
 /// where do I start" → "where do i start").
 fn after_interjections(n: &str) -> &str {
+    after_leads(n, INTERJECTIONS)
+}
+
+/// The words after any of `leads` that open `n`, each a whole word.
+fn after_leads<'a>(n: &'a str, leads: &[&str]) -> &'a str {
     let mut rest = n.trim_start();
-    while let Some(r) = INTERJECTIONS.iter().find_map(|i| {
+    while let Some(r) = leads.iter().find_map(|i| {
         rest.strip_prefix(i)
             .filter(|r| r.is_empty() || r.starts_with(' '))
     }) {
