@@ -39,12 +39,7 @@ fn run(part: &str, print: bool) -> (f64, f64, usize, usize) {
         let mut by_cat: BTreeMap<String, (usize, usize)> = BTreeMap::new();
         for q in qs.iter() {
             let q: &Question = q;
-            let opts = AskOpts {
-                method: Method::GraphQuery,
-                user: None,
-                k: 4,
-                history: false,
-            };
+            let opts = opts(Method::GraphQuery);
             let answer = match answer_by_code(&mem, None, &q.question, &opts) {
                 Some(Ok(a)) => a.answer,
                 Some(Err(e)) => format!("error: {e}"),
@@ -80,6 +75,17 @@ fn run(part: &str, print: bool) -> (f64, f64, usize, usize) {
 }
 
 /// The dev fixtures ingested into a home of their own, with no model.
+/// A question about everyone, as `tutor ask` asks it by default.
+fn opts(method: Method) -> AskOpts {
+    AskOpts {
+        method,
+        user: None,
+        k: 4,
+        history: false,
+        lines: tutor_engine::memory::rag::focus::LINES,
+    }
+}
+
 fn dev_memory() -> (tempfile::TempDir, Memory) {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/fixtures/paper/dev");
     let home = tempfile::tempdir().unwrap();
@@ -115,12 +121,7 @@ fn counting_listing_and_named_person_questions_are_answered_exactly() {
 fn people_are_resolved_by_name_and_strangers_are_named() {
     let (_home, mem) = dev_memory();
     for method in Method::ALL {
-        let opts = AskOpts {
-            method,
-            user: None,
-            k: 4,
-            history: false,
-        };
+        let opts = opts(method);
         let a = answer_by_code(
             &mem,
             None,
@@ -175,10 +176,20 @@ fn unwritten_shapes_are_left_to_the_model() {
     use tutor_engine::memory::planner::{people_named, plan, Understood, Who};
     let g = mem.graph.graph();
     for q in [
-        "Who doesn't play football?",
+        "Who doesn't play football anymore?",
+        "Who has never played football?",
+        "Who did not do the albero pose correctly?",
         "How many beginners play tennis?",
         "Who else plays tennis besides Sofia Ferraro?",
         "Which poses did Sofia not do correctly?",
+        // Two conditions, or a second one the code has no filter for: the
+        // first one alone was answered as exact (2026-12-25).
+        "Which people never did yoga and are advanced?",
+        "Which people play tennis and also run?",
+        "Who is neither a beginner nor advanced?",
+        "Who enjoys reading and cooking?",
+        "Is anyone who is interested in reading also interested in cooking?",
+        "Who is a beginner but speaks Italian?",
     ] {
         assert_eq!(plan(g, &mem.resolver, q, None), None, "{q}");
     }
@@ -202,5 +213,59 @@ fn unwritten_shapes_are_left_to_the_model() {
     match plan(g, &mem.resolver, "Which sports does Sofia like?", None) {
         Some(Understood::Planned(p)) => assert!(p.cypher.contains("PRACTISES"), "{}", p.cypher),
         other => panic!("{other:?}"),
+    }
+}
+
+/// "Who does not practise swimming?" is everyone but the swimmers, by code:
+/// the complement of the positive question's rows, for a sport, a pastime, a
+/// language and a level, in both languages.
+#[test]
+fn a_filter_turned_round_lists_everyone_else() {
+    let (_home, mem) = dev_memory();
+    let opts = opts(Method::GraphQuery);
+    let names = |q: &str| -> Vec<String> {
+        let a = answer_by_code(&mem, None, q, &opts)
+            .unwrap_or_else(|| panic!("{q}: not understood"))
+            .unwrap();
+        let mut v: Vec<String> = a
+            .rows
+            .unwrap()
+            .iter()
+            .filter_map(|r| r["name"].as_str().map(str::to_string))
+            .collect();
+        v.sort();
+        v
+    };
+    let everyone: Vec<String> = {
+        let r = mem
+            .graph
+            .query(
+                "MATCH (p:Person) RETURN p.name AS name",
+                &Default::default(),
+            )
+            .unwrap();
+        let mut v: Vec<String> = r
+            .objects()
+            .iter()
+            .filter_map(|r| r["name"].as_str().map(str::to_string))
+            .collect();
+        v.sort();
+        v
+    };
+    for (yes, no) in [
+        ("Who practises swimming?", "Who does not practise swimming?"),
+        ("Who enjoys reading?", "Which people don't enjoy reading?"),
+        (
+            "How many people speak Italian?",
+            "How many people do not speak Italian?",
+        ),
+        ("Who is a beginner?", "Who is not a beginner?"),
+        ("Chi pratica il nuoto?", "Chi non pratica il nuoto?"),
+    ] {
+        let (y, n) = (names(yes), names(no));
+        assert!(!y.is_empty() && !n.is_empty(), "{yes}: {y:?}; {no}: {n:?}");
+        let mut both: Vec<String> = y.iter().chain(&n).cloned().collect();
+        both.sort();
+        assert_eq!(both, everyone, "{yes} / {no}");
     }
 }

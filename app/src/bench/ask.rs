@@ -18,7 +18,10 @@ use tutor_engine::session::Percentiles;
 /// questions about what people said), so the model writes the query or the
 /// answer; each run asks another, as a person would, and the same question
 /// with and without the cache.
-const GRAPH_QUESTIONS: [&str; 10] = [
+/// (Since 2026-12-25 the planner answers a plain negation of one filter
+/// itself, so the first few no longer go to the model; the last four
+/// were added then to keep enough that do.)
+const GRAPH_QUESTIONS: [&str; 14] = [
     "Who does not practise swimming?",
     "Who practises cycling but not running?",
     "Which people do not enjoy painting?",
@@ -29,6 +32,10 @@ const GRAPH_QUESTIONS: [&str; 10] = [
     "Who does not enjoy reading?",
     "Which people play tennis and also run?",
     "Who is neither a beginner nor advanced?",
+    "Who practises more than one sport?",
+    "Which sport do most people practise?",
+    "Who speaks Italian and is a beginner?",
+    "Which people have done yoga before and play football?",
 ];
 const RAG_QUESTIONS: [&str; 10] = [
     "What did people say about the robot?",
@@ -154,7 +161,10 @@ fn measure(
             }
             let cold = first.len() < 2;
             let (s, plain) = ask(h, model, threads, method, q, cold)?;
-            if plain["timings_ms"].get("answer").is_none() {
+            // The model writes the query, the answer, or both; a question
+            // the planner understands needs neither.
+            let t = &plain["timings_ms"];
+            if t.get("answer").is_none() && t.get("write_query").is_none() {
                 println!("  ({method} {q:?}: answered by code, left out)");
                 continue;
             }

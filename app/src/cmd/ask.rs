@@ -23,6 +23,11 @@ pub struct AskArgs {
     /// Summary chunks retrieved by rag and hybrid
     #[arg(long, default_value_t = 4)]
     pub k: usize,
+    /// Lines of the retrieved sessions the model reads when it answers
+    /// (rag, hybrid): the ones nearest the question; 0 gives it the chunks
+    /// whole, as the paper's baseline did
+    #[arg(long, default_value_t = tutor_engine::memory::rag::focus::LINES)]
+    pub lines: usize,
     /// Include facts that later sessions contradicted
     #[arg(long)]
     pub with_history: bool,
@@ -48,6 +53,7 @@ pub fn run(home: &Home, args: AskArgs) -> Result<()> {
         user: args.user.clone(),
         k: args.k,
         history: args.with_history,
+        lines: args.lines,
     };
     let a = answer(
         home,

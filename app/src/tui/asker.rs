@@ -35,6 +35,7 @@ pub fn spawn(home: Home, embed: EmbedArgs, engine: EngineArgs, ui: Ui) -> Sender
                 user: None,
                 k: 4,
                 history: false,
+                lines: tutor_engine::memory::rag::focus::LINES,
             };
             let model = engine.fake_llm.is_none().then_some(&engine);
             for question in rx {

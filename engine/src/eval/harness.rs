@@ -18,6 +18,8 @@ pub struct QaSetup<'a> {
     pub memory: &'a Memory,
     pub embedder: Option<&'a mut dyn Embedder>,
     pub k: usize,
+    /// Lines of the retrieved sessions the answering model reads (0: whole chunks).
+    pub lines: usize,
     /// Everyone in the study, the vocabulary for counted names.
     pub people: Vec<String>,
 }
@@ -41,6 +43,7 @@ pub fn run_one(setup: &mut QaSetup<'_>, q: &Question, method: Method) -> ResultR
         },
         k: setup.k,
         history: false,
+        lines: setup.lines,
     };
     let t = Instant::now();
     let emb: Option<&mut dyn Embedder> = match setup.embedder.as_mut() {

@@ -17,6 +17,7 @@ use std::path::{Path, PathBuf};
 pub mod check;
 pub mod dataset;
 pub mod embed;
+pub mod from_rows;
 pub mod graph;
 pub mod lock;
 pub mod planner;

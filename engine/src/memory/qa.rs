@@ -7,9 +7,9 @@ use crate::memory::embed::Embedder;
 use crate::memory::graph::cypher::{self, QueryOpts};
 use crate::memory::graph::render;
 use crate::memory::graph::schema::Schema;
-use crate::memory::planner;
-use crate::memory::rag::RagError;
+use crate::memory::rag::{focus, RagError};
 use crate::memory::Memory;
+use crate::memory::{from_rows, planner};
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -83,6 +83,10 @@ pub struct AskOpts {
     /// Chunks retrieved by rag and hybrid.
     pub k: usize,
     pub history: bool,
+    /// Lines of the retrieved sessions the model reads when it answers
+    /// (rag, hybrid); 0: the retrieved chunks whole, as the paper's baseline
+    /// gave them.
+    pub lines: usize,
 }
 
 #[derive(Debug, Clone, Default, serde::Serialize)]
@@ -144,7 +148,14 @@ pub fn write_query(
             &SampleOpts::greedy(160),
             &mut |_| {},
         )?;
-        let text = format!("MATCH {}", raw.trim_end_matches("\"}").trim());
+        let mut text = format!("MATCH {}", raw.trim_end_matches("\"}").trim());
+        if cypher::prepare(memory.graph.graph(), &text).is_err() {
+            if let Some(r) = patterns_joined_by_and(&text) {
+                if cypher::prepare(memory.graph.graph(), &r).is_ok() {
+                    text = r;
+                }
+            }
+        }
         match cypher::prepare(memory.graph.graph(), &text) {
             Ok(_) => return Ok((Some(text), None, attempt)),
             Err(e) => {
@@ -163,6 +174,39 @@ pub fn write_query(
     }
     let (text, msg) = last_err.expect("two failed attempts");
     Ok((Some(text), Some(msg), 2))
+}
+
+/// "MATCH (p)-[:PRACTISES]->(s) AND (p)-[:ENJOYS]->(h) RETURN …": two
+/// patterns joined by AND, as the 0.5B model writes a question with two
+/// conditions, mean the two patterns of one MATCH; with a comma the query
+/// is valid and needs no second attempt (~3 s of sampling).
+fn patterns_joined_by_and(q: &str) -> Option<String> {
+    // ASCII upper case keeps every byte where it was.
+    let upper = q.to_ascii_uppercase();
+    let end = [" WHERE ", " RETURN ", " WITH "]
+        .iter()
+        .filter_map(|k| upper.find(k))
+        .min()
+        .unwrap_or(q.len());
+    let mut out = String::with_capacity(q.len());
+    let mut rest = &q[..end];
+    let mut changed = false;
+    while let Some(i) = rest.to_ascii_uppercase().find(" AND ") {
+        let before = rest[..i].trim_end();
+        let after = rest[i + 5..].trim_start();
+        if before.ends_with(')') && after.starts_with('(') {
+            out.push_str(before);
+            out.push_str(", ");
+            changed = true;
+            rest = after;
+        } else {
+            out.push_str(&rest[..i + 5]);
+            rest = &rest[i + 5..];
+        }
+    }
+    out.push_str(rest);
+    out.push_str(&q[end..]);
+    changed.then_some(out)
 }
 
 /// The person a question is about: the one asked for, else the one person
@@ -383,6 +427,8 @@ pub fn ask_by_model(
         None => None,
     };
     let mut parts: Vec<String> = Vec::new();
+    // A count or a list the query's rows say whole: no model answers it.
+    let mut by_rows: Option<String> = None;
     if matches!(opts.method, Method::GraphQuery | Method::Hybrid) {
         let t = Instant::now();
         let (query, err, attempts) = write_query(llm, memory, question, opts.user.as_deref())?;
@@ -405,6 +451,7 @@ pub fn ask_by_model(
                     .query(a.query.as_deref().expect("a query"), &qo)
                 {
                     Ok(r) => {
+                        by_rows = from_rows::answer(question, &r);
                         let mut shown = r.clone();
                         shown.rows.truncate(MAX_ROWS_IN_CONTEXT);
                         parts.push(format!(
@@ -441,24 +488,38 @@ pub fn ask_by_model(
         let t = Instant::now();
         let hits = rag.search(question, &qv, user.as_deref(), opts.k)?;
         a.timings_ms.insert("retrieve".into(), ms(t));
-        let chunks: Vec<String> = hits
-            .iter()
-            .map(|h| {
-                format!(
-                    "[{} / session {}]\n{}",
-                    h.chunk.user, h.chunk.session, h.chunk.text
-                )
-            })
-            .collect();
+        let chunks: Vec<String> = if opts.lines == 0 {
+            hits.iter()
+                .map(|h| {
+                    format!(
+                        "[{} / session {}]\n{}",
+                        h.chunk.user, h.chunk.session, h.chunk.text
+                    )
+                })
+                .collect()
+        } else {
+            let t = Instant::now();
+            let kept = focus::focus(rag, emb, &qv, &hits, opts.lines)?;
+            a.timings_ms.insert("focus".into(), ms(t));
+            kept.iter().map(focus::Focused::render).collect()
+        };
         parts.push(if chunks.is_empty() {
             "No summary matched.".to_string()
         } else {
             chunks.join("\n\n")
         });
     }
-    let (context, truncated) = cut(&parts.join("\n\n"), MAX_CONTEXT_CHARS);
+    // The answer is sampled inside a JSON string whose grammar ends at a
+    // double quote: a quoted pose name copied from the context ("ruota")
+    // ended the answer there ("…when he pushed up into the").
+    let (context, truncated) = cut(&parts.join("\n\n").replace('"', "'"), MAX_CONTEXT_CHARS);
     a.context = context;
     a.context_truncated = truncated;
+    if let Some(answer) = by_rows {
+        a.answer = answer;
+        a.timings_ms.insert("total".into(), ms(total));
+        return Ok(a);
+    }
     let t = Instant::now();
     let system = ANSWER_PROMPT
         .replace("{method}", opts.method.as_str())
@@ -477,4 +538,20 @@ pub fn ask_by_model(
     a.timings_ms.insert("answer".into(), ms(t));
     a.timings_ms.insert("total".into(), ms(total));
     Ok(a)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::patterns_joined_by_and as join;
+
+    #[test]
+    fn two_patterns_joined_by_and_are_one_match() {
+        assert_eq!(
+            join("MATCH (p:Person)-[:PRACTISES]->(s:Sport {name: 'tennis'}) AND (p)-[:ENJOYS]->(h) RETURN p.name").as_deref(),
+            Some("MATCH (p:Person)-[:PRACTISES]->(s:Sport {name: 'tennis'}), (p)-[:ENJOYS]->(h) RETURN p.name")
+        );
+        // AND in WHERE is Cypher's own.
+        assert_eq!(join("MATCH (p) WHERE p.a = 1 AND (p.b = 2) RETURN p"), None);
+        assert_eq!(join("MATCH (p {name: 'Zoë'}) RETURN p"), None);
+    }
 }

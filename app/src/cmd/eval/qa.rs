@@ -65,6 +65,11 @@ pub struct QaArgs {
     /// Summary chunks retrieved by rag and hybrid
     #[arg(long, default_value_t = 4)]
     pub k: usize,
+    /// Lines of the retrieved sessions the model reads when it answers
+    /// (rag, hybrid): the ones nearest the question; 0 gives it the chunks
+    /// whole, as the paper's baseline did
+    #[arg(long, default_value_t = tutor_engine::memory::rag::focus::LINES)]
+    pub lines: usize,
     #[command(flatten)]
     pub embed: EmbedArgs,
     #[command(flatten)]
@@ -309,6 +314,7 @@ pub fn run(home: &Home, args: QaArgs) -> Result<()> {
             .as_mut()
             .map(|e| e.as_mut() as &mut dyn tutor_engine::memory::embed::Embedder),
         k: args.k,
+        lines: args.lines,
         people,
     };
     let mut rows: Vec<ResultRow> = Vec::new();

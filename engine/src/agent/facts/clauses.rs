@@ -197,6 +197,31 @@ pub(super) fn introduces(p: &Piece) -> bool {
             && intent::extract_name(&p.text).is_some_and(|n| p.text.contains(&n)))
 }
 
+/// "Interessante.", "Oh, I see.": a reaction to the robot's words and
+/// nothing else.
+pub(super) fn is_reaction(norm: &str) -> bool {
+    let mut rest = format!(" {} ", norm.trim());
+    // Longest first: "how interesting" before "interesting".
+    let mut cues: Vec<&str> = REACTIONS.to_vec();
+    cues.sort_by_key(|c| std::cmp::Reverse(c.len()));
+    let mut found = false;
+    for c in cues {
+        let pat = format!(" {c} ");
+        while rest.contains(&pat) {
+            rest = rest.replacen(&pat, " ", 1);
+            found = true;
+        }
+    }
+    // "Oh yes" answers; "ah ok, interesting" does not.
+    found
+        && rest.split_whitespace().all(|w| {
+            matches!(
+                w,
+                "ok" | "okay" | "well" | "right" | "bene" | "allora" | "dunque" | "very" | "molto"
+            )
+        })
+}
+
 pub(super) fn is_ack(norm: &str) -> bool {
     intent::is_filler(norm) || norm.split_whitespace().all(|w| ACKS.contains(&w))
 }
@@ -332,7 +357,14 @@ fn kin_lead(norm: &str) -> bool {
         _ => return false,
     };
     let kin = kin.trim_end_matches("'s").trim_end_matches('\'');
-    MINE.contains(&poss) && KIN.contains(&kin)
+    // "The wife does parkrun every Saturday": British English says "the"
+    // for the closest of one's people.
+    let the_kin = poss == "the"
+        && matches!(
+            kin,
+            "wife" | "missus" | "husband" | "hubby" | "kids" | "boys" | "girls" | "lads"
+        );
+    (MINE.contains(&poss) && KIN.contains(&kin)) || the_kin
 }
 
 pub(super) fn words_count(s: &str) -> usize {

@@ -145,6 +145,15 @@ pub(super) const SPORTS: &[&str] = &[
 ];
 
 pub(super) const HOBBIES: &[&str] = &[
+    // "I restore old radios", "I fix up old motorbikes in the garage":
+    // mending old things as a pastime.
+    "restore*",
+    "fix up old",
+    "fixing up old",
+    "do up old",
+    "doing up old",
+    "speedcubing",
+    "rubik*",
     "leggo",
     "book club",
     "reading group",
@@ -815,6 +824,40 @@ pub(super) const POSITIVE: &[&str] = &[
 ];
 
 /// A whole clause of these words only acknowledges; it states nothing.
+/// Words that react to what the robot said ("Interessante.", "I see."):
+/// said right after a question, they answer nothing.
+pub(super) const REACTIONS: &[&str] = &[
+    "interesting",
+    "interessante",
+    "curioso",
+    "affascinante",
+    "fascinating",
+    "capisco",
+    "ho capito",
+    "i see",
+    "got it",
+    "understood",
+    "makes sense",
+    "ha senso",
+    "wow",
+    "cool",
+    "neat",
+    "ah",
+    "oh",
+    "ahh",
+    "ooh",
+    "haha",
+    "ahah",
+    "ahaha",
+    "davvero interessante",
+    "very interesting",
+    "how interesting",
+    "che interessante",
+    "carino",
+    "simpatico",
+    "funny",
+];
+
 pub(super) const ACKS: &[&str] = &[
     "ok",
     "okay",
@@ -1432,6 +1475,23 @@ pub(super) const DISCOURSE: &[&str] = &[
     "quello si",
     "piano eh",
     "vacci piano",
+    // "Look, can we just crack on?", "Dai, scherzavo.": a turn's opening
+    // or taking back a joke, no fact.
+    "look",
+    "listen",
+    "senti",
+    "dai",
+    "scherzavo",
+    "sto scherzando",
+    "just kidding",
+    "only joking",
+    "i'm joking",
+    "kidding",
+];
+
+/// Words that judge the session badly, alone as well ("Noiosa.").
+pub(super) const DISLIKE: &[&str] = &[
+    "boring", "dull", "tedious", "noios*", "pallos*", "barbos*", "monoton*",
 ];
 
 pub(super) const WISH: &[&str] = &[

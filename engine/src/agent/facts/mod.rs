@@ -14,8 +14,8 @@ mod talk;
 
 use crate::agent::intent::{has, normalise};
 use clauses::{
-    about_someone_else, gives_up, group, is_ack, is_discourse, is_request, norm, starts_anew,
-    statements, tidy_clause, words_count, Piece, Sentence,
+    about_someone_else, gives_up, group, is_ack, is_discourse, is_reaction, is_request, norm,
+    starts_anew, statements, tidy_clause, words_count, Piece, Sentence,
 };
 use cues::*;
 use serde::{Deserialize, Serialize};
@@ -98,6 +98,8 @@ enum Profile {
 pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> {
     let mut filled = Vec::new();
     let all = norm(text);
+    // "Look, can we just crack on?" asks to begin and answers nothing.
+    let request_turn = is_request(text);
     let mut sport_seen = false;
     let mut yoga_seen = false;
     let mut none_said = false;
@@ -181,6 +183,9 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
                         && nth == 0
                         && !sport
                         && !is_hobby(n)
+                        // "Interessante." to the chat's answer before it.
+                        && !is_reaction(n)
+                        && !request_turn
                         // "Poi ho dovuto smettere per il gomito": the end of
                         // a sport told before, no yoga.
                         && !gives_up(n)))

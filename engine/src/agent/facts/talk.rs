@@ -147,7 +147,9 @@ fn is_turned_round(norm: &str) -> bool {
 }
 
 fn is_opinion(norm: &str) -> bool {
-    (has(norm, POSITIVE) && !negated(norm, POSITIVE)) || is_turned_round(norm)
+    (has(norm, POSITIVE) && !negated(norm, POSITIVE))
+        || is_turned_round(norm)
+        || (has(norm, DISLIKE) && !negated(norm, DISLIKE))
 }
 
 /// What the user says during the training and at the feedback question,

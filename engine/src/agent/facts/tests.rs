@@ -119,6 +119,38 @@ fn someone_elses_sport_hedges_and_asides_state_nothing() {
 }
 
 #[test]
+fn reactions_jokes_and_requests_answer_no_yoga_question() {
+    for text in [
+        "Interessante. Dunque: da giovane facevo canottaggio.",
+        "Look, can we just crack on?",
+        "Dai, scherzavo.",
+    ] {
+        let mut f = Facts::default();
+        let filled = capture(&mut f, text, Some(Slot::Yoga));
+        assert!(!filled.contains(&Slot::Yoga), "{text}: {f:?}");
+        assert!(f.yoga_experience.is_empty(), "{text}: {f:?}");
+    }
+    let mut f = Facts::default();
+    capture(&mut f, "Oh yes, a few times.", Some(Slot::Yoga));
+    assert!(!f.yoga_experience.is_empty(), "{f:?}");
+    let mut g = Facts::default();
+    capture(
+        &mut g,
+        "Me? Nothing. The wife does parkrun every Saturday. I fix up old motorbikes in the garage.",
+        Some(Slot::Sports),
+    );
+    assert!(
+        g.current_sports.iter().all(|s| !s.contains("parkrun")),
+        "{g:?}"
+    );
+    assert_eq!(
+        g.hobbies,
+        ["I fix up old motorbikes in the garage"],
+        "{g:?}"
+    );
+}
+
+#[test]
 fn a_yoga_topic_keeps_its_details_together() {
     let mut f = Facts::default();
     let filled = capture(

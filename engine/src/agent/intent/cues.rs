@@ -111,6 +111,9 @@ pub(super) const STOP: &[&str] = &[
     // "Mi sa che per oggi può bastare": enough, said softly.
     "puo bastare",
     "per oggi puo bastare",
+    // "Credo che per oggi possa bastare così."
+    "possa bastare",
+    "potrebbe bastare",
     "direi che basta",
     "direi che puo bastare",
     "ive had enough",

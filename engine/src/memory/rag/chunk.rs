@@ -29,6 +29,33 @@ pub fn split(text: &str, size: usize, overlap: usize) -> Vec<String> {
     out
 }
 
+/// A document joined back from its chunks in order: each chunk starts with
+/// the end of the one before (cut at any character, trimmed), so the longest
+/// end of the text so far that opens the next chunk is laid over it once.
+/// Chunks that share less than a few characters are joined by a line break.
+pub fn join<S: AsRef<str>>(chunks: &[S]) -> String {
+    let mut out = String::new();
+    for c in chunks {
+        let c = c.as_ref();
+        if out.is_empty() {
+            out.push_str(c);
+            continue;
+        }
+        let most = c.len().min(out.len());
+        let shared = (8..=most)
+            .rev()
+            .find(|&l| c.is_char_boundary(l) && out.ends_with(&c[..l]));
+        match shared {
+            Some(l) => out.push_str(&c[l..]),
+            None => {
+                out.push('\n');
+                out.push_str(c);
+            }
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -46,5 +73,17 @@ mod tests {
         }
         assert_eq!(split("short", 500, 50), vec!["short".to_string()]);
         assert!(split("   ", 500, 50).is_empty());
+    }
+
+    #[test]
+    fn chunks_join_back_into_their_text() {
+        let text: String = (0..120)
+            .map(|i| format!("{i}) Field número {i}: «valore {i}».\n\n"))
+            .collect();
+        let c = split(&text, 500, 50);
+        assert!(c.len() >= 4);
+        assert_eq!(join(&c), text.trim());
+        assert_eq!(join(&["one two", "three"]), "one two\nthree");
+        assert_eq!(join::<&str>(&[]), "");
     }
 }

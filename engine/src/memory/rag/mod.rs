@@ -11,6 +11,7 @@
 //! it does not match.
 
 pub mod chunk;
+pub mod focus;
 
 use crate::memory::embed::Embedder;
 use crate::memory::graph::resolve::normalise;

@@ -144,10 +144,9 @@ impl QueryResult {
         let line = |vals: &[String]| {
             vals.iter()
                 .enumerate()
-                .map(|(i, v)| {
-                    let v: String = v.chars().take(60).collect();
-                    format!("{v:<width$}", width = w[i])
-                })
+                // A long value (a list of names) runs past its column
+                // rather than being cut: the answering model reads it.
+                .map(|(i, v)| format!("{v:<width$}", width = w[i]))
                 .collect::<Vec<_>>()
                 .join(" | ")
                 .trim_end()

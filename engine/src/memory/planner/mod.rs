@@ -9,6 +9,8 @@
 //!
 //! A question outside these shapes is left to the model (`None`).
 
+mod negated;
+
 use crate::memory::graph::lexicon::{self, find_all, has_words, HOBBIES, SPORTS};
 use crate::memory::graph::model::Graph;
 use crate::memory::graph::resolve::Resolver;
@@ -309,7 +311,15 @@ fn any(q: &str, list: &[&str]) -> bool {
 
 /// The graph's nodes of `label` that `q` names, by name or key.
 fn named_nodes(g: &Graph, label: &str, q: &str) -> Vec<String> {
-    let mut out: Vec<(usize, String)> = Vec::new();
+    named_spans(g, label, q)
+        .into_iter()
+        .map(|(_, _, k)| k)
+        .collect()
+}
+
+/// Where `q` names the graph's nodes of `label`: (start, end, key), in order.
+fn named_spans(g: &Graph, label: &str, q: &str) -> Vec<(usize, usize, String)> {
+    let mut out: Vec<(usize, usize, String)> = Vec::new();
     for &n in g.with_label(label) {
         let node = &g.nodes[n];
         for form in [node.name().to_lowercase(), node.key().to_string()] {
@@ -317,14 +327,33 @@ fn named_nodes(g: &Graph, label: &str, q: &str) -> Vec<String> {
                 continue;
             }
             if let Some(i) = has_words(q, &form) {
-                if !out.iter().any(|(_, k)| k == node.key()) {
-                    out.push((i, node.key().to_string()));
+                if !out.iter().any(|(_, _, k)| k == node.key()) {
+                    out.push((i, i + form.len(), node.key().to_string()));
                 }
             }
         }
     }
     out.sort();
-    out.into_iter().map(|(_, k)| k).collect()
+    out
+}
+
+/// How many things of one kind `q` names: the lexicon's spans and the
+/// graph's, one for each run of overlapping spans ("films" is one pastime
+/// whether the lexicon says cinema or the graph says films).
+fn things_named(g: &Graph, label: &str, table: &[(&'static str, &[&str])], q: &str) -> usize {
+    let mut spans: Vec<(usize, usize)> = find_all(table, q).iter().map(|h| (h.0, h.1)).collect();
+    spans.extend(named_spans(g, label, q).into_iter().map(|(a, b, _)| (a, b)));
+    spans.sort();
+    let (mut n, mut end) = (0, 0);
+    for (a, b) in spans {
+        if n == 0 || a >= end {
+            n += 1;
+            end = b;
+        } else {
+            end = end.max(b);
+        }
+    }
+    n
 }
 
 /// The pose a question names, as the graph stores it.
@@ -423,7 +452,7 @@ pub fn plan(
         &q,
         &[
             "not", "don't", "doesn't", "didn't", "never", "non", "isn't", "aren't", "haven't",
-            "hasn't", "cannot", "can't", "without", "except",
+            "hasn't", "cannot", "can't", "without", "except", "neither", "nor",
         ],
     );
     // "Who else plays tennis besides Marco?" is about everyone but Marco.
@@ -585,21 +614,17 @@ pub fn plan(
 
     // Questions about everyone.
     if who.is_empty() && people_q {
-        let language = ["italian", "english"].iter().any(|l| q.contains(l));
-        let filters = [
-            level.is_some(),
-            pose.is_some(),
-            !sport_hits.is_empty(),
-            !hobby_hits.is_empty(),
-            language,
-        ]
-        .iter()
-        .filter(|f| **f)
-        .count();
-        // "How many beginners play tennis?": two filters, not written here.
-        if filters > 1 {
-            return None;
-        }
+        let lang = ["italian", "english"]
+            .iter()
+            .find(|l| q.contains(*l))
+            .map(|l| {
+                if *l == "italian" {
+                    "Italian"
+                } else {
+                    "English"
+                }
+            });
+        let language = lang.is_some();
         let never_yoga = q.contains("yoga")
             && any(
                 &q,
@@ -613,8 +638,45 @@ pub fn plan(
                     "new to",
                 ],
             );
-        if negated && !no_sport && !never_yoga {
+        let yoga_before = q.contains("yoga")
+            && any(&q, &["before", "experience", "already", "previous"])
+            && !any(&q, &["pose", "poses"]);
+        // Each sport and pastime named is a filter of its own: "who enjoys
+        // reading and cooking?" answered with the readers was wrong.
+        let filters = [
+            level.is_some(),
+            pose.is_some(),
+            language,
+            no_sport,
+            never_yoga || yoga_before,
+        ]
+        .iter()
+        .filter(|f| **f)
+        .count()
+            + things_named(g, "Sport", SPORTS, &q).min(sport_hits.len())
+            + things_named(g, "Hobby", HOBBIES, &q).min(hobby_hits.len());
+        // "How many beginners play tennis?": two filters, not written here.
+        if filters > 1 || joins_another_condition(&q, &sport_hits, &hobby_hits) {
             return None;
+        }
+        if negated && !no_sport && !never_yoga {
+            use negated::Filter;
+            if !negated::plain_not(&q) || past || pose.is_some() || filters != 1 {
+                return None;
+            }
+            let f = if let Some(l) = level.filter(|_| !any(&q, &["pose", "poses"])) {
+                Filter::Level(l)
+            } else if let Some(s) = sport_hits.first() {
+                Filter::Sport(s)
+            } else if let Some(h) = hobby_hits.first() {
+                Filter::Hobby(h)
+            } else if let Some(l) = lang {
+                Filter::Language(l)
+            } else {
+                return None;
+            };
+            let (cypher, what) = negated::query(f);
+            return people(cypher, what);
         }
         if let Some(l) = level.filter(|_| !any(&q, &["pose", "poses"])) {
             let word = ["beginner", "intermediate", "advanced"][l as usize - 1];
@@ -646,42 +708,19 @@ pub fn plan(
                 "practise no sport".into(),
             );
         }
-        if has_rel("HAS_YOGA_EXPERIENCE", None)
-            && q.contains("yoga")
-            && any(
-                &q,
-                &[
-                    "never",
-                    "no experience",
-                    "first time",
-                    "mai",
-                    "not practised",
-                    "not practiced",
-                    "new to",
-                ],
-            )
-        {
+        if has_rel("HAS_YOGA_EXPERIENCE", None) && never_yoga {
             return people(
                 "MATCH (p:Person)-[r:HAS_YOGA_EXPERIENCE]->(y:YogaExperience) WHERE r.before = false RETURN DISTINCT p.name AS name ORDER BY name".into(),
                 "had never practised yoga before".into(),
             );
         }
-        if has_rel("HAS_YOGA_EXPERIENCE", None)
-            && q.contains("yoga")
-            && any(&q, &["before", "experience", "already", "previous"])
-            && !any(&q, &["pose", "poses"])
-        {
+        if has_rel("HAS_YOGA_EXPERIENCE", None) && yoga_before {
             return people(
                 "MATCH (p:Person)-[r:HAS_YOGA_EXPERIENCE]->(y:YogaExperience) WHERE r.before = true RETURN DISTINCT p.name AS name ORDER BY name".into(),
                 "had practised yoga before".into(),
             );
         }
-        if let Some(lang) = ["italian", "english"].iter().find(|l| q.contains(*l)) {
-            let name = if *lang == "italian" {
-                "Italian"
-            } else {
-                "English"
-            };
+        if let Some(name) = lang {
             return people(
                 format!("MATCH (p:Person)-[:SPEAKS]->(l:Language {{name: '{name}'}}) RETURN DISTINCT p.name AS name ORDER BY name"),
                 format!("speak {name}"),
@@ -819,8 +858,37 @@ pub fn plan(
     None
 }
 
+/// Whether a question about everyone joins a second condition that the
+/// planner found no filter for ("who plays tennis and also runs?", "who is
+/// a beginner but did the tree pose?"): one filter answered alone would be
+/// a wrong list given as exact. Words inside a named sport or pastime
+/// ("arts and crafts") are not joins.
+fn joins_another_condition(q: &str, sports: &[String], hobbies: &[String]) -> bool {
+    let mut rest = format!(" {} ", q.replace(['?', ',', '.', '!', ';'], " "));
+    for name in sports.iter().chain(hobbies) {
+        rest = rest.replace(name.as_str(), " ");
+    }
+    let rest = rest.split_whitespace().collect::<Vec<_>>().join(" ");
+    let rest = format!(" {rest} ");
+    [
+        " and ",
+        " also ",
+        " but ",
+        " as well as ",
+        " or ",
+        " e ",
+        " ed ",
+        " ma ",
+        " anche ",
+        " oppure ",
+        " o ",
+    ]
+    .iter()
+    .any(|j| rest.contains(j))
+}
+
 /// "A, B and C".
-fn and_list(items: &[String]) -> String {
+pub(crate) fn and_list(items: &[String]) -> String {
     match items {
         [] => String::new(),
         [one] => one.clone(),
