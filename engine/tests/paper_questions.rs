@@ -83,6 +83,7 @@ fn opts(method: Method) -> AskOpts {
         k: 4,
         history: false,
         lines: tutor_engine::memory::rag::focus::LINES,
+        query_attempts: tutor_engine::memory::qa::QUERY_ATTEMPTS,
     }
 }
 
@@ -268,4 +269,46 @@ fn a_filter_turned_round_lists_everyone_else() {
         both.sort();
         assert_eq!(both, everyone, "{yes} / {no}");
     }
+}
+
+/// A model-written query: two patterns joined by AND become one MATCH and
+/// its rows say the count and the names; an invalid query is written once
+/// by default and said to have failed, without a model's answer.
+#[test]
+fn model_queries_are_repaired_answered_from_rows_or_said_to_fail() {
+    use serde_json::json;
+    use tutor_engine::memory::qa::ask_by_model;
+    use tutor_engine::testing::llm::FakeLlm;
+    let (_home, mem) = dev_memory();
+    let q = "Who swims and has a hobby?";
+    let mut llm = FakeLlm::new([
+        json!("(p:Person)-[:PRACTISES]->(s:Sport {name: 'swimming'}) AND (p)-[:ENJOYS]->(h:Hobby) RETURN count(DISTINCT p) AS people, collect(DISTINCT p.name) AS names"),
+    ]);
+    let a = ask_by_model(&mut llm, &mem, None, q, &opts(Method::GraphQuery)).unwrap();
+    assert_eq!(a.query_attempts, 1, "{a:?}");
+    assert!(
+        a.query.as_deref().unwrap().contains("}), (p)-[:ENJOYS]"),
+        "{a:?}"
+    );
+    let n = a.rows.as_ref().unwrap()[0]["people"].as_u64().unwrap();
+    assert!(
+        n > 0 && a.answer.starts_with(&format!("{n} people: ")),
+        "{}",
+        a.answer
+    );
+    let bad = json!("(p:Person) WHERE p.name NOT IN (SELECT 1) RETURN p");
+    let mut llm = FakeLlm::new([bad.clone(), bad.clone()]);
+    let a = ask_by_model(&mut llm, &mem, None, q, &opts(Method::GraphQuery)).unwrap();
+    assert!(a.query_error.is_some() && a.query_attempts == 1, "{a:?}");
+    assert!(
+        a.answer.starts_with("I could not turn that question"),
+        "{}",
+        a.answer
+    );
+    assert_eq!(llm.remaining(), 1, "one query written, no answer sampled");
+    let mut two = opts(Method::GraphQuery);
+    two.query_attempts = 2;
+    let mut llm = FakeLlm::new([bad.clone(), bad]);
+    let a = ask_by_model(&mut llm, &mem, None, q, &two).unwrap();
+    assert_eq!((a.query_attempts, llm.remaining()), (2, 0), "{a:?}");
 }

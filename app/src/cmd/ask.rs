@@ -4,6 +4,7 @@ use crate::wiring::embed::{load_embedder, EmbedArgs};
 use crate::wiring::engine::{load_llm_for_questions, EngineArgs};
 use crate::wiring::home::Home;
 use anyhow::{bail, Result};
+use clap::builder::TypedValueParser as _;
 use clap::Args;
 use tutor_engine::memory::embed::Embedder;
 use tutor_engine::memory::qa::{answer_by_code, ask_by_model, Answer, AskOpts, Method};
@@ -28,6 +29,11 @@ pub struct AskArgs {
     /// whole, as the paper's baseline did
     #[arg(long, default_value_t = tutor_engine::memory::rag::focus::LINES)]
     pub lines: usize,
+    /// Queries the model may write for graph-query and hybrid, 1 to 5,
+    /// each after seeing the error of the one before (2: the behaviour
+    /// before 2026-12-25, whose second query was never valid when measured)
+    #[arg(long, default_value_t = tutor_engine::memory::qa::QUERY_ATTEMPTS, value_parser = clap::value_parser!(u8).range(1..=5).map(usize::from))]
+    pub query_attempts: usize,
     /// Include facts that later sessions contradicted
     #[arg(long)]
     pub with_history: bool,
@@ -54,6 +60,7 @@ pub fn run(home: &Home, args: AskArgs) -> Result<()> {
         k: args.k,
         history: args.with_history,
         lines: args.lines,
+        query_attempts: args.query_attempts,
     };
     let a = answer(
         home,

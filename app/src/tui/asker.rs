@@ -36,6 +36,7 @@ pub fn spawn(home: Home, embed: EmbedArgs, engine: EngineArgs, ui: Ui) -> Sender
                 k: 4,
                 history: false,
                 lines: tutor_engine::memory::rag::focus::LINES,
+                query_attempts: tutor_engine::memory::qa::QUERY_ATTEMPTS,
             };
             let model = engine.fake_llm.is_none().then_some(&engine);
             for question in rx {

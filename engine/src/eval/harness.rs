@@ -20,6 +20,8 @@ pub struct QaSetup<'a> {
     pub k: usize,
     /// Lines of the retrieved sessions the answering model reads (0: whole chunks).
     pub lines: usize,
+    /// Queries the model may write for one question (graph-query, hybrid).
+    pub query_attempts: usize,
     /// Everyone in the study, the vocabulary for counted names.
     pub people: Vec<String>,
 }
@@ -44,6 +46,7 @@ pub fn run_one(setup: &mut QaSetup<'_>, q: &Question, method: Method) -> ResultR
         k: setup.k,
         history: false,
         lines: setup.lines,
+        query_attempts: setup.query_attempts,
     };
     let t = Instant::now();
     let emb: Option<&mut dyn Embedder> = match setup.embedder.as_mut() {

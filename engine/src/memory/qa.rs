@@ -87,7 +87,15 @@ pub struct AskOpts {
     /// (rag, hybrid); 0: the retrieved chunks whole, as the paper's baseline
     /// gave them.
     pub lines: usize,
+    /// Queries the model may write for graph-query and hybrid, each after
+    /// seeing the error of the one before.
+    pub query_attempts: usize,
 }
+
+/// One query by default. On 20 questions outside the planner's shapes
+/// (2026-12-25), the 0.5B's second query, written after seeing its
+/// first one's error, was valid 0 times in 8, and it took ~3 s each time.
+pub const QUERY_ATTEMPTS: usize = 1;
 
 #[derive(Debug, Clone, Default, serde::Serialize)]
 pub struct Answer {
@@ -124,13 +132,15 @@ pub fn cypher_prompt() -> String {
 }
 
 /// Ask the model for a query; parse and validate it; on an error, show the
-/// model the error once and ask again.
+/// model the error and ask again, up to `attempts` queries in all.
 pub fn write_query(
     llm: &mut dyn LanguageModel,
     memory: &Memory,
     question: &str,
     user: Option<&str>,
+    attempts: usize,
 ) -> Result<(Option<String>, Option<String>, usize), LlmError> {
+    let attempts = attempts.max(1);
     let q = match user {
         Some(u) => format!("Q: {question} (the person is {u})"),
         None => format!("Q: {question}"),
@@ -140,7 +150,7 @@ pub fn write_query(
         Message::new(Role::User, q),
     ];
     let mut last_err = None;
-    for attempt in 1..=2 {
+    for attempt in 1..=attempts {
         llm.start(&messages)?;
         llm.push("{\"cypher\":\"MATCH ")?;
         let raw = llm.sample(
@@ -172,8 +182,8 @@ pub fn write_query(
             }
         }
     }
-    let (text, msg) = last_err.expect("two failed attempts");
-    Ok((Some(text), Some(msg), 2))
+    let (text, msg) = last_err.expect("every attempt failed");
+    Ok((Some(text), Some(msg), attempts))
 }
 
 /// "MATCH (p)-[:PRACTISES]->(s) AND (p)-[:ENJOYS]->(h) RETURN …": two
@@ -427,16 +437,33 @@ pub fn ask_by_model(
         None => None,
     };
     let mut parts: Vec<String> = Vec::new();
-    // A count or a list the query's rows say whole: no model answers it.
+    // A count or a list the query's rows say whole, or a query that could
+    // not be written: no model answers it.
     let mut by_rows: Option<String> = None;
     if matches!(opts.method, Method::GraphQuery | Method::Hybrid) {
         let t = Instant::now();
-        let (query, err, attempts) = write_query(llm, memory, question, opts.user.as_deref())?;
+        let (query, err, attempts) = write_query(
+            llm,
+            memory,
+            question,
+            opts.user.as_deref(),
+            opts.query_attempts,
+        )?;
         a.timings_ms.insert("write_query".into(), ms(t));
         a.query_attempts = attempts;
         a.query = query;
         match err {
             Some(e) => {
+                // With nothing else to read, the model answered from the
+                // error alone ("The yoga tutor practices swimming and
+                // enjoys reading."): say what happened instead.
+                if opts.method == Method::GraphQuery {
+                    by_rows = Some(
+                        "I could not turn that question into a valid query of the graph; \
+                         try rephrasing it, or ask with --method hybrid or rag."
+                            .to_string(),
+                    );
+                }
                 parts.push(format!("The query failed: {e}"));
                 a.query_error = Some(e);
             }

@@ -6,6 +6,7 @@ use crate::wiring::embed::{load_embedder, EmbedArgs};
 use crate::wiring::engine::{load_llm, load_llm_for_questions, model_path, EngineArgs};
 use crate::wiring::home::Home;
 use anyhow::{anyhow, bail, Context, Result};
+use clap::builder::TypedValueParser as _;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::Value;
@@ -70,6 +71,11 @@ pub struct QaArgs {
     /// whole, as the paper's baseline did
     #[arg(long, default_value_t = tutor_engine::memory::rag::focus::LINES)]
     pub lines: usize,
+    /// Queries the model may write for graph-query and hybrid, 1 to 5,
+    /// each after seeing the error of the one before (2: the behaviour
+    /// before 2026-12-25, whose second query was never valid when measured)
+    #[arg(long, default_value_t = tutor_engine::memory::qa::QUERY_ATTEMPTS, value_parser = clap::value_parser!(u8).range(1..=5).map(usize::from))]
+    pub query_attempts: usize,
     #[command(flatten)]
     pub embed: EmbedArgs,
     #[command(flatten)]
@@ -315,6 +321,7 @@ pub fn run(home: &Home, args: QaArgs) -> Result<()> {
             .map(|e| e.as_mut() as &mut dyn tutor_engine::memory::embed::Embedder),
         k: args.k,
         lines: args.lines,
+        query_attempts: args.query_attempts,
         people,
     };
     let mut rows: Vec<ResultRow> = Vec::new();
