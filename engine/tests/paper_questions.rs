@@ -75,16 +75,8 @@ fn run(part: &str, print: bool) -> (f64, f64, usize, usize) {
 }
 
 /// The dev fixtures ingested into a home of their own, with no model.
-/// A question about everyone, as `tutor ask` asks it by default.
 fn opts(method: Method) -> AskOpts {
-    AskOpts {
-        method,
-        user: None,
-        k: 4,
-        history: false,
-        lines: tutor_engine::memory::rag::focus::LINES,
-        query_attempts: tutor_engine::memory::qa::QUERY_ATTEMPTS,
-    }
+    AskOpts::defaults(method)
 }
 
 fn dev_memory() -> (tempfile::TempDir, Memory) {

@@ -30,14 +30,7 @@ pub fn spawn(home: Home, embed: EmbedArgs, engine: EngineArgs, ui: Ui) -> Sender
         .name("memory-questions".into())
         .spawn(move || {
             let method = Method::GraphQuery;
-            let opts = AskOpts {
-                method,
-                user: None,
-                k: 4,
-                history: false,
-                lines: tutor_engine::memory::rag::focus::LINES,
-                query_attempts: tutor_engine::memory::qa::QUERY_ATTEMPTS,
-            };
+            let opts = AskOpts::defaults(method);
             let model = engine.fake_llm.is_none().then_some(&engine);
             for question in rx {
                 let t = std::time::Instant::now();

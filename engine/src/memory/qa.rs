@@ -92,6 +92,21 @@ pub struct AskOpts {
     pub query_attempts: usize,
 }
 
+impl AskOpts {
+    /// A question about everyone with `tutor ask`'s defaults, for callers
+    /// that have no flags of their own (the console, tests).
+    pub fn defaults(method: Method) -> Self {
+        AskOpts {
+            method,
+            user: None,
+            k: 4,
+            history: false,
+            lines: focus::LINES,
+            query_attempts: QUERY_ATTEMPTS,
+        }
+    }
+}
+
 /// One query by default. On 20 questions outside the planner's shapes
 /// (2026-12-25), the 0.5B's second query, written after seeing its
 /// first one's error, was valid 0 times in 8, and it took ~3 s each time.
