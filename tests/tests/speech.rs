@@ -495,8 +495,11 @@ fn tutor_words_in(h: &str) -> Vec<String> {
 /// Self-voice rejection: the user talks while the tutor's voice plays (0 dB
 /// and −10 dB, 40 and 150 ms of room delay). With the voice taken out, the
 /// transcripts hold the user's words (WER within 10 points of the clean
-/// recordings) and none of the tutor's; the same mixes heard as they are
-/// are the reference, and at 0 dB they let the tutor's words in.
+/// recordings over the four rooms, 15 in each: one room's 52 words move by
+/// 4 points a word, and the Piper voice differs on every run; runs of
+/// 2026-12-25 gave 0.0–9.6 % a room) and none of the tutor's; the same
+/// mixes heard as they are are the reference, and at 0 dB they let the
+/// tutor's words in.
 #[test]
 fn the_tutors_voice_is_taken_out_and_the_user_talking_over_it_is_heard() {
     let _one = real_model_lock();
@@ -506,12 +509,20 @@ fn the_tutors_voice_is_taken_out_and_the_user_talking_over_it_is_heard() {
     let tutor = "Lift both arms above your head, relax your shoulders and keep breathing slowly.";
     let voice = dir.join("voice.wav");
     piper(tutor, &voice, &home);
-    let refs: Vec<String> = sentences().into_iter().take(4).collect();
-    for r in &refs {
-        for w in TUTOR_WORDS {
-            assert!(!r.to_lowercase().contains(w), "{r:?} has the tutor's {w:?}");
-        }
-    }
+    // Eight sentences (52 words): with four (24), the 10-point bound was
+    // two words, and the Piper voice, different on every run, put a room on
+    // either side of it.
+    let refs: Vec<String> = sentences()
+        .into_iter()
+        .filter(|r| tutor_words_in(r).is_empty())
+        .take(8)
+        .collect();
+    assert_eq!(
+        refs.len(),
+        8,
+        "the corpus has eight sentences without the tutor's words"
+    );
+    let all: Vec<usize> = (0..refs.len()).collect();
     let mut reqs = vec![];
     let mut users = vec![];
     for (i, text) in refs.iter().enumerate() {
@@ -563,9 +574,9 @@ fn the_tutors_voice_is_taken_out_and_the_user_talking_over_it_is_heard() {
     };
     let leaked =
         |hyp: &[String]| -> Vec<String> { hyp.iter().flat_map(|h| tutor_words_in(h)).collect() };
-    let (clean, clean_hyp) = score(&[0, 1, 2, 3]);
+    let (clean, clean_hyp) = score(&all);
     eprintln!("clean WER {:.1} %: {clean_hyp:?}", clean * 100.0);
-    let (raw, raw_hyp) = score(&[1000, 1001, 1002, 1003]);
+    let (raw, raw_hyp) = score(&all.iter().map(|i| 1000 + i).collect::<Vec<_>>());
     eprintln!(
         "0 dB, 40 ms, heard as it is: WER {:.1} %, tutor's words {:?}: {raw_hyp:?}",
         raw * 100.0,
@@ -575,8 +586,9 @@ fn the_tutors_voice_is_taken_out_and_the_user_talking_over_it_is_heard() {
         !leaked(&raw_hyp).is_empty() || raw > clean + 0.10,
         "the mix does not trouble the ear as it is: the test shows nothing"
     );
+    let mut pooled = 0.0;
     for (k, (gain, delay)) in conditions.iter().enumerate() {
-        let ids: Vec<usize> = (0..4).map(|i| 100 * (k + 1) + i).collect();
+        let ids: Vec<usize> = all.iter().map(|i| 100 * (k + 1) + i).collect();
         let (w, hyp) = score(&ids);
         let l = leaked(&hyp);
         eprintln!(
@@ -589,10 +601,19 @@ fn the_tutors_voice_is_taken_out_and_the_user_talking_over_it_is_heard() {
             "{gain} dB, {delay} s: the tutor's words got in: {hyp:?}"
         );
         assert!(
-            w <= clean + 0.10,
+            w <= clean + 0.15,
             "{gain} dB, {delay} s: WER {w:.3} against {clean:.3} clean: {hyp:?}"
         );
+        pooled += w / conditions.len() as f64;
     }
+    eprintln!(
+        "voice taken out, all four rooms: WER {:.1} %",
+        pooled * 100.0
+    );
+    assert!(
+        pooled <= clean + 0.10,
+        "WER {pooled:.3} over the four rooms against {clean:.3} clean"
+    );
 }
 
 /// FAKE voice for the live self-voice test: each sentence is a recording

@@ -277,6 +277,12 @@ fn read_requests(track: Arc<Mutex<VoiceTrack>>) -> Receiver<Got> {
             if line.trim().is_empty() {
                 continue;
             }
+            // Stamped with the track held, and put on it before it is let
+            // go: a clip stamped before it is on the track (a sentence's
+            // samples take milliseconds to parse, more when the thread is
+            // put off on busy cores) would be missing from the reference
+            // of a microphone block matched in between.
+            let mut held = track.lock().expect("voice track");
             let at = Instant::now();
             let got = serde_json::from_str::<Request>(&line).map_err(|e| {
                 let shown: String = line.chars().take(200).collect();
@@ -285,10 +291,11 @@ fn read_requests(track: Arc<Mutex<VoiceTrack>>) -> Receiver<Got> {
             match got {
                 Ok(Request::Played { samples }) => {
                     let pcm = samples.iter().map(|&s| s as f32 / 32768.0).collect();
-                    track.lock().expect("voice track").played(at, pcm);
+                    held.played(at, pcm);
                 }
-                Ok(Request::Silenced) => track.lock().expect("voice track").silenced(at),
+                Ok(Request::Silenced) => held.silenced(at),
                 other => {
+                    drop(held);
                     if tx.send(other).is_err() {
                         break;
                     }

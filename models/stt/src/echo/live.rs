@@ -36,6 +36,14 @@ const VOICED: f32 = 1e-7;
 /// louder) passes, and the next 0.25 s pass with them (the soft ends of
 /// words); one much quieter than the voice is not heard over it.
 const RESIDUE: f32 = 0.05;
+/// For the half second after [`TRAIN_BLOCKS`], the filter is still
+/// converging (10–13 dB down where it ends up 30–40), and its residue was
+/// over [`RESIDUE`] in 5 of 8 runs, passing a quarter second of the voice
+/// to the endpointer each time; then a block must be a quarter as loud as
+/// the loudest heard to be the user (a user about as loud as the voice is
+/// half).
+const SETTLE_BLOCKS: usize = 30;
+const RESIDUE_SETTLING: f32 = 0.25;
 const RESIDUE_GAIN: f32 = 0.03;
 /// The loudness envelope's fall a block: 10 dB in half a second.
 const ENVELOPE_FALL: f32 = 0.928;
@@ -247,7 +255,12 @@ impl LiveEcho {
         if learning {
             return vec![0.0; N];
         }
-        if mean_square(&out) >= RESIDUE * self.envelope {
+        let residue = if self.trained < TRAIN_BLOCKS + SETTLE_BLOCKS {
+            RESIDUE_SETTLING
+        } else {
+            RESIDUE
+        };
+        if mean_square(&out) >= residue * self.envelope {
             self.talk = TALK_HOLD;
         } else {
             self.talk = self.talk.saturating_sub(1);
