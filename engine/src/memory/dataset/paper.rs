@@ -163,9 +163,10 @@ fn labelled(line: &str) -> Option<(Meaning, &str)> {
     meaning(label).map(|m| (m, value.trim().trim_matches('*').trim()))
 }
 
-/// A bold heading (`**Training Session:**`) or a Markdown one.
+/// A bold heading (`**Training Session:**`, `**Additional Information**:`)
+/// or a Markdown one.
 fn is_heading(line: &str) -> bool {
-    let t = line.trim();
+    let t = line.trim().trim_end_matches(':');
     (t.starts_with("**") && t.ends_with("**") && labelled(t).is_none()) || t.starts_with('#')
 }
 

@@ -287,6 +287,7 @@ const FREQUENCY_TAIL: &[&str] = &[
     "the",
     "week",
     "weeks",
+    "fortnight",
     "month",
     "months",
     "day",
@@ -430,6 +431,10 @@ fn clauses(sentence: &str) -> Vec<String> {
             " mentre ",
             " però ",
             " anche se ",
+            // "joined his girlfriend at the climbing wall and now climbs
+            // twice a week": someone else, then the user's own sport.
+            " and now ",
+            " e ora ",
         ],
     )
 }
@@ -449,8 +454,19 @@ fn units(sentence: &str) -> Vec<String> {
             " and needed ",
             " and her ",
             " and his ",
+            // "…in his lower back during the ruota and could not keep his
+            // right arm straight in the triangolo": two difficulties.
+            " and could not ",
+            " and couldn't ",
+            " and was unable ",
+            " and struggled ",
+            " and lost ",
+            " and he ",
+            " and she ",
             ", so ",
             " e ha ",
+            " e non riusciva ",
+            " e faticava ",
         ],
     )
 }
@@ -539,6 +555,18 @@ fn is_past(text: &str) -> bool {
     if any_of(text, PAST) {
         return true;
     }
+    // "non corre più", "di non correre più da un mese": "non" and "più"
+    // with the verb between them.
+    let words: Vec<&str> = text.split_whitespace().collect();
+    if words.iter().enumerate().any(|(i, w)| {
+        *w == "non"
+            && words[i + 1..]
+                .iter()
+                .take(3)
+                .any(|w| w.trim_matches(|c: char| !c.is_alphanumeric()) == "più")
+    }) {
+        return true;
+    }
     PAST_VERBS.iter().any(|v| {
         has_words(text, v).is_some_and(|i| {
             let before = text[..i].trim_end();
@@ -582,6 +610,14 @@ fn sports(resolver: &Resolver, clause: &str, field_past: bool, out: &mut Vec<Fac
     let mut hits: Vec<_> = find_all(SPORTS, &c)
         .into_iter()
         .filter(|h| !is_pose_name(resolver, h.2))
+        // "running a Dungeons & Dragons campaign", "runs a bakery": the
+        // verb that has an object, not the sport.
+        .filter(|h| {
+            let form = &c[h.0..h.1];
+            let next = c[h.1..].split_whitespace().next().unwrap_or("");
+            !(matches!(form, "running" | "runs" | "run" | "ran")
+                && matches!(next, "a" | "an" | "the" | "his" | "her" | "their" | "its"))
+        })
         // "climbing at an indoor gym": a place, not a sport.
         .filter(|h| {
             let before: Vec<&str> = c[..h.0].split_whitespace().rev().take(3).collect();
@@ -849,15 +885,21 @@ fn hobby_items(clause: &str, field: bool) -> Vec<String> {
                 .filter_map(|e| p.find(e))
                 .min()
                 .unwrap_or(p.len());
-            p[..end]
-                .trim_matches(|c: char| !c.is_alphanumeric())
-                .to_string()
+            // "attends a class once a week": the item ends where when begins.
+            let p = &p[..end];
+            let end = frequencies(p)
+                .first()
+                .map(|(at, _)| *at)
+                .filter(|&at| at > 0)
+                .unwrap_or(p.len());
+            as_activity(p[..end].trim_matches(|c: char| !c.is_alphanumeric()))
         })
         .filter(|p| {
             let words = p.split_whitespace().count();
             let first = p.split_whitespace().next().unwrap_or("");
             (1..=4).contains(&words)
                 && !says_nothing(p)
+                && !says_when(p)
                 && !p.contains("yoga")
                 && !matches!(
                     p.as_str(),
@@ -882,11 +924,157 @@ fn hobby_items(clause: &str, field: bool) -> Vec<String> {
         .collect()
 }
 
+/// An item that says when or how, not what: "about once a fortnight",
+/// "thursday evenings", a bare "goes", "attends a class" (of what, it does
+/// not say).
+fn says_when(p: &str) -> bool {
+    let first = p.split_whitespace().next().unwrap_or("");
+    let approx = |w: &str| {
+        matches!(
+            w,
+            "about" | "around" | "roughly" | "almost" | "nearly" | "circa" | "quasi"
+        )
+    };
+    frequencies(p)
+        .iter()
+        .any(|(at, _)| p[..*at].split_whitespace().all(approx))
+        || is_when(p)
+        || matches!(p, "goes" | "go" | "does" | "do" | "va" | "fa")
+        || (matches!(
+            first,
+            "attending" | "taking" | "following" | "having" | "doing"
+        ) && matches!(
+            p.split_whitespace().last(),
+            Some("class" | "classes" | "lesson" | "lessons" | "course" | "courses")
+        ))
+}
+
+/// Days and parts of the day, in both languages: an item made of them says
+/// when ("on Monday, Wednesday and Friday" split into items), not what.
+const WHEN_WORDS: &[&str] = &[
+    "monday",
+    "tuesday",
+    "wednesday",
+    "thursday",
+    "friday",
+    "saturday",
+    "sunday",
+    "mondays",
+    "tuesdays",
+    "wednesdays",
+    "thursdays",
+    "fridays",
+    "saturdays",
+    "sundays",
+    "weekend",
+    "weekends",
+    "morning",
+    "mornings",
+    "afternoon",
+    "afternoons",
+    "evening",
+    "evenings",
+    "night",
+    "nights",
+    "lunedì",
+    "martedì",
+    "mercoledì",
+    "giovedì",
+    "venerdì",
+    "sabato",
+    "domenica",
+    "mattina",
+    "pomeriggio",
+    "sera",
+    "weekly",
+    "daily",
+    "occasionally",
+];
+
+fn is_when(item: &str) -> bool {
+    item.split_whitespace()
+        .all(|w| WHEN_WORDS.contains(&w) || matches!(w, "on" | "in" | "the" | "and" | "il" | "la"))
+}
+
+/// An item that opens on a verb the lists do not know, said as the
+/// activity: "brews his own beer" → "brewing beer", "restores old
+/// furniture" → "restoring old furniture", "goes birdwatching" →
+/// "birdwatching". A third-person verb is a first word ending in -s that a
+/// possessive, an article or an adjective follows; anything else stays.
+fn as_activity(item: &str) -> String {
+    let words: Vec<&str> = item.split_whitespace().collect();
+    let [first, rest @ ..] = words.as_slice() else {
+        return item.to_string();
+    };
+    if matches!(*first, "goes" | "go" | "went") && rest.first().is_some_and(|w| w.ends_with("ing"))
+    {
+        return rest.join(" ");
+    }
+    let objecty = |w: &str| {
+        matches!(
+            w,
+            "his"
+                | "her"
+                | "their"
+                | "own"
+                | "a"
+                | "an"
+                | "the"
+                | "old"
+                | "vintage"
+                | "small"
+                | "model"
+                | "home"
+                | "new"
+        )
+    };
+    let verb = first.len() > 3
+        && first.ends_with('s')
+        && !first.ends_with("ss")
+        && !first.ends_with("ics")
+        && rest.first().is_some_and(|w| objecty(w));
+    if !verb {
+        return item.to_string();
+    }
+    let stem = if let Some(s) = first.strip_suffix("ies") {
+        format!("{s}y")
+    } else if ["ches", "shes", "xes", "sses", "oes"]
+        .iter()
+        .any(|e| first.ends_with(e))
+    {
+        first[..first.len() - 2].to_string()
+    } else {
+        first[..first.len() - 1].to_string()
+    };
+    // "restore" → "restoring", "make" → "making"; "see" stays "seeing".
+    let stem = match stem.strip_suffix('e') {
+        Some(s) if !s.ends_with('e') => s.to_string(),
+        _ => stem,
+    };
+    let object: Vec<&str> = rest
+        .iter()
+        .copied()
+        .filter(|w| !matches!(*w, "his" | "her" | "their" | "own" | "a" | "an" | "the"))
+        .collect();
+    let mut out = format!("{stem}ing");
+    for w in object {
+        out.push(' ');
+        out.push_str(w);
+    }
+    out
+}
+
 /// A list item under its stored name: a word of the hobby list in either
 /// language is its English name ("lettura" → reading), and so is an item that
 /// opens on one ("legge molto", "pottery course"); anything else ("bird
 /// photography walks" aside) stays as said.
 fn hobby_name(item: &str) -> String {
+    // "fare puzzle", "guardare serie tv": the light verb before the thing.
+    let item = ["fare ", "guardare ", "doing ", "making "]
+        .iter()
+        .find_map(|v| item.strip_prefix(v))
+        .filter(|rest| HOBBIES.iter().any(|(_, forms)| forms.contains(rest)))
+        .unwrap_or(item);
     let first = item.split_whitespace().next().unwrap_or("");
     HOBBIES
         .iter()
@@ -993,6 +1181,24 @@ fn gist(sentence: &str) -> String {
 /// Whether a yoga-experience sentence says the person had none before.
 fn no_yoga_before(s: &str) -> bool {
     let l = flat(s);
+    // "Apart from the previous session and a few gym classes years ago,
+    // the user has not practised yoga": the exception is the experience.
+    if [
+        "apart from",
+        "except for",
+        "other than",
+        "besides",
+        "a parte",
+        "tranne",
+        "oltre a",
+        "oltre alla",
+        "oltre al",
+    ]
+    .iter()
+    .any(|w| has_words(&l, w).is_some())
+    {
+        return false;
+    }
     [
         "never",
         "no experience",
@@ -1240,6 +1446,24 @@ fn is_difficulty(text: &str) -> bool {
             "tensione",
             "non riusciva",
             "instabile",
+            // fresh2's kinds, in general words.
+            "tightness",
+            "strain",
+            "strained",
+            "twinge",
+            "did not reach",
+            "didn't reach",
+            "could not reach",
+            "lost balance",
+            "lost their balance",
+            "faticava",
+            "faticavano",
+            "perso l'equilibrio",
+            "fa male",
+            "faceva male",
+            "ha fatto male",
+            "hanno fatto male",
+            "tirava",
         ],
     )
 }
@@ -1395,6 +1619,12 @@ fn narrate(resolver: &Resolver, sentence: &str, out: &mut Vec<Fact>) {
                     "done",
                     "course",
                     "corso",
+                    // "has followed a few yoga videos at home".
+                    "videos",
+                    "video",
+                    "app",
+                    "followed",
+                    "seguito",
                 ],
             )
         {
@@ -1578,5 +1808,57 @@ mod tests {
         assert_eq!(f.iter().filter(|f| f.label == "Feedback").count(), 1);
         let y = f.iter().find(|f| f.label == "YogaExperience").unwrap();
         assert_eq!(y.props["before"], json!(true));
+    }
+
+    /// fresh2's shapes, in other words: verbs the lists do not know said as
+    /// the activity, when split from what, "non … più", an exception that
+    /// is the experience, two difficulties joined by "and".
+    #[test]
+    fn unknown_verbs_when_and_exceptions_are_read() {
+        let r = Resolver::new(&crate::trainer::PoseLibrary::embedded());
+        let mut out = Vec::new();
+        file(
+            &r,
+            "hobbies",
+            "The user restores vintage typewriters, goes geocaching and attends a class \
+             once a week; she plays cards on Monday, Wednesday and Friday.",
+            &mut out,
+        );
+        let h = names(&out, "Hobby");
+        assert!(
+            h.contains(&"restoring vintage typewriters".to_string()),
+            "{h:?}"
+        );
+        assert!(h.contains(&"geocaching".to_string()), "{h:?}");
+        for bad in ["attending class", "wednesday", "friday", "once a week"] {
+            assert!(!h.iter().any(|x| x.contains(bad)), "{bad} in {h:?}");
+        }
+        let mut out = Vec::new();
+        file(
+            &r,
+            "current_sports",
+            "L'utente ha detto di non giocare più a tennis da un anno.",
+            &mut out,
+        );
+        let t = out.iter().find(|f| f.name == "tennis").expect("tennis");
+        assert_eq!(t.props["current"], json!(false));
+        let mut out = Vec::new();
+        file(
+            &r,
+            "yoga_experience",
+            "Apart from two classes on holiday, the user has not done yoga.",
+            &mut out,
+        );
+        let y = out.iter().find(|f| f.label == "YogaExperience").unwrap();
+        assert_eq!(y.props["before"], json!(true));
+        let mut out = Vec::new();
+        file(
+            &r,
+            "difficulties",
+            "The user felt a pull in her left calf in the 'albero' and could not keep \
+             her back straight in the 'sedia'.",
+            &mut out,
+        );
+        assert_eq!(out.iter().filter(|f| f.label == "Difficulty").count(), 2);
     }
 }
