@@ -104,6 +104,35 @@ pub fn detect(text: &str) -> Option<Lang> {
     }
 }
 
+/// The days of the week in both languages (Italian with and without the
+/// accent, as people type them): a day says when, never who or what.
+pub const WEEKDAYS: &[&str] = &[
+    "monday",
+    "tuesday",
+    "wednesday",
+    "thursday",
+    "friday",
+    "saturday",
+    "sunday",
+    "lunedi",
+    "martedi",
+    "mercoledi",
+    "giovedi",
+    "venerdi",
+    "lunedì",
+    "martedì",
+    "mercoledì",
+    "giovedì",
+    "venerdì",
+    "sabato",
+    "domenica",
+];
+
+/// A day of the week, or days ("mondays").
+pub fn is_weekday(w: &str) -> bool {
+    WEEKDAYS.contains(&w) || w.strip_suffix('s').is_some_and(|d| WEEKDAYS.contains(&d))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -545,28 +545,10 @@ pub(super) const REQUEST_QUESTION: &[&str] = &[
     "cosa facciamo ora",
 ];
 
-/// Words that follow "I'm" or "sono" without being a name.
+/// Words that follow "I'm" or "sono" without being a name (the days of the
+/// week too: "Yes: Tuesday." answers when, not who; see
+/// [`crate::lang::is_weekday`]).
 pub(super) const NOT_NAMES: &[&str] = &[
-    // "Yes: Tuesday." answers when, not who.
-    "monday",
-    "tuesday",
-    "wednesday",
-    "thursday",
-    "friday",
-    "saturday",
-    "sunday",
-    "lunedi",
-    "martedi",
-    "mercoledi",
-    "giovedi",
-    "venerdi",
-    "lunedì",
-    "martedì",
-    "mercoledì",
-    "giovedì",
-    "venerdì",
-    "sabato",
-    "domenica",
     "ya",
     "yep",
     "yeah",

@@ -979,6 +979,7 @@ pub fn extract_name(text: &str) -> Option<String> {
         letters
             && w.chars().count() >= 2
             && !NOT_NAMES.contains(&l.as_str())
+            && !crate::lang::is_weekday(&l)
             && !crate::lang::is_common_word(&l)
     };
     let clean = |w: &str| {

@@ -949,23 +949,10 @@ fn says_when(p: &str) -> bool {
         ))
 }
 
-/// Days and parts of the day, in both languages: an item made of them says
-/// when ("on Monday, Wednesday and Friday" split into items), not what.
+/// Parts of the day and the week, in both languages (the days are
+/// [`crate::lang::is_weekday`]): an item made of them says when ("on Monday,
+/// Wednesday and Friday" split into items), not what.
 const WHEN_WORDS: &[&str] = &[
-    "monday",
-    "tuesday",
-    "wednesday",
-    "thursday",
-    "friday",
-    "saturday",
-    "sunday",
-    "mondays",
-    "tuesdays",
-    "wednesdays",
-    "thursdays",
-    "fridays",
-    "saturdays",
-    "sundays",
     "weekend",
     "weekends",
     "morning",
@@ -976,13 +963,6 @@ const WHEN_WORDS: &[&str] = &[
     "evenings",
     "night",
     "nights",
-    "lunedì",
-    "martedì",
-    "mercoledì",
-    "giovedì",
-    "venerdì",
-    "sabato",
-    "domenica",
     "mattina",
     "pomeriggio",
     "sera",
@@ -992,8 +972,11 @@ const WHEN_WORDS: &[&str] = &[
 ];
 
 fn is_when(item: &str) -> bool {
-    item.split_whitespace()
-        .all(|w| WHEN_WORDS.contains(&w) || matches!(w, "on" | "in" | "the" | "and" | "il" | "la"))
+    item.split_whitespace().all(|w| {
+        WHEN_WORDS.contains(&w)
+            || crate::lang::is_weekday(w)
+            || matches!(w, "on" | "in" | "the" | "and" | "il" | "la")
+    })
 }
 
 /// An item that opens on a verb the lists do not know, said as the
