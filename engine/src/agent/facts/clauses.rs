@@ -48,9 +48,11 @@ pub(super) fn statements(text: &str) -> Vec<Sentence> {
     // "Yoga? Not really. I went to a class at uni": the echo alone opens
     // the topic of the sentences after it.
     let mut topic_open = false;
-    for (sentence, question) in intent::sentences(text) {
+    let sentences = intent::sentences(text);
+    let orders = intent::said_to_the_robot(&sentences);
+    for ((sentence, question), order) in sentences.into_iter().zip(orders) {
         let whole = norm(&sentence);
-        if intent::is_injection(&whole) {
+        if order {
             continue;
         }
         let mut parts = vec![sentence.clone()];
