@@ -362,11 +362,22 @@ fn check_rag(
             Err(e) => e.to_string(),
         }
     };
-    let i = c.find(
-        &dir,
-        problem,
-        Some("keep what is there aside and rebuild the index from the memory dataset"),
-    );
+    let repair = "keep what is there aside and rebuild the index from the memory dataset";
+    // A session's ingest cut off between the graph's commit and the
+    // index's: its folder is still queued, and the next ingest finishes it.
+    let queued = super::pending(c.home);
+    let i = if queued.is_empty() {
+        c.find(&dir, problem, Some(repair))
+    } else {
+        c.notice(
+            &dir,
+            format!(
+                "{problem}: an ingest was cut off ({} queued; the next session or `tutor memory ingest` finishes it)",
+                queued.len()
+            ),
+            Some(repair),
+        )
+    };
     if !c.repair {
         return Ok(None);
     }

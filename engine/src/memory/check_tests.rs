@@ -176,3 +176,24 @@ fn a_session_still_running_is_not_called_cut_off() {
     let r = check(d.path(), false, None).unwrap();
     assert!(r.findings.iter().any(|f| f.problem.contains("cut off")));
 }
+
+/// A session's ingest killed between the graph's commit and the index's
+/// leaves its folder queued: the missing index is crash residue the next
+/// ingest finishes, not damage; with nothing queued it is damage.
+#[test]
+fn an_index_behind_a_queued_ingest_is_residue() {
+    let d = tempfile::tempdir().unwrap();
+    let home = d.path();
+    home_with_ada(home);
+    std::fs::remove_dir_all(home.join("rag")).unwrap();
+    let r = check(home, false, None).unwrap();
+    assert_eq!(r.unrepaired(), 1, "{:?}", r.findings);
+    crate::memory::set_pending(home, Some(&home.join("memories/ada/s1"))).unwrap();
+    let r = check(home, false, None).unwrap();
+    let f = &r.findings[0];
+    assert!(
+        f.notice && f.problem.contains("ingest was cut off"),
+        "{f:?}"
+    );
+    assert_eq!(r.unrepaired(), 0, "{:?}", r.findings);
+}

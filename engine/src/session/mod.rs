@@ -248,12 +248,15 @@ fn ingest_dir(
     if !dirs.contains(&dir) {
         dirs.push(dir.clone());
     }
+    // Queued while it is ingested: a kill between the graph's commit and
+    // the index's leaves it queued, and the next ingest finishes it (both
+    // steps are idempotent), instead of a graph that knows someone the
+    // index has never heard of.
+    set_pending(&target.home, Some(&dir))?;
     let r = mem
         .ingest(&dirs, &mut ex, emb, &mut |_| {})
         .map_err(queue)?;
-    if !waiting.is_empty() {
-        set_pending(&target.home, None)?;
-    }
+    set_pending(&target.home, None)?;
     Ok(r)
 }
 
