@@ -885,14 +885,11 @@ fn hobby_items(clause: &str, field: bool) -> Vec<String> {
                 .filter_map(|e| p.find(e))
                 .min()
                 .unwrap_or(p.len());
-            // "attends a class once a week": the item ends where when begins.
+            // "attends a class once a week", "chess, about twice a month":
+            // the item ends where when begins (nothing is left of one that
+            // is all when).
             let p = &p[..end];
-            let end = frequencies(p)
-                .first()
-                .map(|(at, _)| *at)
-                .filter(|&at| at > 0)
-                .unwrap_or(p.len());
-            as_activity(p[..end].trim_matches(|c: char| !c.is_alphanumeric()))
+            as_activity(p[..when_starts(p)].trim_matches(|c: char| !c.is_alphanumeric()))
         })
         .filter(|p| {
             let words = p.split_whitespace().count();
@@ -924,21 +921,31 @@ fn hobby_items(clause: &str, field: bool) -> Vec<String> {
         .collect()
 }
 
-/// An item that says when or how, not what: "about once a fortnight",
-/// "thursday evenings", a bare "goes", "attends a class" (of what, it does
-/// not say).
-fn says_when(p: &str) -> bool {
-    let first = p.split_whitespace().next().unwrap_or("");
-    let approx = |w: &str| {
-        matches!(
+/// Where the first frequency phrase of `p` begins, with the "about" or
+/// "roughly" before it; the end of `p` when it has none.
+fn when_starts(p: &str) -> usize {
+    let Some(&(at, _)) = frequencies(p).first() else {
+        return p.len();
+    };
+    let mut start = at;
+    while let Some(w) = p[..start].split_whitespace().last() {
+        if !matches!(
             w,
             "about" | "around" | "roughly" | "almost" | "nearly" | "circa" | "quasi"
-        )
-    };
-    frequencies(p)
-        .iter()
-        .any(|(at, _)| p[..*at].split_whitespace().all(approx))
-        || is_when(p)
+        ) {
+            break;
+        }
+        start = p[..start].trim_end().len() - w.len();
+    }
+    start
+}
+
+/// An item that says when or how, not what: "thursday evenings", a bare
+/// "goes", "attends a class" (of what, it does not say). One that opens on
+/// a frequency was cut to nothing before it came here.
+fn says_when(p: &str) -> bool {
+    let first = p.split_whitespace().next().unwrap_or("");
+    is_when(p)
         || matches!(p, "goes" | "go" | "does" | "do" | "va" | "fa")
         || (matches!(
             first,
@@ -1813,6 +1820,9 @@ mod tests {
             "{h:?}"
         );
         assert!(h.contains(&"geocaching".to_string()), "{h:?}");
+        let mut more = Vec::new();
+        file(&r, "hobbies", "Chess, about twice a month.", &mut more);
+        assert_eq!(names(&more, "Hobby"), ["chess"]);
         for bad in ["attending class", "wednesday", "friday", "once a week"] {
             assert!(!h.iter().any(|x| x.contains(bad)), "{bad} in {h:?}");
         }
