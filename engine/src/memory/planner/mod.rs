@@ -708,16 +708,16 @@ pub fn plan(
                 "practise no sport".into(),
             );
         }
-        if has_rel("HAS_YOGA_EXPERIENCE", None) && never_yoga {
+        // "Never" is asked first: "who had never done yoga before" says both.
+        let before = if never_yoga {
+            Some(false)
+        } else {
+            yoga_before.then_some(true)
+        };
+        if let Some(b) = before.filter(|_| has_rel("HAS_YOGA_EXPERIENCE", None)) {
             return people(
-                "MATCH (p:Person)-[r:HAS_YOGA_EXPERIENCE]->(y:YogaExperience) WHERE r.before = false RETURN DISTINCT p.name AS name ORDER BY name".into(),
-                "had never practised yoga before".into(),
-            );
-        }
-        if has_rel("HAS_YOGA_EXPERIENCE", None) && yoga_before {
-            return people(
-                "MATCH (p:Person)-[r:HAS_YOGA_EXPERIENCE]->(y:YogaExperience) WHERE r.before = true RETURN DISTINCT p.name AS name ORDER BY name".into(),
-                "had practised yoga before".into(),
+                format!("MATCH (p:Person)-[r:HAS_YOGA_EXPERIENCE]->(y:YogaExperience) WHERE r.before = {b} RETURN DISTINCT p.name AS name ORDER BY name"),
+                format!("had {}practised yoga before", if b { "" } else { "never " }),
             );
         }
         if let Some(name) = lang {
