@@ -114,7 +114,9 @@ fn development_summaries_hold_what_was_said() {
         );
     }
     // The bar is 0.95 on unseen dialogues; this guards what the
-    // rules reach on the corpus they were written against: 0.891 / 0.878
+    // rules reach on the corpus they were written against: 0.903 / 0.885
+    // on the 183 dialogues after batch 12 (0.591 / 0.691 before its
+    // rules, 0.939 / 0.887 after); 0.891 / 0.878
     // on the 147 dialogues of 2026-12-25 (batches 8 and 9 joined after
     // their measurements: 0.624 / 0.800 and 0.693 / 0.779 before their
     // rules); 0.896 / 0.880 on the 123 dialogues of 2026-12-22 (fresh batches 5-7 joined after

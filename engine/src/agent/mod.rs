@@ -429,8 +429,11 @@ impl Manager {
             // clauses beside them may.
             Status::FeedbackAsked => {
                 // "No wait, go on, one more won't hurt": the training goes
-                // on, so the words beside the go-on answer no feedback question.
-                facts::capture_talk(&mut wm.facts, user_text, intent != Intent::Ready);
+                // on, so the words beside the go-on answer no feedback
+                // question. With no pose left it cannot ("La prossima voglio
+                // di nuovo la mezza luna" wishes for next time).
+                let goes_on = intent == Intent::Ready && stage::resumable(wm);
+                facts::capture_talk(&mut wm.facts, user_text, !goes_on);
                 facts::capture_past(&mut wm.facts, user_text);
             }
             Status::TrainingStarted | Status::PoseInProgress | Status::TrainingFinished => {

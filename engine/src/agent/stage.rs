@@ -28,7 +28,7 @@ const MODEL_PROFILE_QUESTIONS: u32 = 2;
 
 /// Whether the feedback was asked with poses left (the user stopped), so
 /// a request to go on can take the training up again.
-fn resumable(wm: &WorkingMemory) -> bool {
+pub(super) fn resumable(wm: &WorkingMemory) -> bool {
     wm.stages_by_code && wm.status == Status::FeedbackAsked && !wm.poses_remaining.is_empty()
 }
 

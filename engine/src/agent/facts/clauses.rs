@@ -13,7 +13,7 @@ pub(super) struct Piece {
 }
 
 impl Piece {
-    fn new(text: &str) -> Piece {
+    pub(super) fn new(text: &str) -> Piece {
         let text = tidy_clause(text);
         let norm = norm(&text);
         Piece { text, norm }
@@ -115,7 +115,13 @@ pub(super) fn statements(text: &str) -> Vec<Sentence> {
             // ", which is murder on my back": an aside about the clause before;
             // "I'll tell my daughter": news for someone else, no opinion.
             .filter(|p| !has_lead(&p.norm, ASIDES))
-            .filter(|p| !is_request(&p.text) || is_difficulty(&p.norm))
+            // A wish for next time is kept though it names a pose ("I'll
+            // have a proper go at the last one"); a wish to begin is not.
+            .filter(|p| {
+                !is_request(&p.text)
+                    || is_difficulty(&p.norm)
+                    || has(&p.norm, WISH) && !has(&p.norm, intent::START_WORDS)
+            })
             .filter(|p| !about_the_robot(&p.norm))
             .collect();
         if pieces.is_empty() {
@@ -236,7 +242,37 @@ pub(super) fn is_request(text: &str) -> bool {
 }
 
 pub(super) fn about_the_robot(norm: &str) -> bool {
-    has(norm, SECOND_PERSON) && !has(norm, POSITIVE)
+    // "Un corso di sei mesi": the number six, not "you are".
+    let six = |w: &str| {
+        matches!(
+            w,
+            "mesi"
+                | "anni"
+                | "volte"
+                | "settimane"
+                | "giorni"
+                | "ore"
+                | "minuti"
+                | "km"
+                | "chilometri"
+                | "lezioni"
+                | "persone"
+                | "mese"
+                | "o"
+                | "e"
+                | "sette"
+                | "cinque"
+        )
+    };
+    let words: Vec<&str> = norm.split_whitespace().collect();
+    let kept: Vec<&str> = words
+        .iter()
+        .enumerate()
+        .filter(|(i, w)| !(**w == "sei" && words.get(i + 1).is_some_and(|n| six(n))))
+        .map(|(_, w)| *w)
+        .collect();
+    let n = format!(" {} ", kept.join(" "));
+    has(&n, SECOND_PERSON) && !has(&n, POSITIVE)
 }
 
 /// A clause as a fact: trimmed, leading fillers and pronouns dropped

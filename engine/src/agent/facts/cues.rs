@@ -202,6 +202,11 @@ pub(super) const HOBBIES: &[&str] = &[
     "disegno",
     "cooking",
     "cook",
+    // "Io invece cucino per tutti, d'estate faccio le conserve."
+    "cucino",
+    "conserve",
+    "marmellate",
+    "preserves",
     "baking",
     "cucinare",
     "cucina",
@@ -763,6 +768,8 @@ pub(super) const NEGATORS: &[&str] = &[
 /// they are feedback.
 pub(super) const POSITIVE: &[&str] = &[
     "pleasant",
+    // "You explain things nicely."
+    "nicely",
     "interesting",
     "chill",
     "patient",
@@ -984,6 +991,9 @@ pub(super) const HEDGES: &[&str] = &[
     "i'm afraid",
     "im afraid",
     "i think",
+    "i thought",
+    "i reckon",
+    "i'd say",
     "i guess",
     "i suppose",
     "to be honest",
@@ -1209,6 +1219,9 @@ pub(super) const SESSION_YOGA: &[&str] = &[
 /// Words of some yoga experience (a class, a few times, an app).
 pub(super) const SOME_EXPERIENCE: &[&str] = &[
     "once",
+    // Spoken Italian drops the "u": "na volta in palestra".
+    "na volta",
+    "'na volta",
     "few",
     "some",
     "classes",
@@ -1367,6 +1380,55 @@ pub(super) const STRONG_PAST: &[&str] = &[
 ];
 
 /// A one-word answer to "how was it?" that is an opinion.
+/// A word that judges the session on its own ("Intensa.", "Tough."), said
+/// in the answer to "how was it?" beside other words.
+pub(super) const VERDICTS: &[&str] = &[
+    "intense",
+    "intensa",
+    "intenso",
+    "tough",
+    "tosta",
+    "tosto",
+    "relaxing",
+    "rilassante",
+    "calming",
+    "calm",
+    "tiring",
+    "stancante",
+    "faticosa",
+    "faticoso",
+    "challenging",
+    "impegnativa",
+    "impegnativo",
+    "lovely",
+    "carina",
+    "carino",
+    "bella",
+    "bello",
+    "fun",
+    "divertente",
+    "boring",
+    "noiosa",
+    "noioso",
+    "short",
+    "corta",
+    "breve",
+    "long",
+    "lunga",
+    "easy",
+    "facile",
+    "gentle",
+    "delicata",
+    "perfect",
+    "perfetta",
+    "brilliant",
+    "amazing",
+    "super",
+    "wonderful",
+    "ottima",
+    "fantastica",
+];
+
 pub(super) const FEEDBACK_WORDS: &[&str] = &[
     "fine",
     "ok",
@@ -1495,6 +1557,13 @@ pub(super) const DISLIKE: &[&str] = &[
 ];
 
 pub(super) const WISH: &[&str] = &[
+    // "I'll have a proper go at the last one when my knee's behaving."
+    "have a proper go",
+    "have another go",
+    "i'll have a go",
+    "ci riprovo",
+    "la riprovo",
+    "riprovarci",
     "i'd like",
     "id like",
     "would like",

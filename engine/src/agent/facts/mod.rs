@@ -14,8 +14,8 @@ mod talk;
 
 use crate::agent::intent::{has, normalise};
 use clauses::{
-    about_someone_else, gives_up, group, is_ack, is_discourse, is_reaction, is_request, norm,
-    starts_anew, statements, tidy_clause, words_count, Piece, Sentence,
+    about_someone_else, gives_up, group, has_lead, is_ack, is_discourse, is_reaction, is_request,
+    norm, starts_anew, statements, tidy_clause, words_count, Piece, Sentence,
 };
 use cues::*;
 use serde::{Deserialize, Serialize};
@@ -117,10 +117,30 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
     {
         // Yoga said about this session ("let's start the yoga") is no experience.
         let about_yoga = whole.contains(" yoga ") && !has(&whole, SESSION_YOGA);
-        // What someone else does is not the user's fact.
+        // "I've taken up swimming! Well, my grandson has": the fact before
+        // was someone else's.
+        if let Some(first) = sentence.first() {
+            if takes_it_back(&first.norm) && matches!(last, Some((Profile::Current, _))) {
+                last = None;
+            }
+        }
+        // What someone else does is not the user's fact, nor what the
+        // clauses after them say until the user speaks of themselves ("mio
+        // marito, buonanima, giocava a bocce…, e io…").
+        let mut others = false;
         let sentence: Vec<Piece> = sentence
             .into_iter()
-            .filter(|p| !about_someone_else(&p.norm) && !is_discourse(&p.norm))
+            .filter(|p| {
+                if about_someone_else(&p.norm) {
+                    others = true;
+                    return false;
+                }
+                if others && still_theirs(&p.norm) {
+                    return false;
+                }
+                others = false;
+                !is_discourse(&p.norm)
+            })
             .collect();
         if sentence.is_empty() {
             continue;
@@ -256,10 +276,23 @@ pub fn capture(facts: &mut Facts, text: &str, asked: Option<Slot>) -> Vec<Slot> 
             }
             continue;
         }
+        let mut groups = groups;
+        // "I play squash. Well, I used to…", "gioco a tennis... anzi,
+        // giocavo": the sport just told is the past.
+        let corrected = matches!(
+            (groups.first(), &last),
+            (Some((Profile::Past, t)), Some((Profile::Current, _)))
+                if corrects_to_past(&norm(t))
+        );
+        if corrected {
+            groups.remove(0);
+            if let Some((f, _)) = last.as_mut() {
+                *f = Profile::Past;
+            }
+        }
         if let Some(l) = last.take() {
             filed.push(l);
         }
-        let mut groups = groups;
         last = groups.pop();
         filed.extend(groups);
     }
@@ -374,6 +407,100 @@ const FREQUENCY: &[&str] = &[
 ];
 
 /// "No, three", "anzi no": a correction of the detail before.
+/// "Well, my grandson has", "anzi, lo fa mio figlio": the fact just told
+/// belongs to someone else.
+fn takes_it_back(norm: &str) -> bool {
+    let rest = norm
+        .trim()
+        .trim_start_matches("well ")
+        .trim_start_matches("actually ")
+        .trim_start_matches("anzi ")
+        .trim_start_matches("beh ")
+        .trim_start_matches("no ");
+    let n = format!(" {rest} ");
+    about_someone_else(&n)
+        && words_count(&n) <= 4
+        && matches!(
+            rest.split_whitespace().last(),
+            Some("has" | "does" | "is" | "did" | "ha" | "fa" | "lui" | "lei")
+        )
+}
+
+/// After a clause about someone else, a clause that goes on about them:
+/// an aside ("the show-off", "buonanima") or a verb in the third person
+/// with no subject of its own ("giocava a bocce", "runs ultramarathons",
+/// "torna tutto sudato"). "esco tutte le domeniche", "I swim": the user's.
+fn still_theirs(norm: &str) -> bool {
+    const SELF: &[&str] = &[
+        "i", "i'm", "im", "me", "my", "myself", "io", "mi", "ho", "sono", "we", "noi",
+    ];
+    let words: Vec<&str> = norm.split_whitespace().collect();
+    if words.iter().any(|w| SELF.contains(w)) {
+        return false;
+    }
+    let first = words
+        .iter()
+        .copied()
+        .find(|w| {
+            !matches!(
+                *w,
+                "and"
+                    | "e"
+                    | "also"
+                    | "anche"
+                    | "poi"
+                    | "still"
+                    | "ancora"
+                    | "adesso"
+                    | "now"
+                    | "ora"
+                    | "then"
+                    | "who"
+                    | "che"
+            )
+        })
+        .unwrap_or("");
+    let aside = words.len() <= 2
+        || matches!(
+            first,
+            "the" | "a" | "an" | "il" | "la" | "lo" | "un" | "una" | "uno"
+        );
+    let third_person_en = first.chars().count() > 2
+        && (first.ends_with('s') && !first.ends_with("ss") || first.ends_with("ed"))
+        || matches!(
+            first,
+            "is" | "was" | "has" | "does" | "did" | "goes" | "plays"
+        );
+    let third_person_it = first.chars().count() >= 2
+        && (first.ends_with("ava") || first.ends_with("eva") || first.ends_with('a'))
+        && !first.ends_with("ia");
+    aside || third_person_en || third_person_it
+}
+
+/// A past told as the correction of what was just said: "Well, I used to,
+/// until my elbow packed in", "anzi, giocavo"; not a sport of its own.
+fn corrects_to_past(norm: &str) -> bool {
+    let lead = has_lead(
+        norm,
+        &[
+            "well",
+            "actually",
+            "anzi",
+            "cioe",
+            "or rather",
+            "i mean",
+            "beh",
+            "no",
+            "sorry",
+            "ok",
+        ],
+    ) || has_lead(norm, &["i used to", "used to"]);
+    let imperfect = norm.split_whitespace().any(|w| {
+        w.chars().count() >= 5 && (w.ends_with("avo") || w.ends_with("evo") || w.ends_with("ivo"))
+    });
+    lead && !is_sport(norm) && (has(norm, PAST) || has(norm, PAST_VERBS) || imperfect)
+}
+
 fn is_correction(norm: &str) -> bool {
     has(norm, &["no", "anzi", "actually", "well", "i mean", "cioe"]) && words_count(norm) <= 4
 }

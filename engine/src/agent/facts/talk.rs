@@ -1,7 +1,9 @@
 //! What the user says during the training and at the feedback question:
 //! difficulties and opinions of the session, and past sports volunteered.
 
-use super::clauses::{group, is_discourse, norm, statements, tidy_clause, words_count};
+use super::clauses::{
+    group, has_lead, is_discourse, norm, statements, tidy_clause, words_count, Piece,
+};
 use super::cues::*;
 use super::{capture, Facts};
 use crate::agent::intent::{self, has};
@@ -55,10 +57,56 @@ fn body_let_down(norm: &str) -> bool {
         && negated(norm, BODY_PARTS_AND_AFTER)
 }
 
+/// Words that liken the body to something ("like overcooked spaghetti",
+/// "come due secchi d'acqua", "two rusty springs").
+const SIMILE: &[&str] = &[
+    "feel like",
+    "feels like",
+    "felt like",
+    "like a",
+    "like an",
+    "like two",
+    "like someone",
+    "like i'd",
+    "like i had",
+    "come un",
+    "come una",
+    "come uno",
+    "come due",
+    "come se",
+    "come dei",
+    "come delle",
+    "erano due",
+    "were two",
+    "sono due",
+    "like jelly",
+    "like holding",
+    "like carrying",
+    "like being",
+    "like lead",
+];
+
+/// A simile: one of [`SIMILE`], or "like" before a doing ("like running
+/// uphill").
+fn likens(n: &str) -> bool {
+    let w: Vec<&str> = n.split_whitespace().collect();
+    has(n, SIMILE)
+        || w.windows(2)
+            .any(|p| p[0] == "like" && p[1].ends_with("ing") && p[1].chars().count() > 4)
+}
+
 /// What a part of the body does when it is not well: "the knees grumbled",
 /// "the second one got my shoulder", "la spalla non tiene".
 const COMPLAINTS: &[&str] = &[
     "grumbl*",
+    "burn*",
+    "hate*",
+    "scream*",
+    "pesa*",
+    "pung*",
+    "brucia*",
+    "tira",
+    "tirano",
     "object*",
     "annoy*",
     "suck*",
@@ -159,18 +207,51 @@ fn is_opinion(norm: &str) -> bool {
 pub fn capture_talk(facts: &mut Facts, text: &str, asked: bool) {
     let mut found: Vec<(Talk, String)> = Vec::new();
     for sentence in statements(text) {
-        let pieces: Vec<_> = sentence
+        let mut pieces: Vec<Piece> = Vec::new();
+        for p in sentence
             .pieces
             .into_iter()
             .filter(|p| !is_discourse(&p.norm))
-            .collect();
+        {
+            // "…burned in the second one, like holding shopping bags": the
+            // image belongs to the clause it describes.
+            match pieces.last_mut() {
+                Some(prev) if has_lead(&p.norm, &["like", "come", "as if", "come se"]) => {
+                    *prev = Piece::new(&format!("{}, {}", prev.text, p.text));
+                }
+                _ => pieces.push(p),
+            }
+        }
         found.extend(group(&pieces, false, |p| {
             let n = &p.norm;
-            if is_past_sport(n) || is_own_hobby(n) || has(n, MADE_IT) || has(n, TRY_WISH) {
+            if has_lead(
+                n,
+                &[
+                    "quanto dura",
+                    "quanto durano",
+                    "quanto manca",
+                    "how long",
+                    "how many",
+                ],
+            ) {
+                // "ma quanto dura sta roba": a question typed without its mark.
+                return None;
+            }
+            if is_past_sport(n)
+                || is_own_hobby(n)
+                || has(n, MADE_IT)
+                // "I'd love to try aerial silks", not "I'll have a proper go
+                // at the last one next time".
+                || has(n, TRY_WISH) && (super::is_sport(n) || super::is_hobby(n))
+            {
                 // "I used to swim laps at the Y": a past sport, filed there.
                 // "Ce l'ho fatta": how the pose went. "I'd love to try aerial
                 // silks": a sport wished for, not an opinion of the session.
                 None
+            } else if has(n, BODY_PARTS) && likens(n) && !has(n, WISH) {
+                // "My arms feel like overcooked spaghetti", "le braccia mi
+                // pesano come due secchi d'acqua": the body said as an image.
+                Some(Talk::Hard)
             } else if body_alone(n) {
                 // "Ahi, il ginocchio sinistro": the part named alone.
                 Some(Talk::Hard)
@@ -191,7 +272,12 @@ pub fn capture_talk(facts: &mut Facts, text: &str, asked: bool) {
                 Some(Talk::Hard)
             } else if is_opinion(n) && (asked || words_count(n) >= 2) {
                 Some(Talk::Opinion)
-            } else if asked && (words_count(n) >= 2 || is_opinion(n) || has(n, FEEDBACK_WORDS)) {
+            } else if asked
+                && (words_count(n) >= 2
+                    || is_opinion(n)
+                    || has(n, FEEDBACK_WORDS)
+                    || has(n, VERDICTS))
+            {
                 // Whatever else the answer to "how was it?" says; a word
                 // alone only when it judges ("fun", "piacevole"), not "really"
                 // or "wait".

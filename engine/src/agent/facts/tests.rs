@@ -454,4 +454,84 @@ fn sports_given_up_strain_wishes_and_judging_pairs() {
         Some(Slot::Sports),
     );
     assert_eq!(f.current_sports, vec!["none".to_string()], "{f:?}");
+    // Spoken Italian's "na volta" at the yoga question: once, at the gym.
+    let mut f = Facts::default();
+    let filled = capture(&mut f, "si na volta al centro sportivo", Some(Slot::Yoga));
+    assert!(filled.contains(&Slot::Yoga), "{f:?}");
+    assert!(f.current_sports.is_empty(), "{f:?}");
+}
+
+/// The twelfth batch's kinds of fact, in other words.
+#[test]
+fn images_of_the_body_corrections_and_other_peoples_clauses() {
+    // The body said as an image, in English and Italian, and its simile
+    // kept with it.
+    let mut f = Facts::default();
+    capture_talk(&mut f, "Ugh, my legs feel like wet noodles.", false);
+    capture_talk(&mut f, "la schiena mi brucia come un ferro da stiro", false);
+    capture_talk(
+        &mut f,
+        "Nice one. My calves burned, like running uphill.",
+        true,
+    );
+    assert_eq!(f.difficulties.len(), 3, "{f:?}");
+    assert!(f.difficulties[2].contains("like running uphill"), "{f:?}");
+    assert_eq!(f.feedback, vec!["Nice one".to_string()], "{f:?}");
+    // A one-word verdict beside other words; a plan to retry is feedback;
+    // a hedge alone is nothing; a question without its mark is nothing.
+    let mut f = Facts::default();
+    capture_talk(&mut f, "Tosta. Però mi è servita.", true);
+    capture_talk(
+        &mut f,
+        "Calmer than I feared, I reckon. I'll have another go at the twist some day.",
+        true,
+    );
+    capture_talk(&mut f, "ma quanto manca ancora", false);
+    assert_eq!(f.feedback.len(), 4, "{f:?}");
+    assert!(f.feedback.iter().all(|x| x != "I reckon"), "{f:?}");
+    assert!(f.difficulties.is_empty(), "{f:?}");
+    // "Sei" is six before months.
+    let mut f = Facts::default();
+    capture(
+        &mut f,
+        "Sì, sei mesi in un centro vicino a casa.",
+        Some(Slot::Yoga),
+    );
+    assert_eq!(f.yoga_experience.len(), 1, "{f:?}");
+    assert!(f.yoga_experience[0].contains("sei mesi"), "{f:?}");
+    // A sport taken back as the past, or as someone else's.
+    let mut f = Facts::default();
+    capture(
+        &mut f,
+        "I run marathons. Actually, I used to, before the knee op. Now I just walk the dog.",
+        Some(Slot::Sports),
+    );
+    assert!(
+        f.past_sports.iter().any(|x| x.contains("marathons")),
+        "{f:?}"
+    );
+    assert!(
+        f.current_sports.iter().all(|x| !x.contains("marathons")),
+        "{f:?}"
+    );
+    let mut f = Facts::default();
+    capture(
+        &mut f,
+        "Faccio nuoto... anzi, lo facevo, prima del trasloco.",
+        Some(Slot::Sports),
+    );
+    assert!(f.past_sports.iter().any(|x| x.contains("nuoto")), "{f:?}");
+    assert!(f.current_sports.is_empty(), "{f:?}");
+    let mut f = Facts::default();
+    capture(&mut f, "I've started rowing! Well, my daughter has.", None);
+    assert!(f.current_sports.is_empty(), "{f:?}");
+    // A relative named, then what they do in clauses without a subject.
+    let mut f = Facts::default();
+    capture(
+        &mut f,
+        "My brother, the show-off, runs ultramarathons every month, and I do a bit of gardening.",
+        Some(Slot::Sports),
+    );
+    assert!(f.current_sports.is_empty(), "{f:?}");
+    assert_eq!(f.hobbies.len(), 1, "{f:?}");
 }

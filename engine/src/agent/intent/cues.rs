@@ -98,6 +98,10 @@ pub(super) const STOP: &[&str] = &[
     "im done",
     "i am done",
     "i've had enough",
+    // "I think I'd better sit the rest of this out."
+    "sit the rest",
+    "sit out the rest",
+    "sit the remaining",
     // The body's limit, said of it: "my knees have had about as much as
     // they're going to take".
     "had about as much as",
@@ -210,6 +214,21 @@ pub(super) const SKIP: &[&str] = &[
     "give this one a miss",
     "give it a miss",
     "the next one a miss",
+    // "Give that next one a miss": any one given a miss.
+    "one a miss",
+    // "I think I'll leave the last one for today."
+    "leave the last one",
+    "leave the next one",
+    "leave this one",
+    "leave that one",
+    "sit this one out",
+    "sit that one out",
+    "sit the next one out",
+    "lascerei perdere",
+    "la lascio perdere",
+    "la lascerei",
+    "lasciamo perdere questa",
+    "questa la lascio",
     "the last one a miss",
     "questa proprio no",
     "questa no grazie",
@@ -282,6 +301,20 @@ pub(super) const READY: &[&str] = &[
     "si parte",
     "partiamo pure",
     "procedi pure",
+    // The formal "Lei": "Proceda pure", "prosegua", "vada avanti".
+    "proceda",
+    "prosegua",
+    "vada pure",
+    "vada avanti",
+    "continui pure",
+    "cominci pure",
+    "inizi pure",
+    "mi mostri",
+    // "Anzi no, aspetta, facciamone un'altra." Not "ancora una" or "one
+    // more" alone: "ancora una cosa", "one more thing" announce a remark.
+    "facciamone",
+    "ancora una posizione",
+    "one more pose",
     "andiamo pure",
     "iniziamo pure",
     "comincia pure",
@@ -374,6 +407,13 @@ pub(super) const QUESTION_START: &[&str] = &[
     // "u got a name", "you ever been to Italy": asked without the auxiliary.
     "you got",
     "you ever",
+    // Scots: "Will ye remember me?" ("ye" alone is often "yeah").
+    "will ye",
+    "can ye",
+    "do ye",
+    "are ye",
+    "did ye",
+    "would ye",
     "got any",
     "what",
     "wot",
