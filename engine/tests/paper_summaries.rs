@@ -366,14 +366,17 @@ fn paper_summaries_are_read_faithfully() {
     // 2026-12-25.
     let fresh2 = run("fresh2", true);
     // Written on 2026-12-25 the same way: measured, never tuned on.
-    let fresh3 = run("fresh3", false);
+    let fresh3 = run("fresh3", true);
+    // Written after fresh3 the same way: measured, never tuned on.
+    let fresh4 = run("fresh4", false);
     let (dr, dp) = totals(&dev);
     let (hr, hp) = totals(&held);
     let (fr, fp) = totals(&fresh);
     let (f2r, f2p) = totals(&fresh2);
     let (f3r, f3p) = totals(&fresh3);
+    let (f4r, f4p) = totals(&fresh4);
     println!(
-        "\nall fields: dev recall {dr:.3} precision {dp:.3}; held recall {hr:.3} precision {hp:.3}; fresh recall {fr:.3} precision {fp:.3}; fresh2 recall {f2r:.3} precision {f2p:.3}; fresh3 recall {f3r:.3} precision {f3p:.3}"
+        "\nall fields: dev recall {dr:.3} precision {dp:.3}; held recall {hr:.3} precision {hp:.3}; fresh recall {fr:.3} precision {fp:.3}; fresh2 recall {f2r:.3} precision {f2p:.3}; fresh3 recall {f3r:.3} precision {f3p:.3}; fresh4 recall {f4r:.3} precision {f4p:.3}"
     );
     for (field, x) in &dev {
         if ["name", "language", "level", "poses"].contains(field) {
@@ -388,6 +391,7 @@ fn paper_summaries_are_read_faithfully() {
         ("fresh", &fresh),
         ("fresh2", &fresh2),
         ("fresh3", &fresh3),
+        ("fresh4", &fresh4),
     ] {
         for (field, x) in tally {
             if ["name", "language", "level", "poses"].contains(field) {

@@ -13,6 +13,30 @@
 /// The lists were made broad from general knowledge on 2026-12-25, not
 /// from the fixtures, so a reader meets sports it has never seen.
 pub const SPORTS: &[(&str, &[&str])] = &[
+    // Kinds named before the sport they are a kind of, so their words claim
+    // the span first ("rows with a pilot gig club" is gig rowing).
+    (
+        "open-water swimming",
+        &[
+            "open-water swimming",
+            "open water swimming",
+            "open-water swim",
+            "sea swimming",
+            "wild swimming",
+            "nuoto in acque libere",
+        ],
+    ),
+    ("gig rowing", &["pilot gig", "gig rowing", "gig club"]),
+    (
+        "outrigger canoeing",
+        &[
+            "outrigger canoe",
+            "outrigger canoeing",
+            "outrigger",
+            "va'a",
+            "waka ama",
+        ],
+    ),
     (
         "table tennis",
         &[
@@ -330,6 +354,8 @@ pub const SPORTS: &[(&str, &[&str])] = &[
         "climbing",
         &[
             "climbing gym",
+            "bouldering gym",
+            "bouldering wall",
             "climbing wall",
             "rock climbing",
             "sport climbing",
@@ -1091,6 +1117,43 @@ pub const SPORTS: &[(&str, &[&str])] = &[
 /// Hobbies and interests whose Italian words differ from the English,
 /// ordered as [`SPORTS`] is ("crossword puzzles" before "puzzles").
 pub const HOBBIES: &[(&str, &[&str])] = &[
+    // Kinds named before the hobby they are a kind of (see SPORTS).
+    (
+        "choir singing",
+        &[
+            "community choir",
+            "church choir",
+            "in a choir",
+            "a choir",
+            "the choir",
+            "choir",
+            "nel coro",
+            "in un coro",
+            "coro",
+        ],
+    ),
+    (
+        "ship modelling",
+        &[
+            "models of sailing ships",
+            "models of ships",
+            "model ships",
+            "ship models",
+            "modellismo navale",
+            "navimodellismo",
+        ],
+    ),
+    (
+        "viticulture",
+        &[
+            "vineyard",
+            "vigneto",
+            "vigna",
+            "viticulture",
+            "viticoltura",
+            "winegrowing",
+        ],
+    ),
     (
         "colouring books",
         &[
@@ -1474,6 +1537,12 @@ pub const HOBBIES: &[(&str, &[&str])] = &[
             "woodworking",
             "woodwork",
             "carpentry",
+            "builds his own furniture",
+            "builds her own furniture",
+            "own furniture",
+            "furniture making",
+            "makes furniture",
+            "builds furniture",
             "falegnameria",
             "lavorazione del legno",
             "lavorare il legno",
@@ -1703,6 +1772,11 @@ pub const HOBBIES: &[(&str, &[&str])] = &[
             "stargazing",
             "astronomy",
             "astronomia",
+            "astronomer",
+            "astronomo",
+            "astronoma",
+            "telescope",
+            "telescopio",
         ],
     ),
     ("astrology", &["astrology", "astrologia"]),

@@ -636,6 +636,9 @@ fn sports(resolver: &Resolver, clause: &str, field_past: bool, out: &mut Vec<Fac
             i += 1;
         }
     }
+    // "rows with a pilot gig club": the kind said beside the sport is the sport.
+    let names: Vec<&str> = hits.iter().map(|h| h.2).collect();
+    hits.retain(|h| !names.iter().any(|o| o.ends_with(&format!(" {}", h.2))));
     for p in pieces(&c, &hits) {
         if about_someone_else(p.around) || is_wish(p.around) || any_of(p.around, NOT_DOING) {
             continue;
@@ -737,6 +740,13 @@ const HOBBY_LEADS: &[&str] = &[
     "spends most weekends",
     "spends weekends",
     "spends his free time",
+    "spends his time",
+    "spends her time",
+    "spends their time",
+    "spends most evenings",
+    "spends most of her free time",
+    "spends most of his free time",
+    "passa il tempo",
     "spends her free time",
     "spends their free time",
     "spends time",
@@ -1066,10 +1076,17 @@ fn hobby_name(item: &str) -> String {
         .filter(|rest| HOBBIES.iter().any(|(_, forms)| forms.contains(rest)))
         .unwrap_or(item);
     let first = item.split_whitespace().next().unwrap_or("");
-    HOBBIES
+    if let Some(name) = HOBBIES
         .iter()
         .find(|(_, forms)| forms.contains(&item))
-        .or_else(|| HOBBIES.iter().find(|(_, forms)| forms.contains(&first)))
+        .map(|(name, _)| name.to_string())
+        .or_else(|| craft_name(item))
+    {
+        return name;
+    }
+    HOBBIES
+        .iter()
+        .find(|(_, forms)| forms.contains(&first))
         .map(|(name, _)| name.to_string())
         .or_else(|| {
             find_all(HOBBIES, item)
@@ -1078,6 +1095,137 @@ fn hobby_name(item: &str) -> String {
                 .map(|h| h.2.to_string())
         })
         .unwrap_or_else(|| item.to_string())
+}
+
+/// A craft said as a verb and what it works on: "restores antique clocks"
+/// → "antique clock restoration", "keeping a few hens" → "hen keeping",
+/// "colleziona francobolli" → stamp collecting (the thing names the hobby
+/// when the lists know it). `None` when the first word is no such verb.
+fn craft_name(item: &str) -> Option<String> {
+    let mut words = item.split_whitespace();
+    let verb = words.next()?;
+    let (_, noun) = CRAFTS.iter().find(|(forms, _)| forms.contains(&verb))?;
+    let rest: Vec<&str> = words.collect();
+    let object = rest.join(" ");
+    // Italian names the thing only ("colleziona francobolli": stamp
+    // collecting, even from a weak form); in English the lists' hobby counts
+    // only if it is this craft ("restores old motorbikes" is no motorcycling).
+    let italian = verb.ends_with('a') || verb.ends_with("are") || verb.ends_with("ere");
+    if let Some(&(_, _, name)) = find_all(HOBBIES, &object)
+        .iter()
+        .find(|h| italian || h.2.ends_with(noun) || CRAFT_HOBBIES.contains(&h.2))
+    {
+        return Some(name.to_string());
+    }
+    if italian {
+        return None;
+    }
+    let mut kept: Vec<String> = Vec::new();
+    for w in rest {
+        if matches!(
+            w,
+            "for" | "with" | "in" | "at" | "on" | "from" | "to" | "of" | "by" | "when" | "while"
+        ) {
+            break;
+        }
+        if matches!(
+            w,
+            "a" | "an"
+                | "the"
+                | "some"
+                | "few"
+                | "several"
+                | "her"
+                | "his"
+                | "their"
+                | "own"
+                | "old"
+                | "little"
+                | "small"
+        ) {
+            continue;
+        }
+        kept.push(w.to_string());
+    }
+    let last = kept.last_mut()?;
+    if let Some(stem) = last.strip_suffix("ies") {
+        *last = format!("{stem}y");
+    } else if last.len() > 3 && last.ends_with('s') && !last.ends_with("ss") {
+        last.pop();
+    }
+    Some(format!("{} {noun}", kept.join(" ")))
+}
+
+/// Hobbies that are a craft themselves: "builds his own furniture" is
+/// woodworking, where "restores old motorbikes" is no motorcycling.
+const CRAFT_HOBBIES: &[&str] = &[
+    "woodworking",
+    "ship modelling",
+    "model making",
+    "beekeeping",
+    "viticulture",
+    "gardening",
+    "pottery",
+    "bookbinding",
+    "knitting",
+    "sewing",
+    "jewellery making",
+];
+
+/// Craft verbs and the noun of their craft ([`craft_name`]).
+const CRAFTS: &[(&[&str], &str)] = &[
+    (
+        &["restore", "restores", "restoring", "restaura", "restaurare"],
+        "restoration",
+    ),
+    (
+        &[
+            "repair",
+            "repairs",
+            "repairing",
+            "fixes",
+            "fixing",
+            "ripara",
+            "riparare",
+        ],
+        "repair",
+    ),
+    (
+        &[
+            "build",
+            "builds",
+            "building",
+            "makes",
+            "making",
+            "costruisce",
+            "costruire",
+        ],
+        "making",
+    ),
+    (&["keeps", "keeping", "alleva", "allevare"], "keeping"),
+    (
+        &[
+            "collect",
+            "collects",
+            "collecting",
+            "colleziona",
+            "collezionare",
+        ],
+        "collecting",
+    ),
+    (&["grows", "growing", "coltiva", "coltivare"], "growing"),
+    (&["breeds", "breeding"], "breeding"),
+    (&["carves", "carving"], "carving"),
+    (&["binds", "binding"], "binding"),
+    (&["brews", "brewing"], "brewing"),
+];
+
+/// A name [`craft_name`] made: the thing, then the craft's noun.
+fn craft_made(name: &str) -> bool {
+    name.contains(' ')
+        && CRAFTS
+            .iter()
+            .any(|(_, noun)| name.ends_with(&format!(" {noun}")))
 }
 
 /// Words that say the hobby is not done: "doesn't knit", "non legge più".
@@ -1122,11 +1270,28 @@ fn hobbies(resolver: &Resolver, clause: &str, field: bool, out: &mut Vec<Fact>) 
         if near.iter().any(|w| NEAR_NEGATIONS.contains(w)) {
             continue;
         }
+        // "restores old motorbikes", "colleziona francobolli": the word is
+        // what a craft works on, or the craft's verb, named above.
+        let crafted = c[..s]
+            .split_whitespace()
+            .rev()
+            .take(3)
+            .any(|w| CRAFTS.iter().any(|(forms, _)| forms.contains(&w)))
+            || CRAFTS.iter().any(|(forms, _)| forms.contains(&&c[s..e]));
+        if crafted {
+            continue;
+        }
         names.push(name.to_string());
     }
+    // "sings in a community choir": choir singing, not singing beside it.
+    let all = names.clone();
+    names.retain(|n| !all.iter().any(|o| o.ends_with(&format!(" {n}"))));
     for name in names {
-        // A sport in a hobby list is filed as a sport by the sports pass.
-        if is_pose_name(resolver, &name) || !find_all(SPORTS, &name).is_empty() {
+        // A sport in a hobby list is filed as a sport by the sports pass
+        // ("motorbike restoration" is no sport).
+        if is_pose_name(resolver, &name)
+            || !craft_made(&name) && !find_all(SPORTS, &name).is_empty()
+        {
             continue;
         }
         if !out.iter().any(|f| f.label == "Hobby" && f.name == name) {
@@ -1707,6 +1872,52 @@ mod tests {
     }
 
     #[test]
+    fn crafts_are_named_by_what_they_work_on() {
+        let r = Resolver::default();
+        let mut out = Vec::new();
+        file(
+            &r,
+            "hobbies",
+            "The user restores old motorbikes and keeps a few chickens. L'utente colleziona francobolli.",
+            &mut out,
+        );
+        assert_eq!(
+            names(&out, "Hobby"),
+            [
+                "motorbike restoration",
+                "chicken keeping",
+                "stamp collecting"
+            ]
+        );
+    }
+
+    /// fresh3's shapes, in other words: a kind of a sport or hobby said
+    /// beside it, a sport's place after its name, an agent noun.
+    #[test]
+    fn kinds_places_and_agent_nouns() {
+        let r = Resolver::new(&crate::trainer::PoseLibrary::embedded());
+        let mut out = Vec::new();
+        file(
+            &r,
+            "current_sports",
+            "She rows in a pilot gig crew on Fridays, does wild swimming in the summer and goes to a bouldering gym.",
+            &mut out,
+        );
+        assert_eq!(
+            names(&out, "Sport"),
+            ["gig rowing", "open-water swimming", "climbing"]
+        );
+        let mut out = Vec::new();
+        file(
+            &r,
+            "hobbies",
+            "He is a keen amateur astronomer and sings in the church choir.",
+            &mut out,
+        );
+        assert_eq!(names(&out, "Hobby"), ["astronomy", "choir singing"]);
+    }
+
+    #[test]
     fn past_sports_and_no_sport() {
         let r = Resolver::default();
         let mut out = Vec::new();
@@ -1816,7 +2027,7 @@ mod tests {
         );
         let h = names(&out, "Hobby");
         assert!(
-            h.contains(&"restoring vintage typewriters".to_string()),
+            h.contains(&"vintage typewriter restoration".to_string()),
             "{h:?}"
         );
         assert!(h.contains(&"geocaching".to_string()), "{h:?}");
