@@ -48,14 +48,17 @@ fn bench_speech(home: &Home, args: &SenseArgs, tmp: &Path) -> Result<()> {
         wavs.push(w);
     }
     // tiny.en with whisper's full 30 s window is the reference the cut
-    // window is measured against.
-    for (id, full) in [
-        ("whisper-tiny.en", false),
-        ("whisper-tiny.en", true),
-        ("whisper-base", false),
+    // window is measured against; the 10 s floor, the reference of the 6 s
+    // one (the default since 2026-12-25).
+    for (id, full, floor) in [
+        ("whisper-tiny.en", false, None),
+        ("whisper-tiny.en", false, Some(10.0)),
+        ("whisper-tiny.en", true, None),
+        ("whisper-base", false, None),
     ] {
         let a = SenseArgs {
             stt_model: Some(id.into()),
+            stt_window_floor_s: floor.or(args.stt_window_floor_s),
             ..args.clone()
         };
         let mut cmd = stt_command(home, &a, None)?;
@@ -88,10 +91,10 @@ fn bench_speech(home: &Home, args: &SenseArgs, tmp: &Path) -> Result<()> {
             .map(|s| s.as_str())
             .zip(hyps.iter().map(|s| s.as_str())));
         let p = Percentiles::of(&latency);
-        let id = if full {
-            format!("{id} (30 s window)")
-        } else {
-            id.to_string()
+        let id = match (full, a.stt_window_floor_s) {
+            (true, _) => format!("{id} (30 s window)"),
+            (false, Some(f)) => format!("{id} ({f} s floor)"),
+            (false, None) => id.to_string(),
         };
         println!(
             "stt {id:<31} threads {}  RTF {:.3} ({:.1} s audio in {:.1} s)  WER {:.1}%  end-of-speech→final median {:.0} ms p95 {:.0} ms (incl. {:.0} ms VAD hangover)  load {:.2} s",

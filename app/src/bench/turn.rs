@@ -5,10 +5,11 @@
 //! child with Silero VAD) in real time; the transcripts drive a real session
 //! (the manager, the LLM where the design uses it); each reply's first
 //! audio is then timed on Piper, as sessions speak it (first clause alone).
-//! The references, in the same run: the same pipeline with answers sampled
-//! whole before their first sentence is kept (`--answer-one-sentence off`),
-//! the pipeline as it was before that and before evaluating ahead
-//! (`--evaluate-ahead off --stt-no-early-final`), and the earlier pipeline,
+//! The references, in the same run: the same pipeline with whisper's final
+//! pass on a 10 s window as before (`--stt-window-floor-s 10`), the pipeline
+//! as it was before sampling to the first sentence and evaluating ahead
+//! (`--evaluate-ahead off --stt-no-early-final --answer-one-sentence off`,
+//! 10 s window), and the earlier pipeline,
 //! where the model chooses each stage and writes every reply (`--stages
 //! model`).
 //!
@@ -338,11 +339,9 @@ pub fn run(
         };
         let mut pipelines = vec![("code", live.clone())];
         if reference {
-            // The same pipeline, answers sampled whole before the first
-            // sentence is kept: what sampling to the first sentence gives.
-            let mut whole = live;
-            whole.answer_one_sentence = Toggle::Off;
-            pipelines.push(("code, answers whole", whole));
+            // The same pipeline with whisper's window floor as it was (10 s):
+            // what the smaller window gives.
+            pipelines.push(("code, 10 s window", live));
             let mut e = engine.clone();
             e.evaluate_ahead = Some(Toggle::Off);
             e.answer_one_sentence = Toggle::Off;
@@ -354,13 +353,19 @@ pub fn run(
         for (name, e) in &pipelines {
             eprintln!("bench turn: {name}: {} scripts in real time…", spoken.len());
             // The references hear as before: the final pass after the hangover.
+            // "As before" also means the 10 s window floor.
+            let before = matches!(*name, "code, as before" | "model (reference)");
             let senses = SenseArgs {
-                stt_no_early_final: senses.stt_no_early_final
-                    || matches!(*name, "code, as before" | "model (reference)"),
+                stt_no_early_final: senses.stt_no_early_final || before,
+                stt_window_floor_s: if before || *name == "code, 10 s window" {
+                    Some(10.0)
+                } else {
+                    senses.stt_window_floor_s
+                },
                 ..senses.clone()
             };
             let turns = run_pipeline(home, e, &senses, voice, &spoken, &dir.join(name))?;
-            let cuts = if matches!(*name, "model (reference)" | "code, answers whole") {
+            let cuts = if matches!(*name, "model (reference)") {
                 None // hears as another pipeline does
             } else {
                 Some(false_cuts(home, &senses, &paused)?)

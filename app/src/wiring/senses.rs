@@ -44,6 +44,13 @@ pub struct SenseArgs {
     /// text when no speech follows
     #[arg(long)]
     pub stt_no_early_final: bool,
+    /// The least encoder window of whisper's final pass, in seconds (0-30);
+    /// default 6 for tiny.en, 10 for the multilingual base. A turn is a few
+    /// seconds long and the window is padded up to this: a smaller window
+    /// is faster, one too small makes whisper repeat itself (10 for every
+    /// model before 2026-12-25)
+    #[arg(long, value_name = "SECONDS")]
+    pub stt_window_floor_s: Option<f64>,
 }
 
 impl Default for SenseArgs {
@@ -56,6 +63,7 @@ impl Default for SenseArgs {
             sense_threads: 2,
             stt_realtime: false,
             stt_no_early_final: false,
+            stt_window_floor_s: None,
         }
     }
 }
@@ -117,6 +125,10 @@ pub fn stt_command(home: &Home, args: &SenseArgs, lang: Option<Lang>) -> Result<
     }
     if args.stt_no_early_final {
         cmd.args.push("--no-early-final".into());
+    }
+    if let Some(f) = args.stt_window_floor_s {
+        cmd.args.push("--window-floor-s".into());
+        cmd.args.push(f.to_string());
     }
     Ok(cmd)
 }

@@ -27,6 +27,9 @@ struct Args {
     ort: Option<PathBuf>,
     threads: i32,
     full_window: bool,
+    /// The least encoder window a final pass gets, in seconds; `None`: the
+    /// model's default.
+    window_floor_s: Option<f64>,
     /// Feed WAV files to the endpointer at the speed a microphone delivers
     /// them, so a streamed file's latency is what a live user waits.
     realtime: bool,
@@ -43,6 +46,7 @@ fn parse_args() -> Result<Args, String> {
     let mut a = std::env::args().skip(1);
     let (mut model, mut vad, mut ort, mut threads) = (None, None, None, 2);
     let mut full_window = false;
+    let mut window_floor_s = None;
     let mut realtime = false;
     let mut no_early_final = false;
     let mut no_echo_cancel = false;
@@ -55,6 +59,14 @@ fn parse_args() -> Result<Args, String> {
             "--ort" => ort = Some(PathBuf::from(v()?)),
             "--threads" => threads = v()?.parse().map_err(|_| "--threads needs a number".to_string())?,
             "--full-window" => full_window = true,
+            "--window-floor-s" => {
+                window_floor_s = Some(
+                    v()?.parse()
+                        .ok()
+                        .filter(|f: &f64| (0.0..=30.0).contains(f))
+                        .ok_or("--window-floor-s needs seconds from 0 to 30")?,
+                )
+            }
             "--realtime" => realtime = true,
             "--no-early-final" => no_early_final = true,
             "--no-echo-cancel" => no_echo_cancel = true,
@@ -77,7 +89,7 @@ fn parse_args() -> Result<Args, String> {
                     ))?
             }
             "-h" | "--help" => {
-                return Err("usage: tutor-stt --model GGML.bin [--vad silero_vad.onnx --ort libonnxruntime.so] [--threads N] [--full-window] [--realtime] [--no-early-final] [--no-echo-cancel] [--fake-mic USER.wav [--fake-echo-db DB] [--fake-echo-delay-s S]]".into())
+                return Err("usage: tutor-stt --model GGML.bin [--vad silero_vad.onnx --ort libonnxruntime.so] [--threads N] [--full-window] [--window-floor-s S] [--realtime] [--no-early-final] [--no-echo-cancel] [--fake-mic USER.wav [--fake-echo-db DB] [--fake-echo-delay-s S]]".into())
             }
             other => return Err(format!("unknown argument {other:?} (try --help)")),
         }
@@ -99,6 +111,7 @@ fn parse_args() -> Result<Args, String> {
         ort,
         threads,
         full_window,
+        window_floor_s,
         realtime,
         no_early_final,
         no_echo_cancel,
@@ -132,6 +145,9 @@ fn main() {
     let mut whisper = match whisper::Whisper::load(&args.model, args.threads) {
         Ok(mut w) => {
             w.full_window = args.full_window;
+            if let Some(f) = args.window_floor_s {
+                w.window_floor_s = f;
+            }
             w
         }
         Err(e) => {
