@@ -115,12 +115,12 @@ pub(super) fn statements(text: &str) -> Vec<Sentence> {
             // ", which is murder on my back": an aside about the clause before;
             // "I'll tell my daughter": news for someone else, no opinion.
             .filter(|p| !has_lead(&p.norm, ASIDES))
-            // A wish for next time is kept though it names a pose ("I'll
-            // have a proper go at the last one"); a wish to begin is not.
+            // A plan for next time is kept though it names a pose ("I'll
+            // have a proper go at the last one"); "I want to stop" is not.
             .filter(|p| {
                 !is_request(&p.text)
                     || is_difficulty(&p.norm)
-                    || has(&p.norm, WISH) && !has(&p.norm, intent::START_WORDS)
+                    || has(&p.norm, RETRY) && !has(&p.norm, intent::START_WORDS)
             })
             .filter(|p| !about_the_robot(&p.norm))
             .collect();

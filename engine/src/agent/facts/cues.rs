@@ -1556,6 +1556,19 @@ pub(super) const DISLIKE: &[&str] = &[
     "boring", "dull", "tedious", "noios*", "pallos*", "barbos*", "monoton*",
 ];
 
+/// A plan to do a pose again another time: "I'll have a proper go at the
+/// last one when my knee's behaving". Feedback, though it names a pose.
+pub(super) const RETRY: &[&str] = &[
+    "have a proper go",
+    "have another go",
+    "i'll have a go",
+    "ci riprovo",
+    "la riprovo",
+    "riprovarci",
+    "next time",
+    "prossima volta",
+];
+
 pub(super) const WISH: &[&str] = &[
     // "I'll have a proper go at the last one when my knee's behaving."
     "have a proper go",
