@@ -60,8 +60,32 @@ impl Whisper {
 
     /// Transcribe 16 kHz mono audio. `quick` shrinks the encoder window to
     /// the audio's length: less accurate, several times faster, used for the
-    /// partial results shown while the user is still speaking.
+    /// partial results shown while the user is still speaking. A final pass
+    /// on a window smaller than 10 s that comes back repeating itself (more
+    /// words than the audio can hold: "Nice to meet you too." fifteen times
+    /// for Piper's 1.5 s, in a CI run of 2026-12-25) is done again on 10 s.
     pub fn transcribe(
+        &mut self,
+        pcm: &[f32],
+        lang: Option<&str>,
+        quick: bool,
+    ) -> Result<(String, Vec<Segment>), String> {
+        let got = self.pass(pcm, lang, quick)?;
+        let floor = self.window_floor_s;
+        if quick || self.full_window || floor >= WINDOW_FLOOR_MULTILINGUAL_S {
+            return Ok(got);
+        }
+        let seconds = pcm.len() as f64 / 16_000.0;
+        if !repeats_itself(&got.0, seconds) {
+            return Ok(got);
+        }
+        self.window_floor_s = WINDOW_FLOOR_MULTILINGUAL_S;
+        let again = self.pass(pcm, lang, quick);
+        self.window_floor_s = floor;
+        again
+    }
+
+    fn pass(
         &mut self,
         pcm: &[f32],
         lang: Option<&str>,
@@ -135,5 +159,46 @@ impl Whisper {
             });
         }
         Ok((text, segments))
+    }
+}
+
+/// More words than `seconds` of speech can hold (people say at most ~4 a
+/// second), or one sentence said three times over: whisper looping.
+pub fn repeats_itself(text: &str, seconds: f64) -> bool {
+    let words = text.split_whitespace().count() as f64;
+    if words > 4.5 * seconds + 4.0 {
+        return true;
+    }
+    let said: Vec<String> = text
+        .split(['.', '!', '?'])
+        .map(|s| s.trim().to_lowercase())
+        .filter(|s| s.split_whitespace().count() >= 2)
+        .collect();
+    said.iter()
+        .any(|s| said.iter().filter(|o| *o == s).count() >= 3)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::repeats_itself;
+
+    #[test]
+    fn a_loop_is_told_from_speech() {
+        assert!(repeats_itself(
+            "Nice to meet you too. Nice to meet you too! Nice to meet you too soul nice to meet you too. Nice to meet you too!",
+            1.6
+        ));
+        assert!(repeats_itself(
+            "Okay. Go on. Okay. Go on. Okay. Go on.",
+            9.0
+        ));
+        assert!(!repeats_itself(
+            "Nice to meet you too. I'm excited to try yoga with a robot.",
+            3.5
+        ));
+        assert!(!repeats_itself(
+            "Yes. Yes. I play football twice a week.",
+            3.0
+        ));
     }
 }
