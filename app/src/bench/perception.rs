@@ -48,11 +48,10 @@ fn bench_speech(home: &Home, args: &SenseArgs, tmp: &Path) -> Result<()> {
         wavs.push(w);
     }
     // tiny.en with whisper's full 30 s window is the reference the cut
-    // window is measured against; the 10 s floor, the reference of the 6 s
-    // one (the default since 2026-12-25).
+    // window is measured against; the 6 s floor beside the default (10 s).
     for (id, full, floor) in [
         ("whisper-tiny.en", false, None),
-        ("whisper-tiny.en", false, Some(10.0)),
+        ("whisper-tiny.en", false, Some(6.0)),
         ("whisper-tiny.en", true, None),
         ("whisper-base", false, None),
     ] {

@@ -6,7 +6,7 @@
 //! (the manager, the LLM where the design uses it); each reply's first
 //! audio is then timed on Piper, as sessions speak it (first clause alone).
 //! The references, in the same run: the same pipeline with whisper's final
-//! pass on a 10 s window as before (`--stt-window-floor-s 10`), the pipeline
+//! pass on a 6 s window floor (`--stt-window-floor-s 6`), the pipeline
 //! as it was before sampling to the first sentence and evaluating ahead
 //! (`--evaluate-ahead off --stt-no-early-final --answer-one-sentence off`,
 //! 10 s window), and the earlier pipeline,
@@ -339,9 +339,9 @@ pub fn run(
         };
         let mut pipelines = vec![("code", live.clone())];
         if reference {
-            // The same pipeline with whisper's window floor as it was (10 s):
-            // what the smaller window gives.
-            pipelines.push(("code, 10 s window", live));
+            // The same pipeline with whisper's final pass on a 6 s window
+            // floor (the default is 10 s; see `--stt-window-floor-s`).
+            pipelines.push(("code, 6 s window", live));
             let mut e = engine.clone();
             e.evaluate_ahead = Some(Toggle::Off);
             e.answer_one_sentence = Toggle::Off;
@@ -357,8 +357,10 @@ pub fn run(
             let before = matches!(*name, "code, as before" | "model (reference)");
             let senses = SenseArgs {
                 stt_no_early_final: senses.stt_no_early_final || before,
-                stt_window_floor_s: if before || *name == "code, 10 s window" {
+                stt_window_floor_s: if before {
                     Some(10.0)
+                } else if *name == "code, 6 s window" {
+                    Some(6.0)
                 } else {
                     senses.stt_window_floor_s
                 },

@@ -45,10 +45,10 @@ pub struct SenseArgs {
     #[arg(long)]
     pub stt_no_early_final: bool,
     /// The least encoder window of whisper's final pass, in seconds (0-30);
-    /// default 6 for tiny.en, 10 for the multilingual base. A turn is a few
-    /// seconds long and the window is padded up to this: a smaller window
-    /// is faster, one too small makes whisper repeat itself (10 for every
-    /// model before 2026-12-25)
+    /// default 10. A turn is a few seconds long and the window is padded up
+    /// to this: 6 was faster at the same WER (`tutor bench turn`) but failed
+    /// two CI runs (a loop, now retried on 10 s, and the tutor's echo heard
+    /// once), so it is not the default yet
     #[arg(long, value_name = "SECONDS")]
     pub stt_window_floor_s: Option<f64>,
 }

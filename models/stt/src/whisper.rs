@@ -12,7 +12,12 @@ use whisper_rs::{
 /// WER on the 49 test sentences (7.1 %) and on 120 dialogue lines (19.8 /
 /// 19.6 %); 5 s lost words (8.4 %) and 4 s made whisper repeat itself
 /// (14.2 %).
-pub const WINDOW_FLOOR_S: f64 = 6.0;
+///
+/// Still 10 s by default: with 6 s two CI runs of 2026-12-25 failed, one as
+/// whisper looped on Piper's voice (now caught by [`repeats_itself`]), one
+/// as the tutor's echo residue was transcribed in the self-voice test; 6 s
+/// is `--window-floor-s 6` until that is understood.
+pub const WINDOW_FLOOR_S: f64 = 10.0;
 
 /// The same for a multilingual model: base lost words on 6 s (WER 6.5 →
 /// 9.1 % on the test sentences), so it keeps the 10 s of before.
