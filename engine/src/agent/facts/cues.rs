@@ -1570,13 +1570,6 @@ pub(super) const RETRY: &[&str] = &[
 ];
 
 pub(super) const WISH: &[&str] = &[
-    // "I'll have a proper go at the last one when my knee's behaving."
-    "have a proper go",
-    "have another go",
-    "i'll have a go",
-    "ci riprovo",
-    "la riprovo",
-    "riprovarci",
     "i'd like",
     "id like",
     "would like",

@@ -263,7 +263,7 @@ pub fn capture_talk(facts: &mut Facts, text: &str, asked: bool) {
                 // "The knees grumbled on the middle one", "the wrist thing
                 // was annoying": the body named, and not well.
                 Some(Talk::Hard)
-            } else if has(n, WISH) {
+            } else if has(n, WISH) || has(n, RETRY) {
                 // "I'd like harder poses next time": a wish about the session.
                 Some(Talk::Opinion)
             } else if asked && is_comparison(n) {
