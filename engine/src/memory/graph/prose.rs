@@ -638,7 +638,7 @@ fn sports(resolver: &Resolver, clause: &str, field_past: bool, out: &mut Vec<Fac
     }
     // "rows with a pilot gig club": the kind said beside the sport is the sport.
     let names: Vec<&str> = hits.iter().map(|h| h.2).collect();
-    hits.retain(|h| !names.iter().any(|o| o.ends_with(&format!(" {}", h.2))));
+    hits.retain(|h| !has_kind_among(h.2, &names));
     for p in pieces(&c, &hits) {
         if about_someone_else(p.around) || is_wish(p.around) || any_of(p.around, NOT_DOING) {
             continue;
@@ -1104,7 +1104,7 @@ fn hobby_name(item: &str) -> String {
 fn craft_name(item: &str) -> Option<String> {
     let mut words = item.split_whitespace();
     let verb = words.next()?;
-    let (_, noun) = CRAFTS.iter().find(|(forms, _)| forms.contains(&verb))?;
+    let noun = craft_of(verb)?;
     let rest: Vec<&str> = words.collect();
     let object = rest.join(" ");
     // Italian names the thing only ("colleziona francobolli": stamp
@@ -1147,13 +1147,13 @@ fn craft_name(item: &str) -> Option<String> {
         }
         kept.push(w.to_string());
     }
-    let last = kept.last_mut()?;
-    if let Some(stem) = last.strip_suffix("ies") {
-        *last = format!("{stem}y");
-    } else if last.len() > 3 && last.ends_with('s') && !last.ends_with("ss") {
-        last.pop();
+    if kept.is_empty() {
+        return None;
     }
-    Some(format!("{} {noun}", kept.join(" ")))
+    Some(format!(
+        "{} {noun}",
+        super::resolve::singular(&kept.join(" "))
+    ))
 }
 
 /// Hobbies that are a craft themselves: "builds his own furniture" is
@@ -1220,6 +1220,20 @@ const CRAFTS: &[(&[&str], &str)] = &[
     (&["brews", "brewing"], "brewing"),
 ];
 
+/// The noun of the craft whose verb `word` is ("restores" → restoration).
+fn craft_of(word: &str) -> Option<&'static str> {
+    CRAFTS
+        .iter()
+        .find(|(forms, _)| forms.contains(&word))
+        .map(|(_, noun)| *noun)
+}
+
+/// Whether `name` is a kind of one of `others` said beside it: "rowing"
+/// beside "gig rowing", "singing" beside "choir singing".
+fn has_kind_among(name: &str, others: &[&str]) -> bool {
+    others.iter().any(|o| o.ends_with(&format!(" {name}")))
+}
+
 /// A name [`craft_name`] made: the thing, then the craft's noun.
 fn craft_made(name: &str) -> bool {
     name.contains(' ')
@@ -1276,8 +1290,8 @@ fn hobbies(resolver: &Resolver, clause: &str, field: bool, out: &mut Vec<Fact>) 
             .split_whitespace()
             .rev()
             .take(3)
-            .any(|w| CRAFTS.iter().any(|(forms, _)| forms.contains(&w)))
-            || CRAFTS.iter().any(|(forms, _)| forms.contains(&&c[s..e]));
+            .any(|w| craft_of(w).is_some())
+            || craft_of(&c[s..e]).is_some();
         if crafted {
             continue;
         }
@@ -1285,7 +1299,8 @@ fn hobbies(resolver: &Resolver, clause: &str, field: bool, out: &mut Vec<Fact>) 
     }
     // "sings in a community choir": choir singing, not singing beside it.
     let all = names.clone();
-    names.retain(|n| !all.iter().any(|o| o.ends_with(&format!(" {n}"))));
+    let all: Vec<&str> = all.iter().map(String::as_str).collect();
+    names.retain(|n| !has_kind_among(n, &all));
     for name in names {
         // A sport in a hobby list is filed as a sport by the sports pass
         // ("motorbike restoration" is no sport).
